@@ -1,0 +1,48 @@
+"""kinverse: inverse kinematics of serial robot manipulators.
+
+Closed-loop inverse kinematics with the singularity-robust gains of Chiacchio and
+Siciliano (the Jacobian transpose scheme with gains k_i / ||j_i(q)||), its companions
+(pseudo-inverse with a null-space term, damped least squares, Levenberg-Marquardt), and
+the kinematic model they stand on: serial chains of revolute and prismatic joints from
+a Denavit-Hartenberg table or a URDF.
+
+Conventions: SI units ([m], [rad], [s]); poses are (4, 4) homogeneous transforms;
+Jacobian rows are [linear; angular] in the world frame; quaternions are ordered wxyz.
+"""
+
+from . import robots, transforms
+from .exceptions import InputError, KinverseError, ModelError, SolverError, URDFError
+from .kinematics import (
+    SingularityReport,
+    column_norms,
+    condition_number,
+    manipulability,
+    singular_values,
+    singularity_report,
+)
+from .model import DHRow, Joint, Robot
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "__version__",
+    # model
+    "Robot",
+    "Joint",
+    "DHRow",
+    "robots",
+    "transforms",
+    # kinematics
+    "column_norms",
+    "manipulability",
+    "singular_values",
+    "condition_number",
+    "singularity_report",
+    "SingularityReport",
+    # errors
+    "KinverseError",
+    "ModelError",
+    "URDFError",
+    "InputError",
+    "SolverError",
+]

@@ -1,0 +1,199 @@
+"""Compiled kernels of forward kinematics and the geometric Jacobian.
+
+Private: the public entry points are the methods of :class:`kinverse.Robot`. The chain
+arrives packed in one array ``chain`` of shape (n + 2, 4, 4), because each array
+argument costs numba's dispatcher about 0.1 us: ``chain[i]`` for i < n is joint i's
+origin with its last row replaced by (axis x, axis y, axis z, 1.0 if prismatic else
+0.0); ``chain[n]`` is the base and ``chain[n + 1]`` the tool transform. Every kernel is compiled with
+``nogil`` so batches can run on several threads, and with ``cache`` so that a new process
+loads the machine code instead of compiling it again.
+
+The state of the chain is kept in scalars (a rotation r00..r22 and a position px..pz)
+rather than small arrays: numba then keeps it in registers, with no allocation per joint.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+_OPTIONS = {"cache": True, "nogil": True, "fastmath": False, "error_model": "numpy"}
+
+
+@njit(**_OPTIONS)
+def all_finite(q):  # noqa: D103
+    for i in range(q.shape[0]):
+        v = q[i]
+        if not (v == v) or v == math.inf or v == -math.inf:
+            return False
+    return True
+
+
+@njit(**_OPTIONS)
+def _chain_walk(chain, q, T_out, J_out, frames_out, mode):
+    """Walk the chain once; mode 0 = pose only, 1 = pose and Jacobian, 2 = pose and frames.
+
+    Joint i: ``T_i = T_{i-1} @ origins[i] @ motion(axes[i], q[i])``, motion a rotation
+    about (revolute) or a translation along (prismatic) the unit axis of the joint frame.
+    """
+    n = q.shape[0]
+    base = chain[n]
+    tool = chain[n + 1]
+    r00, r01, r02, px = base[0, 0], base[0, 1], base[0, 2], base[0, 3]
+    r10, r11, r12, py = base[1, 0], base[1, 1], base[1, 2], base[1, 3]
+    r20, r21, r22, pz = base[2, 0], base[2, 1], base[2, 2], base[2, 3]
+    for i in range(n):
+        o = chain[i]
+        # T <- T @ origin
+        a00 = r00 * o[0, 0] + r01 * o[1, 0] + r02 * o[2, 0]
+        a01 = r00 * o[0, 1] + r01 * o[1, 1] + r02 * o[2, 1]
+        a02 = r00 * o[0, 2] + r01 * o[1, 2] + r02 * o[2, 2]
+        a10 = r10 * o[0, 0] + r11 * o[1, 0] + r12 * o[2, 0]
+        a11 = r10 * o[0, 1] + r11 * o[1, 1] + r12 * o[2, 1]
+        a12 = r10 * o[0, 2] + r11 * o[1, 2] + r12 * o[2, 2]
+        a20 = r20 * o[0, 0] + r21 * o[1, 0] + r22 * o[2, 0]
+        a21 = r20 * o[0, 1] + r21 * o[1, 1] + r22 * o[2, 1]
+        a22 = r20 * o[0, 2] + r21 * o[1, 2] + r22 * o[2, 2]
+        qx = px + r00 * o[0, 3] + r01 * o[1, 3] + r02 * o[2, 3]
+        qy = py + r10 * o[0, 3] + r11 * o[1, 3] + r12 * o[2, 3]
+        qz = pz + r20 * o[0, 3] + r21 * o[1, 3] + r22 * o[2, 3]
+        ux, uy, uz = o[3, 0], o[3, 1], o[3, 2]
+        prismatic = o[3, 3] != 0.0
+        # The joint axis in the base frame; the joint's own motion leaves it unchanged.
+        zx = a00 * ux + a01 * uy + a02 * uz
+        zy = a10 * ux + a11 * uy + a12 * uz
+        zz = a20 * ux + a21 * uy + a22 * uz
+        if mode == 1:
+            if prismatic:
+                J_out[0, i] = zx
+                J_out[1, i] = zy
+                J_out[2, i] = zz
+                J_out[3, i] = 0.0
+                J_out[4, i] = 0.0
+                J_out[5, i] = 0.0
+            else:
+                # Joint origin kept in the linear rows until the tool position is known.
+                J_out[0, i] = qx
+                J_out[1, i] = qy
+                J_out[2, i] = qz
+                J_out[3, i] = zx
+                J_out[4, i] = zy
+                J_out[5, i] = zz
+        if prismatic:
+            d = q[i]
+            px, py, pz = qx + zx * d, qy + zy * d, qz + zz * d
+            r00, r01, r02 = a00, a01, a02
+            r10, r11, r12 = a10, a11, a12
+            r20, r21, r22 = a20, a21, a22
+        else:
+            c = math.cos(q[i])
+            s = math.sin(q[i])
+            v = 1.0 - c
+            # Rodrigues: M = c I + s [u]x + (1 - c) u u^T
+            m00 = c + v * ux * ux
+            m01 = v * ux * uy - s * uz
+            m02 = v * ux * uz + s * uy
+            m10 = v * uy * ux + s * uz
+            m11 = c + v * uy * uy
+            m12 = v * uy * uz - s * ux
+            m20 = v * uz * ux - s * uy
+            m21 = v * uz * uy + s * ux
+            m22 = c + v * uz * uz
+            r00 = a00 * m00 + a01 * m10 + a02 * m20
+            r01 = a00 * m01 + a01 * m11 + a02 * m21
+            r02 = a00 * m02 + a01 * m12 + a02 * m22
+            r10 = a10 * m00 + a11 * m10 + a12 * m20
+            r11 = a10 * m01 + a11 * m11 + a12 * m21
+            r12 = a10 * m02 + a11 * m12 + a12 * m22
+            r20 = a20 * m00 + a21 * m10 + a22 * m20
+            r21 = a20 * m01 + a21 * m11 + a22 * m21
+            r22 = a20 * m02 + a21 * m12 + a22 * m22
+            px, py, pz = qx, qy, qz
+        if mode == 2:
+            f = frames_out[i]
+            f[0, 0], f[0, 1], f[0, 2], f[0, 3] = r00, r01, r02, px
+            f[1, 0], f[1, 1], f[1, 2], f[1, 3] = r10, r11, r12, py
+            f[2, 0], f[2, 1], f[2, 2], f[2, 3] = r20, r21, r22, pz
+            f[3, 0], f[3, 1], f[3, 2], f[3, 3] = 0.0, 0.0, 0.0, 1.0
+    t = tool
+    T_out[0, 0] = r00 * t[0, 0] + r01 * t[1, 0] + r02 * t[2, 0]
+    T_out[0, 1] = r00 * t[0, 1] + r01 * t[1, 1] + r02 * t[2, 1]
+    T_out[0, 2] = r00 * t[0, 2] + r01 * t[1, 2] + r02 * t[2, 2]
+    T_out[1, 0] = r10 * t[0, 0] + r11 * t[1, 0] + r12 * t[2, 0]
+    T_out[1, 1] = r10 * t[0, 1] + r11 * t[1, 1] + r12 * t[2, 1]
+    T_out[1, 2] = r10 * t[0, 2] + r11 * t[1, 2] + r12 * t[2, 2]
+    T_out[2, 0] = r20 * t[0, 0] + r21 * t[1, 0] + r22 * t[2, 0]
+    T_out[2, 1] = r20 * t[0, 1] + r21 * t[1, 1] + r22 * t[2, 1]
+    T_out[2, 2] = r20 * t[0, 2] + r21 * t[1, 2] + r22 * t[2, 2]
+    ex = px + r00 * t[0, 3] + r01 * t[1, 3] + r02 * t[2, 3]
+    ey = py + r10 * t[0, 3] + r11 * t[1, 3] + r12 * t[2, 3]
+    ez = pz + r20 * t[0, 3] + r21 * t[1, 3] + r22 * t[2, 3]
+    T_out[0, 3] = ex
+    T_out[1, 3] = ey
+    T_out[2, 3] = ez
+    T_out[3, 0] = 0.0
+    T_out[3, 1] = 0.0
+    T_out[3, 2] = 0.0
+    T_out[3, 3] = 1.0
+    if mode == 1:
+        for i in range(n):
+            if chain[i, 3, 3] == 0.0:
+                # Revolute column: z_i x (p - o_i)  (linear), z_i (angular).
+                dx = ex - J_out[0, i]
+                dy = ey - J_out[1, i]
+                dz = ez - J_out[2, i]
+                zx, zy, zz = J_out[3, i], J_out[4, i], J_out[5, i]
+                J_out[0, i] = zy * dz - zz * dy
+                J_out[1, i] = zz * dx - zx * dz
+                J_out[2, i] = zx * dy - zy * dx
+
+
+@njit(**_OPTIONS)
+def fk(chain, q, T_out):
+    """Tool pose into T_out (4, 4); False when q holds NaN or infinity."""
+    if not all_finite(q):
+        return False
+    _chain_walk(chain, q, T_out, T_out, T_out[np.newaxis], 0)
+    return True
+
+
+@njit(**_OPTIONS)
+def fk_jacobian(chain, q, T_out, J_out):
+    """Tool pose into T_out (4, 4) and Jacobian into J_out (6, n); False on non-finite q."""
+    if not all_finite(q):
+        return False
+    _chain_walk(chain, q, T_out, J_out, T_out[np.newaxis], 1)
+    return True
+
+
+@njit(**_OPTIONS)
+def frames(chain, q, T_out, frames_out):
+    """Joint frames after each joint's motion into frames_out (n, 4, 4), tool pose into T_out."""
+    if not all_finite(q):
+        return False
+    _chain_walk(chain, q, T_out, T_out, frames_out, 2)
+    return True
+
+
+@njit(**_OPTIONS)
+def fk_batch(chain, Q, T_out):
+    """Tool poses (N, 4, 4) for configurations Q (N, n); index of the first bad row or -1."""
+    for k in range(Q.shape[0]):
+        if not all_finite(Q[k]):
+            return k
+        _chain_walk(chain, Q[k], T_out[k], T_out[k],
+                    T_out[k:k + 1], 0)
+    return -1
+
+
+@njit(**_OPTIONS)
+def fk_jacobian_batch(chain, Q, T_out, J_out):
+    """Tool poses (N, 4, 4) and Jacobians (N, 6, n); index of the first bad row or -1."""
+    for k in range(Q.shape[0]):
+        if not all_finite(Q[k]):
+            return k
+        _chain_walk(chain, Q[k], T_out[k], J_out[k],
+                    T_out[k:k + 1], 1)
+    return -1

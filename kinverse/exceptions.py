@@ -1,0 +1,36 @@
+"""The exceptions kinverse raises.
+
+Every error that comes from bad input is a :class:`KinverseError` and also a
+:class:`ValueError`, so callers may catch either. Not converging is never an
+exception: solvers and loops report it in their results.
+"""
+
+from __future__ import annotations
+
+__all__ = [
+    "KinverseError",
+    "ModelError",
+    "URDFError",
+    "InputError",
+    "SolverError",
+]
+
+
+class KinverseError(Exception):
+    """Base class of every exception kinverse raises on purpose."""
+
+
+class ModelError(KinverseError, ValueError):
+    """An ill-formed joint, chain, DH table or robot name."""
+
+
+class URDFError(ModelError):
+    """URDF text that cannot be turned into a serial chain, or unsafe XML."""
+
+
+class InputError(KinverseError, ValueError):
+    """A bad argument: wrong shape, NaN or infinite values, a target that is not a pose."""
+
+
+class SolverError(KinverseError, ValueError):
+    """Invalid parameters of a controller, solver or loop, or an unknown method name."""
