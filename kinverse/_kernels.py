@@ -197,3 +197,55 @@ def fk_jacobian_batch(chain, Q, T_out, J_out):
         _chain_walk(chain, Q[k], T_out[k], J_out[k],
                     T_out[k:k + 1], 1)
     return -1
+
+
+@njit(**_OPTIONS)
+def rotation_log(R, out):
+    """Rotation vector (3,) of a rotation matrix R (3, 3) into out; angle in [0, pi].
+
+    The same formulas as :func:`kinverse.transforms.so3_log`: Taylor terms near the
+    identity and the symmetric part near a half turn, where angle / (2 sin angle) fails.
+    """
+    vx = R[2, 1] - R[1, 2]
+    vy = R[0, 2] - R[2, 0]
+    vz = R[1, 0] - R[0, 1]
+    s = 0.5 * math.sqrt(vx * vx + vy * vy + vz * vz)
+    c = 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0)
+    theta = math.atan2(s, c)
+    if theta < 1e-7:
+        f = 0.5 * (1.0 + theta * theta / 6.0)
+        out[0], out[1], out[2] = f * vx, f * vy, f * vz
+    elif theta < math.pi - 1e-4:
+        f = theta / (2.0 * s)
+        out[0], out[1], out[2] = f * vx, f * vy, f * vz
+    else:
+        b0 = 0.5 * (R[0, 0] + R[0, 0]) - c
+        b1 = 0.5 * (R[1, 1] + R[1, 1]) - c
+        b2 = 0.5 * (R[2, 2] + R[2, 2]) - c
+        k = 0
+        if b1 > b0 and b1 >= b2:
+            k = 1
+        elif b2 > b0 and b2 > b1:
+            k = 2
+        bkk = max((b0, b1, b2)[k], 1e-300)
+        ax = (0.5 * (R[k, 0] + R[0, k]) - (c if k == 0 else 0.0)) / math.sqrt(bkk)
+        ay = (0.5 * (R[k, 1] + R[1, k]) - (c if k == 1 else 0.0)) / math.sqrt(bkk)
+        az = (0.5 * (R[k, 2] + R[2, k]) - (c if k == 2 else 0.0)) / math.sqrt(bkk)
+        norm = math.sqrt(ax * ax + ay * ay + az * az)
+        ax, ay, az = ax / norm, ay / norm, az / norm
+        if ax * vx + ay * vy + az * vz < 0.0:
+            ax, ay, az = -ax, -ay, -az
+        out[0], out[1], out[2] = theta * ax, theta * ay, theta * az
+
+
+@njit(**_OPTIONS)
+def pose_error(T_d, T, out):
+    """The 6-D pose error [p_d - p; log(R_d R^T)] into out (6,), world frame."""
+    out[0] = T_d[0, 3] - T[0, 3]
+    out[1] = T_d[1, 3] - T[1, 3]
+    out[2] = T_d[2, 3] - T[2, 3]
+    R = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            R[i, j] = T_d[i, 0] * T[j, 0] + T_d[i, 1] * T[j, 1] + T_d[i, 2] * T[j, 2]
+    rotation_log(R, out[3:])
