@@ -31,7 +31,7 @@ def all_finite(q):  # noqa: D103
     return True
 
 
-@njit(**_OPTIONS)
+@njit(inline="always", **_OPTIONS)
 def _chain_walk(chain, q, T_out, J_out, frames_out, mode):
     """Walk the chain once; mode 0 = pose only, 1 = pose and Jacobian, 2 = pose and frames.
 

@@ -223,6 +223,8 @@ class Robot:
         packed[n] = self.base
         packed[n + 1] = self.tool
         set_(self, "_packed", packed)
+        set_(self, "_q_shape", (n,))
+        set_(self, "_j_shape", (6, n))
         set_(self, "_origins", origins)
         set_(self, "_axes", axes)
         set_(self, "_prismatic", prismatic)
@@ -309,6 +311,8 @@ class Robot:
 
     def _q_array(self, q: ArrayLike) -> FloatArray:
         """``q`` as floats, checked for shape only: the kernels report non-finite values."""
+        if type(q) is np.ndarray and q.dtype == np.float64 and q.shape == self._q_shape:  # type: ignore[attr-defined]
+            return q
         try:
             arr = np.asarray(q, dtype=np.float64)
         except (TypeError, ValueError):
@@ -331,14 +335,14 @@ class Robot:
             InputError: on a wrong shape or NaN / infinite values.
         """
         arr = self._q_array(q)
-        if arr.ndim == 1:
+        if arr.shape == self._q_shape:  # type: ignore[attr-defined]
             T = np.empty((4, 4))
-            if not _kernels.fk(self._packed, arr, T):
-                self.check_q(arr)
-            return T
+            if _kernels.fk(self._packed, arr, T):  # type: ignore[attr-defined]
+                return T
+            self.check_q(arr)
         flat = np.ascontiguousarray(arr.reshape(-1, self.dof))
         out = np.empty((flat.shape[0], 4, 4))
-        if _kernels.fk_batch(self._packed, flat, out) >= 0:
+        if _kernels.fk_batch(self._packed, flat, out) >= 0:  # type: ignore[attr-defined]
             self.check_q(arr)
         return out.reshape(arr.shape[:-1] + (4, 4))
 
@@ -366,18 +370,20 @@ class Robot:
         Returns:
             ``(T, J)`` of shapes (..., 4, 4) and (..., 6, n), as :meth:`fk` and :meth:`jacobian`.
         """
+        # The single-configuration path is what solver loops call: kept to one shape
+        # test, two allocations and one compiled call.
         arr = self._q_array(q)
-        n = self.dof
-        if arr.ndim == 1:
+        if arr.shape == self._q_shape:  # type: ignore[attr-defined]
             T = np.empty((4, 4))
-            J = np.empty((6, n))
-            if not _kernels.fk_jacobian(self._packed, arr, T, J):
-                self.check_q(arr)
-            return T, J
+            J = np.empty(self._j_shape)  # type: ignore[attr-defined]
+            if _kernels.fk_jacobian(self._packed, arr, T, J):  # type: ignore[attr-defined]
+                return T, J
+            self.check_q(arr)
+        n = self.dof
         flat = np.ascontiguousarray(arr.reshape(-1, n))
         T = np.empty((flat.shape[0], 4, 4))
         J = np.empty((flat.shape[0], 6, n))
-        if _kernels.fk_jacobian_batch(self._packed, flat, T, J) >= 0:
+        if _kernels.fk_jacobian_batch(self._packed, flat, T, J) >= 0:  # type: ignore[attr-defined]
             self.check_q(arr)
         lead = arr.shape[:-1]
         return T.reshape(lead + (4, 4)), J.reshape(lead + (6, n))
