@@ -21,6 +21,10 @@ from .kinematics import (
     singularity_report,
 )
 from .model import DHRow, Joint, Robot
+from .tasks import Task
+from .controllers import DampedLeastSquares, JacobianTranspose, PseudoInverse
+from .simulation import ClosedLoop, TrackResult, converge, track
+from . import stability, trajectories
 
 __version__ = "0.1.0"
 
@@ -39,6 +43,17 @@ __all__ = [
     "condition_number",
     "singularity_report",
     "SingularityReport",
+    # closed-loop inverse kinematics
+    "Task",
+    "JacobianTranspose",
+    "PseudoInverse",
+    "DampedLeastSquares",
+    "track",
+    "converge",
+    "ClosedLoop",
+    "TrackResult",
+    "trajectories",
+    "stability",
     # errors
     "KinverseError",
     "ModelError",
