@@ -161,7 +161,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--rows", type=int, nargs="+", help="task rows (default all six)")
     p.add_argument("--tolerance", type=float, default=1e-6, help="relative singularity tolerance")
     p.set_defaults(run=_cmd_jacobian)
+    _register_paper(sub)
     return parser
+
+
+def _register_paper(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    from . import paper
+
+    p = sub.add_parser("paper", help="reproduce the paper's DEXTER experiments (Figs. 3.2, 3.3) and more",
+                       epilog="example: kinverse paper --out ./kinverse-paper --force")
+    paper.add_arguments(p)
+    p.set_defaults(run=paper.run_cli)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -1,0 +1,108 @@
+"""The paper's claims (Section 3, Figs. 3.2 and 3.3) as regression tests, with stated margins."""
+
+import json
+
+import numpy as np
+import pytest
+
+from kinverse import InputError, robots
+from kinverse import paper
+from kinverse.cli import main
+
+
+@pytest.fixture(scope="module")
+def report():
+    return paper.run(paper.Settings(sweep=False))
+
+
+def test_set1_error_considerably_smaller_with_gain_adjusting(report):
+    plain, adjusted = report.get("set1", "plain"), report.get("set1", "adjusted")
+    assert plain.max_error / adjusted.max_error >= 2.0  # margin stated in the issue
+    assert plain.rms_error > adjusted.rms_error
+
+
+def test_set1_shoulder_joint_anticipates_its_motion(report):
+    plain, adjusted = report.get("set1", "plain"), report.get("set1", "adjusted")
+    assert adjusted.waist_rise_time is not None and plain.waist_rise_time is not None
+    assert adjusted.waist_rise_time < plain.waist_rise_time
+    assert adjusted.waist_rise_time < adjusted.closest_time  # it rises before the closest approach
+
+
+def test_set2_error_improves_and_sliding_joint_slows(report):
+    plain, adjusted = report.get("set2", "plain"), report.get("set2", "adjusted")
+    assert plain.max_error / adjusted.max_error >= 1.2
+    assert adjusted.peak_rates[0] < plain.peak_rates[0]
+    assert all(claim["holds"] for claim in report.claims)
+
+
+def test_both_schemes_start_with_the_same_gains(report):
+    for set_name in ("set1", "set2"):
+        plain, adjusted = report.get(set_name, "plain"), report.get(set_name, "adjusted")
+        np.testing.assert_allclose(adjusted.result.gains[0], plain.result.gains[0], rtol=1e-12)
+        np.testing.assert_array_equal(adjusted.result.q[0], plain.result.q[0])
+        np.testing.assert_array_equal(adjusted.result.t, plain.result.t)
+
+
+def test_start_configuration_is_on_the_line(report):
+    run = report.get("set1", "plain")
+    np.testing.assert_allclose(run.result.robot.fk(run.result.q[0])[:3, 3], [-0.4, 0.15, 0.2], atol=1e-12)
+    run = report.get("set2", "plain")
+    np.testing.assert_allclose(robots.load("dexter").fk(run.result.q[0])[:3, 3], [-0.3, 0.3, 0.2], atol=1e-12)
+
+
+@pytest.mark.parametrize("gain", [25.0, 100.0])
+def test_claims_hold_at_other_gain_levels(gain):
+    report = paper.run(paper.Settings(gain=gain, sweep=False, context=False))
+    ratio = report.get("set1", "plain").max_error / report.get("set1", "adjusted").max_error
+    assert ratio >= 2.0
+    assert report.get("set2", "adjusted").max_error < report.get("set2", "plain").max_error
+
+
+def test_sweep_shows_where_it_helps():
+    report = paper.run(paper.Settings(sweep_distances=(0.1, 0.3), sweep_gains=(50.0,), context=False))
+    by_distance = {p.distance: p for p in report.sweep}
+    assert by_distance[0.1].ratio >= 2.0
+    assert by_distance[0.3].ratio < by_distance[0.1].ratio  # the benefit fades far from the axis
+
+
+def test_outputs_written_and_consistent(tmp_path, report):
+    matplotlib = pytest.importorskip("matplotlib")
+    files = paper.write_outputs(report, tmp_path / "out")
+    names = {f.split("/")[-1] for f in files}
+    assert {"fig3_2.png", "fig3_2.svg", "fig3_3.png", "table.csv", "summary.json", "context.png"} <= names
+    image = matplotlib.image.imread(tmp_path / "out" / "fig3_2.png")
+    assert image.std() > 0.05  # a drawn figure, not a blank canvas
+    data = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert data["runs"][0]["max_error_m"] == report.runs[0].max_error
+    assert "h" in data["assumed_dexter_dimensions"]
+    rows = (tmp_path / "out" / "table.csv").read_text().strip().splitlines()
+    assert len(rows) == 1 + len(report.runs)
+    with pytest.raises(InputError, match="--force"):
+        paper.write_outputs(report, tmp_path / "out")
+    assert not list((tmp_path / "out").glob("*.part"))
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [(dict(distance=-0.1), "distance"), (dict(distance=0.9), "leaves the workspace"), (dict(dt=0.0), "dt"),
+     (dict(gain=float("nan")), "gain"), (dict(speed=-1.0), "speed"), (dict(sweep_distances=(0.1, -1.0)), "sweep"),
+     (dict(height=1.2), "workspace")],
+)
+def test_bad_settings(kwargs, match):
+    with pytest.raises(InputError, match=match):
+        paper.Settings(**kwargs)
+
+
+def test_cli(tmp_path, capsys):
+    out = tmp_path / "p"
+    assert main(["paper", "--out", str(out), "--no-sweep", "--no-context", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert {c["holds"] for c in data["claims"]} == {True}
+    assert main(["paper", "--out", str(out), "--no-sweep", "--no-context"]) == 2
+    assert "--force" in capsys.readouterr().err
+    assert main(["paper", "--out", str(out), "--no-sweep", "--no-context", "--force"]) == 0
+    text = capsys.readouterr().out
+    assert "ASSUMED" in text and "Eq. (2.3)" in text and "[holds]" in text
+    assert main(["paper", "--distance", "-1", "--out", str(tmp_path / "q")]) == 2
+    assert "distance" in capsys.readouterr().err
+    assert not (tmp_path / "q").exists()
