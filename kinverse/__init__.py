@@ -11,7 +11,7 @@ Jacobian rows are [linear; angular] in the world frame; quaternions are ordered 
 """
 
 from . import robots, transforms
-from .exceptions import InputError, KinverseError, ModelError, SolverError, URDFError
+from .exceptions import InputError, KinverseError, MissingDependencyError, ModelError, SolverError, URDFError
 from .kinematics import (
     SingularityReport,
     column_norms,
@@ -60,4 +60,5 @@ __all__ = [
     "URDFError",
     "InputError",
     "SolverError",
+    "MissingDependencyError",
 ]

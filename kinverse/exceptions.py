@@ -13,6 +13,7 @@ __all__ = [
     "URDFError",
     "InputError",
     "SolverError",
+    "MissingDependencyError",
 ]
 
 
@@ -34,3 +35,24 @@ class InputError(KinverseError, ValueError):
 
 class SolverError(KinverseError, ValueError):
     """Invalid parameters of a controller, solver or loop, or an unknown method name."""
+
+
+class MissingDependencyError(KinverseError, ImportError):
+    """An optional dependency is not installed; the message says which extra to install."""
+
+
+def require(module: str, extra: str) -> object:
+    """Import an optional module, or raise :class:`MissingDependencyError` with the fix.
+
+    Args:
+        module: The module to import, e.g. ``"matplotlib"``.
+        extra: The kinverse extra that installs it, e.g. ``"plot"``.
+    """
+    import importlib
+
+    try:
+        return importlib.import_module(module)
+    except ImportError:
+        raise MissingDependencyError(
+            f"this needs {module.split('.')[0]}, which is not installed: pip install 'kinverse[{extra}]'"
+        ) from None

@@ -42,7 +42,7 @@ from numpy.typing import NDArray
 from . import robots, trajectories
 from ._io import prepare_folder, progress, write_atomic
 from .controllers import DampedLeastSquares, JacobianTranspose, PseudoInverse
-from .exceptions import InputError
+from .exceptions import InputError, require
 from .kinematics import column_norms
 from .model import Robot
 from .simulation import TrackResult, track
@@ -439,10 +439,7 @@ def describe(report: Report) -> str:
 
 
 def _figure_pair(report: Report, set_name: str, joint: int, joint_label: str, title: str) -> Any:
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    from matplotlib.figure import Figure
+    from matplotlib.figure import Figure  # a bare Figure needs no GUI backend
 
     fig = Figure(figsize=(7.5, 6.0), constrained_layout=True)
     ax_e, ax_v = fig.subplots(2, 1, sharex=True)
@@ -516,6 +513,7 @@ def write_outputs(report: Report, folder: str = "kinverse-paper", force: bool = 
     Raises:
         InputError: if the folder cannot be written, or files exist and ``force`` is false.
     """
+    require("matplotlib", "plot")
     names = [n for n in _OUTPUTS if report.sweep or not n.startswith("sweep")]
     if not any(r.scheme == "pinv" for r in report.runs):
         names = [n for n in names if not n.startswith("context")]
@@ -572,7 +570,8 @@ def run_cli(args: argparse.Namespace) -> int:
     """Run ``kinverse paper``; 0 when every claim holds, 1 otherwise."""
     settings = Settings(dt=args.dt, gain=args.gain, threshold=args.threshold, speed=args.speed,
                         distance=args.distance, sweep=not args.no_sweep, context=not args.no_context)
-    prepare_folder(args.out, _OUTPUTS, force=args.force)  # fail before running, not after
+    require("matplotlib", "plot")  # fail before running, not after
+    prepare_folder(args.out, _OUTPUTS, force=args.force)
     report = run(settings)
     written = write_outputs(report, args.out, force=args.force)
     if args.json:
