@@ -152,8 +152,8 @@ def _chain_walk(chain, q, T_out, J_out, frames_out, mode):
 
 @njit(**_OPTIONS)
 def fk(chain, q, T_out):
-    """Tool pose into T_out (4, 4); False when q holds NaN or infinity."""
-    if not all_finite(q):
+    """Tool pose into T_out (4, 4); False when q has the wrong length or NaN or infinity."""
+    if q.shape[0] != chain.shape[0] - 2 or not all_finite(q):
         return False
     _chain_walk(chain, q, T_out, T_out, T_out[np.newaxis], 0)
     return True
@@ -161,8 +161,8 @@ def fk(chain, q, T_out):
 
 @njit(**_OPTIONS)
 def fk_jacobian(chain, q, T_out, J_out):
-    """Tool pose into T_out (4, 4) and Jacobian into J_out (6, n); False on non-finite q."""
-    if not all_finite(q):
+    """Tool pose into T_out (4, 4) and Jacobian into J_out (6, n); False on a bad q."""
+    if q.shape[0] != chain.shape[0] - 2 or J_out.shape[1] != q.shape[0] or not all_finite(q):
         return False
     _chain_walk(chain, q, T_out, J_out, T_out[np.newaxis], 1)
     return True
@@ -171,7 +171,7 @@ def fk_jacobian(chain, q, T_out, J_out):
 @njit(**_OPTIONS)
 def frames(chain, q, T_out, frames_out):
     """Joint frames after each joint's motion into frames_out (n, 4, 4), tool pose into T_out."""
-    if not all_finite(q):
+    if q.shape[0] != chain.shape[0] - 2 or not all_finite(q):
         return False
     _chain_walk(chain, q, T_out, T_out, frames_out, 2)
     return True

@@ -32,6 +32,7 @@ from .transforms import rot_x, rot_z, transform
 __all__ = ["Joint", "DHRow", "Robot", "JointKind"]
 
 FloatArray = NDArray[np.float64]
+_F64 = np.dtype(np.float64)
 JointKind = Literal["revolute", "prismatic"]
 _KINDS = ("revolute", "prismatic")
 
@@ -311,8 +312,6 @@ class Robot:
 
     def _q_array(self, q: ArrayLike) -> FloatArray:
         """``q`` as floats, checked for shape only: the kernels report non-finite values."""
-        if type(q) is np.ndarray and q.dtype == np.float64 and q.shape == self._q_shape:  # type: ignore[attr-defined]
-            return q
         try:
             arr = np.asarray(q, dtype=np.float64)
         except (TypeError, ValueError):
@@ -334,11 +333,12 @@ class Robot:
         Raises:
             InputError: on a wrong shape or NaN / infinite values.
         """
-        arr = self._q_array(q)
-        if arr.shape == self._q_shape:  # type: ignore[attr-defined]
+        if type(q) is np.ndarray and q.dtype is _F64 and q.ndim == 1:
             T = np.empty((4, 4))
-            if _kernels.fk(self._packed, arr, T):  # type: ignore[attr-defined]
+            if _kernels.fk(self._packed, q, T):  # type: ignore[attr-defined]
                 return T
+        arr = self._q_array(q)
+        if arr.ndim == 1:
             self.check_q(arr)
         flat = np.ascontiguousarray(arr.reshape(-1, self.dof))
         out = np.empty((flat.shape[0], 4, 4))
@@ -370,15 +370,17 @@ class Robot:
         Returns:
             ``(T, J)`` of shapes (..., 4, 4) and (..., 6, n), as :meth:`fk` and :meth:`jacobian`.
         """
-        # The single-configuration path is what solver loops call: kept to one shape
-        # test, two allocations and one compiled call.
-        arr = self._q_array(q)
-        if arr.shape == self._q_shape:  # type: ignore[attr-defined]
+        # The single-configuration path is what solver loops call: one type test, two
+        # allocations and one compiled call, which also checks the length and finiteness.
+        if type(q) is np.ndarray and q.dtype is _F64 and q.ndim == 1:
             T = np.empty((4, 4))
             J = np.empty(self._j_shape)  # type: ignore[attr-defined]
-            if _kernels.fk_jacobian(self._packed, arr, T, J):  # type: ignore[attr-defined]
+            if _kernels.fk_jacobian(self._packed, q, T, J):  # type: ignore[attr-defined]
                 return T, J
-            self.check_q(arr)
+        arr = self._q_array(q)
+        if arr.ndim == 1:
+            arr = self.check_q(arr)
+            return self.fk_jacobian(np.ascontiguousarray(arr))
         n = self.dof
         flat = np.ascontiguousarray(arr.reshape(-1, n))
         T = np.empty((flat.shape[0], 4, 4))
