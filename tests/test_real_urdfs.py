@@ -1,0 +1,110 @@
+"""Every URDF of the example-robot-data package (real robots: arms, humanoids, quadrupeds,
+grippers) against pinocchio, which parses the same files with urdfdom.
+
+For each file, the chain from the root to each of (up to) four leaf links with moving
+joints is built by kinverse and compared, at random joint values, with pinocchio's
+placement of the leaf frame relative to the root frame, and with its Jacobian.
+"""
+
+import ast
+import importlib.metadata
+
+import numpy as np
+import pytest
+
+from kinverse import Robot, URDFError
+
+pin = pytest.importorskip("pinocchio")
+
+
+def _urdf_files():
+    try:
+        dist = importlib.metadata.distribution("example-robot-data")
+    except importlib.metadata.PackageNotFoundError:
+        return []
+    return sorted(str(dist.locate_file(f)) for f in dist.files or () if str(f).endswith(".urdf"))
+
+
+FILES = _urdf_files()
+
+
+def test_the_package_ships_urdfs():
+    assert len(FILES) >= 50
+
+
+def _tips(path):
+    try:
+        return [Robot.from_urdf(path).tip_link]
+    except URDFError as exc:
+        message = str(exc)
+        if "several leaf links" not in message:
+            raise
+        return ast.literal_eval(message[message.index("["):message.index("]") + 1])
+
+
+def _pinocchio_q(model, robot, q):
+    full = pin.neutral(model)
+    for name, value in zip(robot.joint_names, q):
+        joint = model.joints[model.getJointId(name)]
+        if joint.nq == 1:
+            full[joint.idx_q] = value
+        else:  # continuous joints are (cos, sin) in pinocchio
+            full[joint.idx_q:joint.idx_q + 2] = np.cos(value), np.sin(value)
+    return full
+
+
+def _pinocchio_parses(path):
+    try:
+        pin.buildModelFromUrdf(path)
+        return True
+    except ValueError:
+        return False
+
+
+def test_file_pinocchio_refuses_gets_a_clear_error():
+    """ur3.urdf is an empty <robot> (xacro output with no links): both refuse it."""
+    refused = [p for p in FILES if not _pinocchio_parses(p)]
+    assert len(refused) <= 2
+    for path in refused:
+        with pytest.raises(URDFError, match="no <link>"):
+            Robot.from_urdf(path)
+
+
+@pytest.mark.parametrize("path", [p for p in FILES if _pinocchio_parses(p)], ids=lambda p: p.split("/robots/")[-1])
+def test_chain_matches_pinocchio(path, rng):
+    model = pin.buildModelFromUrdf(path)
+    data = model.createData()
+    checked = 0
+    try:
+        tips = _tips(path)
+    except URDFError as exc:  # a single leaf reached only through fixed joints
+        assert model.nq == 0 and "no moving joints" in str(exc)
+        return
+    for tip in tips:
+        if checked == 4:
+            break
+        try:
+            robot = Robot.from_urdf(path, tip_link=tip)
+        except URDFError as exc:
+            # Sensor frames hang on fixed joints; gripper fingers mimic another joint.
+            assert "no moving joints" in str(exc) or "mimic" in str(exc)
+            continue
+        base = model.getFrameId(robot.base_link)
+        frame = model.getFrameId(tip)
+        lower = np.where(np.isfinite(robot.lower), robot.lower, -np.pi)
+        upper = np.where(np.isfinite(robot.upper), robot.upper, np.pi)
+        for q in rng.uniform(lower, upper, (3, robot.dof)):
+            full = _pinocchio_q(model, robot, q)
+            pin.computeJointJacobians(model, data, full)
+            pin.updateFramePlacements(model, data)
+            T_base = data.oMf[base].homogeneous
+            expected = np.linalg.inv(T_base) @ data.oMf[frame].homogeneous
+            T, J = robot.fk_jacobian(q)
+            np.testing.assert_allclose(T, expected, atol=1e-12)
+            J_pin = pin.getFrameJacobian(model, data, frame, pin.LOCAL_WORLD_ALIGNED)
+            columns = [model.joints[model.getJointId(n)].idx_v for n in robot.joint_names]
+            R = T_base[:3, :3].T  # both rows into the base-link frame
+            J_ref = np.vstack([R @ J_pin[:3, columns], R @ J_pin[3:, columns]])
+            np.testing.assert_allclose(J, J_ref, atol=1e-12)
+        checked += 1
+    assert checked >= 1 or model.nq == 0  # drones with rotors on fixed joints move nothing
