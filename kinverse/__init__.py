@@ -25,6 +25,7 @@ from .tasks import Task
 from .controllers import DampedLeastSquares, JacobianTranspose, PseudoInverse
 from .simulation import ClosedLoop, TrackResult, converge, track
 from . import stability, trajectories
+from .solve import BatchResult, SolveResult, solve, solve_batch
 
 __version__ = "0.1.0"
 
@@ -54,6 +55,11 @@ __all__ = [
     "TrackResult",
     "trajectories",
     "stability",
+    # positional IK
+    "solve",
+    "solve_batch",
+    "SolveResult",
+    "BatchResult",
     # errors
     "KinverseError",
     "ModelError",

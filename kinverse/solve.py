@@ -1,0 +1,553 @@
+"""Positional inverse kinematics: which joint values put the tool at a target pose.
+
+:func:`solve` answers it for one target and :func:`solve_batch` for many, compiled and
+on several threads. The default method is Levenberg-Marquardt with error-dependent
+damping (Sugihara 2011; NOTES section 5)::
+
+    dq = (J^T W_E J + W_N)^-1 J^T W_E e,   W_N = E I + W_bar,   E = 1/2 e^T W_E e,
+
+e the task error (Eq. 1.2 with the pose error of :mod:`kinverse.tasks`), W_E = diag(w^2)
+from the task weights and W_bar = ``damping_bias`` I. The CLIK schemes of the paper run
+off-line are the other methods: ``"transpose"`` (Eq. 2.1), ``"transpose-robust"`` (the
+singularity-robust gains of Eq. 2.3-2.4), ``"pinv"`` and ``"dls"``.
+
+Joint limits: a configuration outside the limits is never a success. With
+``joint_limits="reject"`` (default) LM steps are free, revolute joints are shifted by
+whole turns into their limits, and a solution that still violates them is rejected (as
+Robotics Toolbox's ``ik_LM``); with ``"project"`` every step is projected onto the limits.
+Attempts that stall are restarted from configurations drawn uniformly within the limits
+([-pi, pi] for unlimited joints) until success, the iteration budget, the restart cap
+or the wall-clock budget, as TRAC-IK does.
+
+Determinism: the restart configurations come from a counter-based generator keyed on
+(seed, restart), so a given seed gives bitwise identical results across runs, processes
+and threads, and :func:`solve_batch` target i with seed s gives exactly what
+:func:`solve` gives for that target with seed s. The one exception is a wall-clock
+``time_budget`` that actually binds: where it stops depends on the machine's speed.
+
+Units: positions [m], angles [rad], time [s].
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from functools import cache
+from typing import Literal, get_args
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from . import _lm
+from .exceptions import InputError, SolverError
+from .model import Robot
+from .tasks import Task
+from .transforms import ROTATION_TOLERANCE, as_pose
+
+__all__ = ["solve", "solve_batch", "SolveResult", "BatchResult", "METHODS", "REASONS", "Method"]
+
+FloatArray = NDArray[np.float64]
+Method = Literal["lm", "transpose", "transpose-robust", "pinv", "dls"]
+JointLimitMode = Literal["reject", "project"]
+
+#: Valid ``method`` names.
+METHODS: tuple[str, ...] = get_args(Method)
+_LIMIT_MODES: tuple[str, ...] = get_args(JointLimitMode)
+
+#: Reason names, indexed by the codes of :attr:`BatchResult.reason`.
+REASONS = ("converged", "unreachable", "joint_limits", "iteration_budget", "time_budget")
+
+# Sugihara's bias W_bar: 1e-3 l^2 in the paper, but that much damping turns the final
+# Gauss-Newton convergence linear at near-singular targets (sigma_min^2 ~ 1e-4 m^2)
+# and they stall short of 1e-6 m; 1e-9 [m^2] keeps A positive definite and barely acts.
+_DAMPING_BIAS = 1e-9
+# W_N = lambda E I + W_bar. Sugihara's lambda = 1 damps large errors so hard that a
+# solve from a random seed takes ~1.5x the steps; lambda = 0.1 was the best of
+# {1, 0.2, 0.1, 0.05, 0.01} on the benchmark robots (solve rate unchanged).
+_DAMPING_SCALE = 0.1
+
+
+@dataclass(frozen=True, eq=False)
+class SolveResult:
+    """The outcome of one inverse-kinematics solve.
+
+    Attributes:
+        q: Joint values (n,) [rad] or [m], read-only, always within the joint limits:
+            the solution, or the closest configuration found when ``success`` is False.
+        success: Whether both errors are within the tolerances at ``q``.
+        position_error: Norm of the task's position rows of p_d - p(q) [m] (0 if none).
+        orientation_error: Norm of the task's rows of log(R_d R(q)^T), or the angle
+            between the tool axis and its target for an axis task [rad] (0 if none).
+        iterations: Steps taken, over all attempts (0 when q0 already solves it).
+        restarts: Random restarts used (0 when the first attempt succeeded).
+        time: Wall-clock time of the call [s].
+        reason: ``"converged"``, or why not: ``"unreachable"`` (every attempt stalled at
+            a non-zero error), ``"joint_limits"`` (the best attempt stalled against a
+            limit or converged outside them), ``"iteration_budget"`` or ``"time_budget"``.
+        method: The method used.
+        task: The task solved.
+    """
+
+    q: FloatArray
+    success: bool
+    position_error: float
+    orientation_error: float
+    iterations: int
+    restarts: int
+    time: float
+    reason: str
+    method: str
+    task: Task
+
+
+@dataclass(frozen=True, eq=False)
+class BatchResult:
+    """Outcomes of :func:`solve_batch`, one row per target; arrays are read-only.
+
+    Attributes:
+        q: Joint values (N, n), within the limits (see :class:`SolveResult`).
+        success: (N,) bool.
+        position_error: (N,) [m].
+        orientation_error: (N,) [rad].
+        iterations: (N,) int.
+        restarts: (N,) int.
+        reason: (N,) int8 codes into :data:`REASONS`.
+        time: (N,) time per target inside the solver [s].
+        seeds: (N,) uint64 seed of each target: ``solve(robot, targets[i], seed=seeds[i])``
+            reproduces row i.
+        elapsed: Wall-clock time of the whole call [s].
+        method: The method used.
+        task: The task solved.
+    """
+
+    q: FloatArray
+    success: NDArray[np.bool_]
+    position_error: FloatArray
+    orientation_error: FloatArray
+    iterations: NDArray[np.int64]
+    restarts: NDArray[np.int64]
+    reason: NDArray[np.int8]
+    time: FloatArray
+    seeds: NDArray[np.uint64]
+    elapsed: float
+    method: str
+    task: Task
+
+    def __len__(self) -> int:
+        return int(self.success.shape[0])
+
+    @property
+    def reason_names(self) -> tuple[str, ...]:
+        """The reason of each target as a name from :data:`REASONS`."""
+        return tuple(REASONS[c] for c in self.reason)
+
+    @property
+    def success_rate(self) -> float:
+        """Fraction of targets solved, in [0, 1] (1.0 for an empty batch)."""
+        return float(self.success.mean()) if len(self) else 1.0
+
+    def __getitem__(self, i: int) -> SolveResult:
+        """Row i as a :class:`SolveResult` (its ``time`` is the solver time of that row)."""
+        q = self.q[i].copy()
+        q.setflags(write=False)
+        return SolveResult(q, bool(self.success[i]), float(self.position_error[i]),
+                           float(self.orientation_error[i]), int(self.iterations[i]),
+                           int(self.restarts[i]), float(self.time[i]), REASONS[self.reason[i]],
+                           self.method, self.task)
+
+
+# ---------------------------------------------------------------------- checks
+def _check_method(method: str) -> str:
+    if method not in METHODS:
+        raise SolverError(f"unknown IK method {method!r}; valid methods are {list(METHODS)}")
+    return method
+
+
+def _positive(value: float, name: str, unit: str) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise SolverError(f"{name} must be a positive number [{unit}], got {value!r}") from None
+    if not 0.0 < v < math.inf:
+        raise SolverError(f"{name} must be a positive finite number [{unit}], got {value!r}")
+    return v
+
+
+def _count(value: int, name: str) -> int:
+    if type(value) is not int and (isinstance(value, bool) or not isinstance(value, np.integer)):
+        raise SolverError(f"{name} must be a non-negative integer, got {value!r}")
+    if value < 0:
+        raise SolverError(f"{name} must be a non-negative integer, got {value!r}")
+    return int(value)
+
+
+def _seed(value: int, name: str = "seed") -> np.uint64:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not 0 <= int(value) < 2**64:
+        raise SolverError(f"{name} must be an integer in [0, 2**64), got {value!r}")
+    return np.uint64(int(value))
+
+
+@cache
+def _default_task(is_pose: bool) -> Task:
+    # Cached: building a Task costs about 17 us, as much as a whole solve.
+    return Task.pose() if is_pose else Task.position()
+
+
+def _task_for(task: Task | None, is_pose: bool) -> Task:
+    if task is None:
+        return _default_task(is_pose)
+    if not isinstance(task, Task):
+        raise SolverError(f"task must be a kinverse.tasks.Task, got {type(task).__name__}")
+    if not is_pose and task.has_orientation:
+        raise SolverError(
+            f"task {task.name!r} controls the orientation but the target is a position (3,); "
+            "give a (4, 4) pose target or a position task"
+        )
+    return task
+
+
+def _task_array(task: Task) -> FloatArray:
+    out = np.empty(7)
+    out[:6] = task.weights
+    out[6] = -1.0 if task.axis is None else float(task.axis)
+    return out
+
+
+def _check_q0(robot: Robot, q0: ArrayLike | None, name: str = "q0") -> FloatArray:
+    if q0 is None:
+        return np.array(robot.home, dtype=float)
+    q = robot.check_q(q0, name)
+    if q.shape != (robot.dof,):
+        raise InputError(f"{name} must have shape ({robot.dof},) for robot {robot.name!r}, got {q.shape}")
+    outside = np.flatnonzero((q < robot.lower) | (q > robot.upper))
+    if outside.size:
+        raise InputError(
+            f"{name} is outside the joint limits of robot {robot.name!r} at joints "
+            f"{[robot.joint_names[i] for i in outside]} (values {q[outside].tolist()}, "
+            f"limits {[(robot.lower[i], robot.upper[i]) for i in outside]})"
+        )
+    return np.array(q, dtype=float)
+
+
+def _position_pose(p: FloatArray) -> FloatArray:
+    T = np.eye(4)
+    T[:3, 3] = p
+    return T
+
+
+def _target(target: ArrayLike) -> tuple[FloatArray, bool]:
+    """The target as a (4, 4) pose and whether it was a pose (else a position (3,))."""
+    try:
+        arr = np.asarray(target, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(f"target must be a (4, 4) pose or a (3,) position, got {type(target).__name__}") from None
+    if arr.shape == (3,):
+        if not np.all(np.isfinite(arr)):
+            raise InputError("target position contains NaN or infinite values")
+        return _position_pose(arr), False
+    if arr.shape != (4, 4):
+        raise InputError(f"target must be a (4, 4) pose or a (3,) position, got shape {arr.shape}")
+    # A copy: numba dispatches read-only arrays some 50x more slowly.
+    T = np.array(arr, order="C")
+    if not _lm.is_rigid(T, ROTATION_TOLERANCE):
+        as_pose(T, "target")
+        raise InputError("target is not a rigid transform")  # as_pose is laxer: never here in practice
+    return T, True
+
+
+def _params(position_tolerance: float, orientation_tolerance: float, max_iterations: int,
+            max_restarts: int, attempt_iterations: int, time_budget: float | None,
+            joint_limits: str) -> FloatArray:
+    """The kernel's parameter vector (see the ``P_*`` indices of :mod:`kinverse._lm`)."""
+    if joint_limits not in _LIMIT_MODES:
+        raise SolverError(f"unknown joint_limits mode {joint_limits!r}; valid modes are {list(_LIMIT_MODES)}")
+    # One array from a list: this runs on every solve, and each numpy call costs ~0.5 us.
+    return np.array([
+        _positive(position_tolerance, "position_tolerance", "m"),
+        _positive(orientation_tolerance, "orientation_tolerance", "rad"),
+        _count(max_iterations, "max_iterations"),
+        _count(max_restarts, "max_restarts"),
+        _count(attempt_iterations, "attempt_iterations"),
+        math.inf if time_budget is None else _positive(time_budget, "time_budget", "s"),
+        _DAMPING_BIAS,
+        1.0 if joint_limits == "project" else 0.0,
+        _DAMPING_SCALE,
+    ])
+
+
+def _limits(robot: Robot) -> FloatArray:
+    out = np.empty((2, robot.dof))
+    out[0] = robot.lower
+    out[1] = robot.upper
+    return out
+
+
+# ---------------------------------------------------------------------- solve
+def solve(
+    robot: Robot,
+    target: ArrayLike,
+    q0: ArrayLike | None = None,
+    *,
+    task: Task | None = None,
+    method: Method = "lm",
+    position_tolerance: float = 1e-6,
+    orientation_tolerance: float = 1e-5,
+    max_iterations: int = 5000,
+    max_restarts: int = 500,
+    attempt_iterations: int = 30,
+    time_budget: float | None = None,
+    joint_limits: JointLimitMode = "reject",
+    seed: int = 0,
+) -> SolveResult:
+    """Joint values q that put the tool at ``target``: f(q) = x_d (Eq. 1.1) within the limits.
+
+    Args:
+        robot: The robot.
+        target: A tool pose (4, 4) in the world frame (checked to be a rigid transform),
+            or a tool position (3,) [m].
+        q0: Start configuration (n,) within the limits; ``robot.home`` when None.
+        task: Rows to solve for (:class:`kinverse.tasks.Task`); the full pose for a pose
+            target, the position for a position target.
+        method: One of :data:`METHODS`.
+        position_tolerance: Success threshold on the position error [m].
+        orientation_tolerance: Success threshold on the orientation error [rad]. The
+            defaults (1e-6 m, 1e-5 rad) are ten times inside TRAC-IK's 1e-5 criterion.
+        max_iterations: Budget of steps over all attempts.
+        max_restarts: Cap on random restarts after the first attempt.
+        attempt_iterations: Steps per attempt before a restart (an attempt also ends
+            when E has not dropped by 10 % in 6 steps).
+        time_budget: Wall-clock budget [s], or None. When it binds, the result depends
+            on the machine's speed (the one exception to determinism).
+        joint_limits: ``"reject"`` or ``"project"`` (see the module docstring).
+        seed: Seed of the restart configurations, an integer in [0, 2**64).
+
+    Returns:
+        A :class:`SolveResult`; not converging is ``success=False`` with a reason.
+
+    Raises:
+        InputError: for a target that is not a (4, 4) rigid transform or a finite (3,)
+            position, or a q0 of the wrong shape, non-finite or outside the limits.
+        SolverError: for an unknown method, a bad task, or non-positive tolerances,
+            negative budgets or a bad seed.
+
+    Examples:
+        >>> from kinverse import robots, solve
+        >>> panda = robots.load("panda")
+        >>> target = panda.fk([0.3, -0.5, 0.2, -2.0, 0.1, 1.8, 0.4])
+        >>> result = solve(panda, target)
+        >>> result.success, result.reason
+        (True, 'converged')
+    """
+    start = time.perf_counter()
+    _check_method(method)
+    T_d, is_pose = _target(target)
+    task = _task_for(task, is_pose)
+    q_start = _check_q0(robot, q0)
+    params = _params(position_tolerance, orientation_tolerance, max_iterations, max_restarts,
+                     attempt_iterations, time_budget, joint_limits)
+    key = _seed(seed)
+    if method != "lm":
+        return _solve_clik(robot, T_d, q_start, task, method, params, key, start)
+    q = np.empty((1, robot.dof))
+    stats = np.empty((1, _lm.N_STATS))
+    _lm.solve_chunk(robot._packed, T_d[np.newaxis], q_start[np.newaxis], np.array([key]),  # type: ignore[attr-defined]
+                    _limits(robot), _task_array(task), params, q, stats)
+    s = stats[0].tolist()
+    out = q[0]
+    out.setflags(write=False)
+    reason = int(s[_lm.S_REASON])
+    return SolveResult(out, reason == _lm.CONVERGED, s[_lm.S_POSITION_ERROR], s[_lm.S_ORIENTATION_ERROR],
+                       int(s[_lm.S_ITERATIONS]), int(s[_lm.S_RESTARTS]), time.perf_counter() - start,
+                       REASONS[reason], method, task)
+
+
+def _solve_clik(robot: Robot, T_d: FloatArray, q_start: FloatArray, task: Task, method: str,
+                params: FloatArray, key: np.uint64, start: float) -> SolveResult:
+    """The CLIK schemes run off-line (``kinverse.converge``) inside the same restart policy."""
+    try:
+        from .clik import converge  # noqa: F401  # the CLIK module, merged separately
+    except ImportError:
+        raise SolverError(
+            f"method {method!r} needs kinverse.converge (the CLIK module), which this build lacks; "
+            "use method='lm'"
+        ) from None
+    raise SolverError(f"method {method!r} is not wired to kinverse.converge yet; use method='lm'")
+
+
+# ---------------------------------------------------------------------- batch
+def solve_batch(
+    robot: Robot,
+    targets: ArrayLike,
+    q0: ArrayLike | None = None,
+    *,
+    task: Task | None = None,
+    method: Method = "lm",
+    seeds: ArrayLike | None = None,
+    seed: int = 0,
+    workers: int | None = None,
+    chunk_size: int | None = None,
+    position_tolerance: float = 1e-6,
+    orientation_tolerance: float = 1e-5,
+    max_iterations: int = 5000,
+    max_restarts: int = 500,
+    attempt_iterations: int = 30,
+    time_budget: float | None = None,
+    joint_limits: JointLimitMode = "reject",
+) -> BatchResult:
+    """Solve many targets: row i is what :func:`solve` gives for ``targets[i]`` with ``seeds[i]``.
+
+    The throughput path: chunks of targets are solved by one compiled kernel that
+    releases the GIL, on a pool of threads; memory beyond the results is a few arrays
+    of size n^2 per thread, so a million targets fit. Results do not depend on
+    ``workers`` or ``chunk_size``. Methods other than ``"lm"`` run :func:`solve` per
+    target on the same pool.
+
+    Args:
+        robot: The robot.
+        targets: Tool poses (N, 4, 4) or tool positions (N, 3) [m].
+        q0: Start configurations (N, n), or one (n,) for all; ``robot.home`` when None.
+        task: As in :func:`solve`.
+        method: One of :data:`METHODS`.
+        seeds: Per-target seeds (N,) of non-negative integers; ``seed + i`` when None.
+        seed: Base seed when ``seeds`` is None.
+        workers: Threads; ``os.cpu_count()`` when None.
+        chunk_size: Targets per task of the pool; when None about a quarter of
+            N / workers, at most 1024.
+        position_tolerance, orientation_tolerance, max_iterations, max_restarts,
+        attempt_iterations, time_budget, joint_limits: As in :func:`solve`, per target
+            (the time budget applies to each target) [m], [rad], [s].
+
+    Returns:
+        A :class:`BatchResult`.
+
+    Raises:
+        InputError: for a target (named by index) that is not a rigid transform or a finite
+            position, or bad q0 rows.
+        SolverError: as :func:`solve`, and for bad seeds, workers or chunk size.
+    """
+    start = time.perf_counter()
+    _check_method(method)
+    try:
+        arr = np.asarray(targets, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(f"targets must be an (N, 4, 4) or (N, 3) array, got {type(targets).__name__}") from None
+    if arr.ndim == 3 and arr.shape[1:] == (4, 4):
+        is_pose = True
+        arr = np.ascontiguousarray(arr)
+        bad = _lm.first_bad_pose(arr, ROTATION_TOLERANCE)
+        if bad >= 0:
+            as_pose(arr[bad], f"targets[{bad}]")
+            raise InputError(f"targets[{bad}] is not a rigid transform")
+    elif arr.ndim == 2 and arr.shape[1] == 3:
+        is_pose = False
+        arr = np.ascontiguousarray(arr)
+        finite = np.isfinite(arr).all(axis=1)
+        if not finite.all():
+            raise InputError(f"targets[{int(np.argmin(finite))}] contains NaN or infinite values")
+    else:
+        raise InputError(f"targets must be an (N, 4, 4) pose or (N, 3) position array, got shape {arr.shape}")
+    task = _task_for(task, is_pose)
+    N = arr.shape[0]
+    n = robot.dof
+    Q0 = _batch_q0(robot, q0, N)
+    params = _params(position_tolerance, orientation_tolerance, max_iterations, max_restarts,
+                     attempt_iterations, time_budget, joint_limits)
+    seed_array = _batch_seeds(seeds, seed, N)
+    if workers is None:
+        workers = os.cpu_count() or 1
+    if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 1:
+        raise SolverError(f"workers must be a positive integer, got {workers!r}")
+    if chunk_size is None:
+        chunk_size = max(1, min(1024, -(-N // (4 * int(workers)))))
+    elif isinstance(chunk_size, bool) or not isinstance(chunk_size, (int, np.integer)) or chunk_size < 1:
+        raise SolverError(f"chunk_size must be a positive integer, got {chunk_size!r}")
+    chunk_size = int(chunk_size)
+
+    q_out = np.empty((N, n))
+    stats = np.empty((N, _lm.N_STATS))
+    limits = _limits(robot)
+    task_array = _task_array(task)
+
+    def run(lo: int) -> None:
+        hi = min(N, lo + chunk_size)
+        block = arr[lo:hi]
+        if not block.flags.writeable:
+            block = block.copy()  # numba dispatches read-only arrays far more slowly
+        if not is_pose:
+            poses = np.zeros((hi - lo, 4, 4))
+            poses[:, 0, 0] = poses[:, 1, 1] = poses[:, 2, 2] = poses[:, 3, 3] = 1.0
+            poses[:, :3, 3] = block
+            block = poses
+        starts = Q0 if Q0.shape[0] == 1 else Q0[lo:hi]
+        if method == "lm":
+            _lm.solve_chunk(robot._packed, block, starts, seed_array[lo:hi], limits,  # type: ignore[attr-defined]
+                            task_array, params, q_out[lo:hi], stats[lo:hi])
+            return
+        for k in range(hi - lo):
+            r = solve(robot, block[k], starts[k if starts.shape[0] > 1 else 0], task=task, method=method,
+                      position_tolerance=position_tolerance, orientation_tolerance=orientation_tolerance,
+                      max_iterations=max_iterations, max_restarts=max_restarts,
+                      attempt_iterations=attempt_iterations, time_budget=time_budget,
+                      joint_limits=joint_limits, seed=int(seed_array[lo + k]))
+            q_out[lo + k] = r.q
+            stats[lo + k] = (r.position_error, r.orientation_error, r.iterations, r.restarts,
+                             REASONS.index(r.reason), r.time)
+
+    starts_at = range(0, N, chunk_size)
+    if workers == 1 or N <= chunk_size:
+        for lo in starts_at:
+            run(lo)
+    else:
+        with ThreadPoolExecutor(max_workers=int(workers)) as pool:
+            for f in [pool.submit(run, lo) for lo in starts_at]:
+                f.result()
+
+    reason = stats[:, _lm.S_REASON].astype(np.int8)
+    fields = {
+        "q": q_out,
+        "success": reason == _lm.CONVERGED,
+        "position_error": np.ascontiguousarray(stats[:, _lm.S_POSITION_ERROR]),
+        "orientation_error": np.ascontiguousarray(stats[:, _lm.S_ORIENTATION_ERROR]),
+        "iterations": stats[:, _lm.S_ITERATIONS].astype(np.int64),
+        "restarts": stats[:, _lm.S_RESTARTS].astype(np.int64),
+        "reason": reason,
+        "time": np.ascontiguousarray(stats[:, _lm.S_TIME]),
+        "seeds": seed_array,
+    }
+    for a in fields.values():
+        a.setflags(write=False)
+    return BatchResult(**fields, elapsed=time.perf_counter() - start, method=method, task=task)
+
+
+def _batch_q0(robot: Robot, q0: ArrayLike | None, N: int) -> FloatArray:
+    if q0 is None:
+        return np.array(robot.home, dtype=float)[np.newaxis]
+    arr = np.array(robot.check_q(q0, "q0"), order="C")
+    if arr.shape == (robot.dof,):
+        return _check_q0(robot, arr)[np.newaxis]
+    if arr.shape != (N, robot.dof):
+        raise InputError(f"q0 must have shape ({robot.dof},) or ({N}, {robot.dof}), got {arr.shape}")
+    outside = (arr < robot.lower) | (arr > robot.upper)
+    if outside.any():
+        row = int(np.flatnonzero(outside.any(axis=1))[0])
+        _check_q0(robot, arr[row], f"q0[{row}]")
+    return np.ascontiguousarray(arr)
+
+
+def _batch_seeds(seeds: ArrayLike | None, seed: int, N: int) -> NDArray[np.uint64]:
+    if seeds is None:
+        base = int(_seed(seed))
+        if base + N > 2**64:
+            raise SolverError(f"seed + N must stay below 2**64, got seed {seed} and N {N}")
+        return np.arange(N, dtype=np.uint64) + np.uint64(base)
+    arr = np.asarray(seeds)
+    if arr.shape != (N,) or not (np.issubdtype(arr.dtype, np.integer) or arr.dtype == object):
+        raise SolverError(f"seeds must be N = {N} integers, got shape {arr.shape} and dtype {arr.dtype}")
+    if np.issubdtype(arr.dtype, np.signedinteger) and (arr < 0).any():
+        raise SolverError("seeds must be non-negative integers")
+    if arr.dtype == object:
+        return np.array([_seed(s, "seeds[i]") for s in arr], dtype=np.uint64)
+    return np.ascontiguousarray(arr.astype(np.uint64))

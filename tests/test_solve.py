@@ -1,0 +1,353 @@
+"""Tests of kinverse.solve and kinverse.solve_batch: FK-IK-FK round trips re-checked by an
+independent error computation, unreachable targets, determinism, budgets and bad input."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import threading
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import kinverse
+from kinverse import DHRow, InputError, Robot, SolverError, robots, solve, solve_batch
+from kinverse.tasks import Task
+from kinverse.transforms import rot_z, so3_log
+
+from conftest import ROBOT_NAMES
+from helpers import random_q
+
+ROOT = Path(__file__).resolve().parents[1]
+LIMIT_MODES = ["reject", "project"]
+
+
+def pose_errors(T_d, T):
+    """Position [m] and orientation [rad] error, computed with numpy (not the solver)."""
+    return float(np.linalg.norm(T_d[:3, 3] - T[:3, 3])), float(np.linalg.norm(so3_log(T_d[:3, :3] @ T[:3, :3].T)))
+
+
+def inside(robot, q):
+    return bool(np.all((q >= robot.lower) & (q <= robot.upper)))
+
+
+def two_link(a1=1.0, a2=0.5, lower2=-np.pi, upper2=np.pi):
+    """A planar 2R arm with unequal links: its workspace is the annulus |a1-a2| <= r <= a1+a2."""
+    return Robot.from_dh([DHRow(a=a1, lower=-np.pi, upper=np.pi), DHRow(a=a2, lower=lower2, upper=upper2)],
+                         name="two-link")
+
+
+# ---------------------------------------------------------------------- round trips
+@pytest.mark.parametrize("joint_limits", LIMIT_MODES)
+@pytest.mark.parametrize("name", ROBOT_NAMES)
+def test_pose_round_trip_every_robot(name, joint_limits):
+    robot = robots.load(name)
+    rng = np.random.default_rng(7)
+    for q_true in random_q(robot, rng, 6):
+        T_d = robot.fk(q_true)
+        result = solve(robot, T_d, joint_limits=joint_limits, seed=3)
+        assert result.success and result.reason == "converged", (name, result)
+        p, o = pose_errors(T_d, robot.fk(result.q))
+        assert p < 1e-6 and o < 1e-5
+        assert abs(p - result.position_error) < 1e-9 and abs(o - result.orientation_error) < 1e-9
+        assert inside(robot, result.q)
+        assert result.method == "lm" and result.task.name == "pose"
+
+
+@pytest.mark.parametrize("name", ["panda", "ur5", "puma560", "stanford", "dexter", "planar3r"])
+def test_position_target(name):
+    robot = robots.load(name)
+    rng = np.random.default_rng(11)
+    for q_true in random_q(robot, rng, 5):
+        p_d = robot.fk(q_true)[:3, 3]
+        result = solve(robot, p_d, seed=1, task=Task.select(["x", "y"]) if name == "planar3r" else None)
+        assert result.success
+        rows = [0, 1] if name == "planar3r" else [0, 1, 2]
+        assert np.linalg.norm(robot.fk(result.q)[rows, 3] - p_d[rows]) < 1e-6
+        assert result.orientation_error == 0.0
+        assert inside(robot, result.q)
+
+
+def test_prismatic_joint_stays_in_its_limits():
+    robot = robots.load("stanford")
+    rng = np.random.default_rng(5)
+    for q_true in random_q(robot, rng, 10):
+        result = solve(robot, robot.fk(q_true), seed=2)
+        assert result.success
+        assert robot.lower[2] <= result.q[2] <= robot.upper[2]
+
+
+def test_masked_and_weighted_tasks():
+    robot = robots.load("panda")
+    rng = np.random.default_rng(3)
+    q_true = random_q(robot, rng)
+    T_d = robot.fk(q_true)
+    # Position plus yaw only: the rows x, y, z, rz of the pose error vanish.
+    masked = Task.select(["x", "y", "z", "rz"])
+    result = solve(robot, T_d, task=masked, seed=0)
+    assert result.success and result.task is masked
+    full = np.empty(6)
+    T = robot.fk(result.q)
+    full[:3] = T_d[:3, 3] - T[:3, 3]
+    full[3:] = so3_log(T_d[:3, :3] @ T[:3, :3].T)
+    assert np.abs(full[:3]).max() < 1e-6 and abs(full[5]) < 1e-5
+    # Weighted pose: weights change the path, not the solution set.
+    result = solve(robot, T_d, task=Task.pose(position_weight=2.0, orientation_weight=0.3), seed=0)
+    assert result.success
+    p, o = pose_errors(T_d, robot.fk(result.q))
+    assert p < 1e-6 and o < 1e-5
+
+
+def test_position_and_axis_task():
+    robot = robots.load("ur5")
+    rng = np.random.default_rng(4)
+    for q_true in random_q(robot, rng, 4):
+        T_d = robot.fk(q_true) @ np.block([[rot_z(0.7), np.zeros((3, 1))], [np.zeros((1, 3)), np.ones((1, 1))]])
+        result = solve(robot, T_d, task=Task.position_and_axis("z"), seed=0)
+        assert result.success
+        T = robot.fk(result.q)
+        assert np.linalg.norm(T[:3, 3] - T_d[:3, 3]) < 1e-6
+        angle = np.arccos(np.clip(T[:3, 2] @ T_d[:3, 2], -1, 1))
+        assert angle < 1e-4
+        assert abs(angle - result.orientation_error) < 1e-6
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.lists(st.floats(0.0, 1.0), min_size=6, max_size=6), st.integers(0, 2**32))
+def test_fk_ik_fk_property(fractions, seed):
+    robot = robots.load("puma560")
+    q_true = robot.lower + np.array(fractions) * (robot.upper - robot.lower)
+    T_d = robot.fk(q_true)
+    result = solve(robot, T_d, seed=seed)
+    assert result.success
+    p, o = pose_errors(T_d, robot.fk(result.q))
+    assert p < 1e-6 and o < 1e-5 and inside(robot, result.q)
+
+
+def test_target_at_current_pose_takes_no_iterations():
+    robot = robots.load("iiwa14")
+    q0 = np.array([0.1, -0.4, 0.3, 1.2, -0.2, 0.5, 0.0])
+    result = solve(robot, robot.fk(q0), q0)
+    assert result.success and result.iterations == 0 and result.restarts == 0
+    assert np.array_equal(result.q, q0)
+    assert solve(robot, robot.fk(robot.home)).iterations == 0  # q0=None starts at home
+
+
+# ---------------------------------------------------------------------- unreachable
+def test_far_target_returns_closest_configuration():
+    robot = robots.load("panda")
+    target = np.array([3.0, 0.0, 0.5])
+    result = solve(robot, target, max_restarts=20)
+    assert not result.success and result.reason == "unreachable"
+    assert inside(robot, result.q) and np.all(np.isfinite(result.q))
+    reach = np.linalg.norm(robot.fk(result.q)[:3, 3] - target)
+    assert abs(reach - result.position_error) < 1e-9
+    # The closest point is the stretched arm: about |target - shoulder| - arm length away.
+    assert result.position_error < np.linalg.norm(robot.fk(robot.home)[:3, 3] - target)
+    assert 1.8 < result.position_error < 2.3
+
+
+def test_target_in_the_workspace_hole():
+    robot = two_link(1.0, 0.5)
+    # Radius 0.2 lies inside the hole r < |a1 - a2| = 0.5: the closest reach is 0.3 away.
+    result = solve(robot, [0.2, 0.0, 0.0], task=Task.select(["x", "y"]), max_restarts=10)
+    assert not result.success and result.reason == "unreachable"
+    assert result.position_error == pytest.approx(0.3, abs=1e-4)
+    assert np.linalg.norm(robot.fk(result.q)[:2, 3] - [0.2, 0.0]) == pytest.approx(0.3, abs=1e-4)
+
+
+def test_target_reachable_only_outside_the_limits():
+    robot = two_link(1.0, 1.0, lower2=0.2, upper2=1.0)
+    # Elbow angle +-2.0 reaches this point; both lie outside [0.2, 1.0].
+    q_out = np.array([0.3, 2.0])
+    p_d = robot.fk(q_out)[:3, 3]
+    result = solve(robot, p_d, task=Task.select(["x", "y"]), max_restarts=10)
+    assert not result.success and result.reason == "joint_limits"
+    assert inside(robot, result.q)
+
+
+# ---------------------------------------------------------------------- determinism
+def _hard_targets(robot, count=12):
+    rng = np.random.default_rng(99)
+    return robot.fk(random_q(robot, rng, count))
+
+
+def test_same_seed_same_bits_and_seeds_matter():
+    robot = robots.load("panda")
+    targets = _hard_targets(robot)
+    first = [solve(robot, T, seed=5) for T in targets]
+    second = [solve(robot, T, seed=5) for T in targets]
+    for a, b in zip(first, second):
+        assert a.q.tobytes() == b.q.tobytes() and a.iterations == b.iterations and a.restarts == b.restarts
+    assert any(r.restarts > 0 for r in first), "no target exercised the restarts"
+    other = [solve(robot, T, seed=6) for T in targets]
+    assert any(a.q.tobytes() != b.q.tobytes() for a, b, in zip(first, other) if a.restarts or b.restarts)
+
+
+def test_batch_matches_solve_and_ignores_workers_and_chunks():
+    robot = robots.load("panda")
+    targets = _hard_targets(robot, 40)
+    reference = solve_batch(robot, targets, seed=17, workers=1, chunk_size=1000)
+    for workers, chunk in [(2, 1), (2, 7), (3, 16), (1, 3)]:
+        other = solve_batch(robot, targets, seed=17, workers=workers, chunk_size=chunk)
+        for field in ("q", "success", "position_error", "orientation_error", "iterations", "restarts", "reason"):
+            assert getattr(other, field).tobytes() == getattr(reference, field).tobytes(), (workers, chunk, field)
+    assert np.array_equal(reference.seeds, 17 + np.arange(40, dtype=np.uint64))
+    for i in (0, 13, 39):
+        single = solve(robot, targets[i], seed=int(reference.seeds[i]))
+        assert single.q.tobytes() == reference.q[i].tobytes()
+        assert (single.iterations, single.restarts, single.reason) == (
+            reference.iterations[i], reference.restarts[i], reference.reason_names[i])
+        assert reference[i].q.tobytes() == single.q.tobytes()
+    assert reference.success.all() and reference.success_rate == 1.0 and len(reference) == 40
+
+
+def test_concurrent_solves_match_serial():
+    robot = robots.load("ur5")
+    targets = _hard_targets(robot, 24)
+    serial = [solve(robot, T, seed=i).q.tobytes() for i, T in enumerate(targets)]
+    barrier = threading.Barrier(4)
+
+    def work(offset):
+        barrier.wait()
+        return [(i, solve(robot, targets[i], seed=i).q.tobytes()) for i in range(offset, 24, 4)]
+
+    with ThreadPoolExecutor(4) as pool:
+        for chunk in pool.map(work, range(4)):
+            for i, q in chunk:
+                assert q == serial[i]
+
+
+def test_same_bits_in_another_process():
+    robot = robots.load("iiwa14")
+    T = _hard_targets(robot, 1)[0]
+    here = solve(robot, T, seed=123).q.tobytes().hex()
+    code = (
+        "import numpy as np, sys; from kinverse import robots, solve; r = robots.load('iiwa14'); "
+        f"T = np.array({T.tolist()!r}); print(solve(r, T, seed=123).q.tobytes().hex())"
+    )
+    out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, check=True,
+                         env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"})
+    assert out.stdout.strip() == here
+
+
+def test_batch_positions_and_per_target_q0():
+    robot = robots.load("puma560")
+    rng = np.random.default_rng(8)
+    Q = random_q(robot, rng, 10)
+    positions = robot.fk(Q)[:, :3, 3]
+    starts = random_q(robot, rng, 10)
+    batch = solve_batch(robot, positions, starts, seeds=np.arange(100, 110), workers=2, chunk_size=3)
+    assert batch.success.all() and batch.task.name == "position"
+    assert np.abs(robot.fk(batch.q)[:, :3, 3] - positions).max() < 1e-6
+    single = solve(robot, positions[4], starts[4], seed=104)
+    assert single.q.tobytes() == batch.q[4].tobytes()
+    assert not batch.q.flags.writeable
+    empty = solve_batch(robot, np.zeros((0, 4, 4)))
+    assert len(empty) == 0 and empty.q.shape == (0, 6) and empty.success_rate == 1.0
+
+
+# ---------------------------------------------------------------------- budgets
+def test_iteration_and_restart_budgets():
+    robot = robots.load("panda")
+    target = np.array([3.0, 0.0, 0.5])
+    capped = solve(robot, target, max_iterations=5)
+    assert capped.iterations <= 5 and capped.reason == "iteration_budget" and not capped.success
+    no_restart = solve(robot, target, max_restarts=0)
+    assert no_restart.restarts == 0 and no_restart.reason == "unreachable"
+    zero = solve(robot, _hard_targets(robot, 1)[0], max_iterations=0)
+    assert zero.iterations == 0 and zero.reason == "iteration_budget"
+    assert np.array_equal(zero.q, robot.home)
+
+
+def test_time_budget_is_honoured():
+    robot = robots.load("panda")
+    budget = 2e-3
+    result = solve(robot, [3.0, 0.0, 0.5], max_iterations=10**9, max_restarts=10**9, time_budget=budget)
+    assert result.reason == "time_budget" and not result.success
+    assert budget <= result.time < budget + 5e-3
+    batch = solve_batch(robot, np.array([[3.0, 0.0, 0.5]] * 4), max_iterations=10**9, max_restarts=10**9,
+                        time_budget=1e-3, workers=2, chunk_size=1)
+    assert (batch.reason == 4).all() and np.all(batch.time < 1e-3 + 5e-3)
+
+
+# ---------------------------------------------------------------------- bad input
+def test_bad_targets():
+    robot = robots.load("panda")
+    T = robot.fk(robot.home)
+    skewed = T.copy()
+    skewed[0, 0] += 0.01
+    nan = T.copy()
+    nan[1, 3] = np.nan
+    bottom = T.copy()
+    bottom[3, 0] = 0.5
+    for bad, words in [(skewed, "rotation"), (nan, "NaN"), (bottom, "last row"), (T[:3], "shape"),
+                       (np.zeros(2), "shape"), ([np.nan, 0, 0], "NaN"), ("pose", "target")]:
+        with pytest.raises(InputError, match=words):
+            solve(robot, bad)
+    batch = np.repeat(T[np.newaxis], 5, axis=0)
+    batch[3] = skewed
+    with pytest.raises(InputError, match=r"targets\[3\]"):
+        solve_batch(robot, batch)
+    with pytest.raises(InputError, match="shape"):
+        solve_batch(robot, np.zeros((4, 4)))
+    with pytest.raises(InputError, match=r"targets\[1\]"):
+        solve_batch(robot, [[0.3, 0, 0.5], [np.inf, 0, 0]])
+
+
+def test_bad_q0():
+    robot = robots.load("panda")
+    T = robot.fk(robot.home)
+    with pytest.raises(InputError, match=r"shape"):
+        solve(robot, T, np.zeros(6))
+    with pytest.raises(InputError, match="NaN"):
+        solve(robot, T, np.full(7, np.nan))
+    outside = np.array(robot.home)
+    outside[3] = 0.5
+    with pytest.raises(InputError, match="outside the joint limits.*joint4"):
+        solve(robot, T, outside)
+    with pytest.raises(InputError, match=r"q0\[2\]"):
+        solve_batch(robot, np.repeat(T[np.newaxis], 3, axis=0), np.array([robot.home, robot.home, outside]))
+
+
+@pytest.mark.parametrize("kwargs, words", [
+    ({"method": "newton"}, "valid methods are.*'lm'.*'transpose-robust'"),
+    ({"position_tolerance": -1e-6}, "position_tolerance"),
+    ({"orientation_tolerance": 0.0}, "orientation_tolerance"),
+    ({"max_iterations": -1}, "max_iterations"),
+    ({"max_restarts": 1.5}, "max_restarts"),
+    ({"time_budget": -0.1}, "time_budget"),
+    ({"time_budget": np.nan}, "time_budget"),
+    ({"seed": -3}, "seed"),
+    ({"joint_limits": "clip"}, "valid modes are"),
+    ({"task": "pose"}, "Task"),
+])
+def test_bad_solver_parameters(kwargs, words):
+    robot = robots.load("ur5")
+    with pytest.raises(SolverError, match=words):
+        solve(robot, robot.fk(robot.home), **kwargs)
+
+
+def test_bad_batch_parameters_and_tasks():
+    robot = robots.load("ur5")
+    targets = robot.fk(np.zeros((3, 6)))
+    for kwargs, words in [({"seeds": [1, 2]}, "seeds"), ({"seeds": [1, -2, 3]}, "non-negative"),
+                          ({"workers": 0}, "workers"), ({"chunk_size": 0}, "chunk_size"),
+                          ({"method": "gd"}, "valid methods")]:
+        with pytest.raises(SolverError, match=words):
+            solve_batch(robot, targets, **kwargs)
+    with pytest.raises(SolverError, match="position"):
+        solve(robot, [0.3, 0.1, 0.2], task=Task.pose())
+
+
+def test_public_api():
+    for name in ("solve", "solve_batch", "SolveResult", "BatchResult"):
+        assert name in kinverse.__all__ and hasattr(kinverse, name)
+    result = solve(robots.load("planar2r"), robots.load("planar2r").fk([0.3, 0.4]))
+    with pytest.raises(AttributeError):
+        result.success = False  # frozen
+    assert not result.q.flags.writeable
