@@ -49,8 +49,9 @@ P_TIME_BUDGET = 5  # [s]; inf when none
 P_DAMPING_BIAS = 6  # W_bar = bias * I
 P_PROJECT = 7  # 1: project every step onto the limits; 0: free steps, limits checked at the end
 P_DAMPING_SCALE = 8  # W_N = scale * E * I + W_bar (Sugihara: scale 1)
+P_ABANDON = 9  # E below which an attempt outside the limits is abandoned
 
-N_PARAMS = 9
+N_PARAMS = 10
 
 # stats indices
 S_POSITION_ERROR = 0
@@ -166,10 +167,10 @@ def first_bad_pose(targets, tolerance):
 
 
 @njit(**_OPTIONS)
-def _task_error(T_d, T, J, task, e, Jt, R, out2):
-    """Weighted task error e (6,) and Jacobian Jt (6, n); unweighted errors into out2; returns E.
+def _task_error(T_d, T, J, task, e, R, out2):
+    """Weighted task error into e (6,), J (6, n) turned in place into the task Jacobian; returns E.
 
-    Row tasks: e = w * [p_d - p; log(R_d R^T)], Jt = w * J (rows of weight 0 drop out).
+    Row tasks: e = w * [p_d - p; log(R_d R^T)], J <- w * J (rows of weight 0 drop out).
     Axis task: the angular rows are e_a = a x a_d with Jacobian -S(a_d) S(a) J_w.
     out2 = (norm of the selected position rows [m], norm of the selected rotation rows
     or the axis misalignment angle [rad]).
@@ -180,13 +181,13 @@ def _task_error(T_d, T, J, task, e, Jt, R, out2):
     e[2] = T_d[2, 3] - T[2, 3]
     axis = int(task[6])
     if axis < 0:
-        for i in range(3):
-            for j in range(3):
-                R[i, j] = T_d[i, 0] * T[j, 0] + T_d[i, 1] * T[j, 1] + T_d[i, 2] * T[j, 2]
-        rotation_log(R, e[3:])
-        for r in range(6):
-            for c in range(n):
-                Jt[r, c] = J[r, c]
+        if task[3] > 0.0 or task[4] > 0.0 or task[5] > 0.0:
+            for i in range(3):
+                for j in range(3):
+                    R[i, j] = T_d[i, 0] * T[j, 0] + T_d[i, 1] * T[j, 1] + T_d[i, 2] * T[j, 2]
+            rotation_log(R, e[3:])
+        else:
+            e[3] = e[4] = e[5] = 0.0
         s = 0.0
         for r in range(3, 6):
             if task[r] > 0.0:
@@ -204,12 +205,9 @@ def _task_error(T_d, T, J, task, e, Jt, R, out2):
         for c in range(n):
             wx, wy, wz = J[3, c], J[4, c], J[5, c]
             dw = dx * wx + dy * wy + dz * wz
-            Jt[0, c] = J[0, c]
-            Jt[1, c] = J[1, c]
-            Jt[2, c] = J[2, c]
-            Jt[3, c] = dot * wx - ax * dw
-            Jt[4, c] = dot * wy - ay * dw
-            Jt[5, c] = dot * wz - az * dw
+            J[3, c] = dot * wx - ax * dw
+            J[4, c] = dot * wy - ay * dw
+            J[5, c] = dot * wz - az * dw
         out2[1] = math.atan2(math.sqrt(cx * cx + cy * cy + cz * cz), dot)
     s = 0.0
     for r in range(3):
@@ -219,26 +217,27 @@ def _task_error(T_d, T, J, task, e, Jt, R, out2):
     E = 0.0
     for r in range(6):
         w = task[r]
-        e[r] *= w
+        if w != 1.0:
+            e[r] *= w
+            for c in range(n):
+                J[r, c] *= w
         E += e[r] * e[r]
-        for c in range(n):
-            Jt[r, c] *= w
     return 0.5 * E
 
 
 @njit(**_OPTIONS)
-def _lm_step(Jt, e, damping, A, g, dq):
-    """dq = (Jt^T Jt + damping I)^-1 Jt^T e by Cholesky; False if A is not positive definite."""
-    n = Jt.shape[1]
+def _lm_step(J, e, damping, A, g, dq):
+    """dq = (J^T J + damping I)^-1 J^T e by Cholesky; False if A is not positive definite."""
+    n = J.shape[1]
     for i in range(n):
         s = 0.0
         for r in range(6):
-            s += Jt[r, i] * e[r]
+            s += J[r, i] * e[r]
         g[i] = s
         for j in range(i + 1):
             s = 0.0
             for r in range(6):
-                s += Jt[r, i] * Jt[r, j]
+                s += J[r, i] * J[r, j]
             A[i, j] = s
         A[i, i] += damping
     # In-place Cholesky A = L L^T (lower triangle).
@@ -288,7 +287,7 @@ def _wrap_into_limits(q, limits, prismatic, q_out):
 
 @njit(**_OPTIONS)
 def _solve_one(chain, T_d, q_start, seed, limits, task, params, q_best, stats,
-               T, J, Jt, A, R, e, g, dq, q, qw, errs, prismatic):
+               T, J, A, R, e, g, dq, q, qw, errs, prismatic):
     """Solve one target into q_best (n,) and stats (6,); see the module docstring."""
     start_ns = _monotonic_ns()
     n = q_start.shape[0]
@@ -301,6 +300,7 @@ def _solve_one(chain, T_d, q_start, seed, limits, task, params, q_best, stats,
     bias = params[P_DAMPING_BIAS]
     project = params[P_PROJECT] != 0.0
     scale = params[P_DAMPING_SCALE]
+    abandon_E = params[P_ABANDON]
 
     for j in range(n):
         q[j] = q_start[j]
@@ -328,7 +328,7 @@ def _solve_one(chain, T_d, q_start, seed, limits, task, params, q_best, stats,
                 # Unreachable for finite inputs; kept so a NaN can never leak out.
                 end = UNREACHABLE
                 break
-            E = _task_error(T_d, T, J, task, e, Jt, R, errs)
+            E = _task_error(T_d, T, J, task, e, R, errs)
             inside = _wrap_into_limits(q, limits, prismatic, qw)
             if inside and E < best_E:
                 best_E = E
@@ -356,7 +356,8 @@ def _solve_one(chain, T_d, q_start, seed, limits, task, params, q_best, stats,
                 end = JOINT_LIMITS
                 outside_limits = True
                 break
-            if retried:
+            if retried or (not inside and E < abandon_E):
+                # Nearly converged outside the limits: it will not come back.
                 end = JOINT_LIMITS
                 outside_limits = True
                 break
@@ -379,7 +380,7 @@ def _solve_one(chain, T_d, q_start, seed, limits, task, params, q_best, stats,
             if in_attempt >= attempt_cap:
                 end = ITERATION_BUDGET
                 break
-            if not _lm_step(Jt, e, scale * E + bias, A, g, dq):
+            if not _lm_step(J, e, scale * E + bias, A, g, dq):
                 end = UNREACHABLE
                 break
             clamped = False
@@ -417,7 +418,7 @@ def _solve_one(chain, T_d, q_start, seed, limits, task, params, q_best, stats,
         for _ in range(_POLISH_ITERATIONS):
             if evaluate:
                 fk_jacobian(chain, q, T, J)
-                E = _task_error(T_d, T, J, task, e, Jt, R, errs)
+                E = _task_error(T_d, T, J, task, e, R, errs)
                 if mu < 0.0:
                     mu = scale * E + bias
             if iterations >= max_iterations:
@@ -425,19 +426,19 @@ def _solve_one(chain, T_d, q_start, seed, limits, task, params, q_best, stats,
             if _monotonic_ns() - start_ns > budget_ns:
                 reason = TIME_BUDGET
                 break
-            if not _lm_step(Jt, e, mu, A, g, dq):
+            if not _lm_step(J, e, mu, A, g, dq):
                 break
             for j in range(n):
                 qw[j] = min(max(q[j] + dq[j], limits[0, j]), limits[1, j])
             iterations += 1
             fk_jacobian(chain, qw, T, J)
-            E_trial = _task_error(T_d, T, J, task, e, Jt, R, errs)
+            E_trial = _task_error(T_d, T, J, task, e, R, errs)
             if E_trial < E:
                 gain = E - E_trial
                 for j in range(n):
                     q[j] = qw[j]
                 E = E_trial
-                evaluate = False  # e, Jt and errs already belong to the accepted point
+                evaluate = False  # e, J and errs already belong to the accepted point
                 mu *= 0.3
                 if E < best_E:
                     best_E = E
@@ -469,7 +470,6 @@ def solve_chunk(chain, targets, q0, seeds, limits, task, params, q_out, stats_ou
     n = q_out.shape[1]
     T = np.empty((4, 4))
     J = np.empty((6, n))
-    Jt = np.empty((6, n))
     A = np.empty((n, n))
     R = np.empty((3, 3))
     e = np.empty(6)
@@ -484,4 +484,4 @@ def solve_chunk(chain, targets, q0, seeds, limits, task, params, q_out, stats_ou
     for k in range(targets.shape[0]):
         start = q0[k] if q0.shape[0] > 1 else q0[0]
         _solve_one(chain, targets[k], start, seeds[k], limits, task, params, q_out[k], stats_out[k],
-                   T, J, Jt, A, R, e, g, dq, q, qw, errs, prismatic)
+                   T, J, A, R, e, g, dq, q, qw, errs, prismatic)
