@@ -70,6 +70,9 @@ CONVERGED, UNREACHABLE, JOINT_LIMITS, ITERATION_BUDGET, TIME_BUDGET = 0, 1, 2, 3
 # start is cheaper than waiting (as rtb's 30-iteration searches and TRAC-IK's restarts).
 _PATIENCE = 6
 _PROGRESS = 0.9
+# [rad] or [m]: an attempt this far outside the limits when nearly converged is abandoned;
+# closer ones may converge onto a limit and are kept.
+_FAR_OUTSIDE = 0.05
 # Steps of the final descent to the closest configuration when every attempt failed.
 _POLISH_ITERATIONS = 200
 
@@ -269,8 +272,11 @@ def _lm_step(J, e, damping, A, g, dq):
 
 @njit(**_OPTIONS)
 def _wrap_into_limits(q, limits, prismatic, q_out):
-    """q_out = q with revolute joints shifted by whole turns into their limits; True if all fit."""
-    inside = True
+    """q_out = q with revolute joints shifted by whole turns into their limits where they fit.
+
+    Returns the largest distance of q_out outside the limits, 0.0 when within them.
+    """
+    worst = 0.0
     for j in range(q.shape[0]):
         v = q[j]
         lo = limits[0, j]
@@ -279,10 +285,12 @@ def _wrap_into_limits(q, limits, prismatic, q_out):
             turned = lo + (v - lo) % (2.0 * math.pi)
             if turned <= hi:
                 v = turned
-        if v < lo or v > hi:
-            inside = False
+        if v < lo:
+            worst = max(worst, lo - v)
+        elif v > hi:
+            worst = max(worst, v - hi)
         q_out[j] = v
-    return inside
+    return worst
 
 
 @njit(**_OPTIONS)
@@ -329,7 +337,8 @@ def _solve_one(chain, T_d, q_start, seed, limits, task, params, q_best, stats,
                 end = UNREACHABLE
                 break
             E = _task_error(T_d, T, J, task, e, R, errs)
-            inside = _wrap_into_limits(q, limits, prismatic, qw)
+            outside = _wrap_into_limits(q, limits, prismatic, qw)
+            inside = outside == 0.0
             if inside and E < best_E:
                 best_E = E
                 best_p = errs[0]
@@ -356,8 +365,8 @@ def _solve_one(chain, T_d, q_start, seed, limits, task, params, q_best, stats,
                 end = JOINT_LIMITS
                 outside_limits = True
                 break
-            if retried or (not inside and E < abandon_E):
-                # Nearly converged outside the limits: it will not come back.
+            if retried or (outside > _FAR_OUTSIDE and E < abandon_E):
+                # Nearly converged, and well outside the limits: it will not come back.
                 end = JOINT_LIMITS
                 outside_limits = True
                 break
