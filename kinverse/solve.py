@@ -47,7 +47,7 @@ from .model import Robot
 from .tasks import Task
 from .transforms import ROTATION_TOLERANCE, as_pose
 
-__all__ = ["solve", "solve_batch", "SolveResult", "BatchResult", "METHODS", "REASONS", "Method"]
+__all__ = ["solve", "solve_batch", "SolveResult", "BatchResult", "METHODS", "REASONS", "ATTEMPT_ITERATIONS", "Method"]
 
 FloatArray = NDArray[np.float64]
 Method = Literal["lm", "transpose", "transpose-robust", "pinv", "dls"]
@@ -56,6 +56,9 @@ JointLimitMode = Literal["reject", "project"]
 #: Valid ``method`` names.
 METHODS: tuple[str, ...] = get_args(Method)
 _LIMIT_MODES: tuple[str, ...] = get_args(JointLimitMode)
+
+#: Default steps per attempt of each method (``attempt_iterations=None``).
+ATTEMPT_ITERATIONS = {"lm": 30, "pinv": 100, "dls": 100, "transpose": 2000, "transpose-robust": 2000}
 
 #: Reason names, indexed by the codes of :attr:`BatchResult.reason`.
 REASONS = ("converged", "unreachable", "joint_limits", "iteration_budget", "time_budget")
@@ -71,6 +74,9 @@ _DAMPING_SCALE = 0.1
 # An attempt whose E = 1/2 |e|^2 is below this (|e| ~ 1.4e-2) while outside the limits is
 # abandoned: it converges outside them. Saves ~10 % of the steps on the Panda.
 _ABANDON_E = 1e-4
+# lambda^2 of the "dls" method [task units^2]: 1 cm^2 keeps steps bounded near
+# singularities and barely slows the final Newton-like convergence.
+_CLIK_DAMPING = 1e-4
 
 
 @dataclass(frozen=True, eq=False)
@@ -301,7 +307,7 @@ def solve(
     orientation_tolerance: float = 1e-5,
     max_iterations: int = 5000,
     max_restarts: int = 500,
-    attempt_iterations: int = 30,
+    attempt_iterations: int | None = None,
     time_budget: float | None = None,
     joint_limits: JointLimitMode = "reject",
     seed: int = 0,
@@ -321,8 +327,10 @@ def solve(
             defaults (1e-6 m, 1e-5 rad) are ten times inside TRAC-IK's 1e-5 criterion.
         max_iterations: Budget of steps over all attempts.
         max_restarts: Cap on random restarts after the first attempt.
-        attempt_iterations: Steps per attempt before a restart (an attempt also ends
-            when E has not dropped by 10 % in 6 steps).
+        attempt_iterations: Steps per attempt before a restart; None for the method's
+            default (:data:`ATTEMPT_ITERATIONS`: 30 for ``"lm"``, whose attempts also end
+            when E has not dropped by 10 % in 6 steps; more for the linearly converging
+            CLIK schemes).
         time_budget: Wall-clock budget [s], or None. When it binds, the result depends
             on the machine's speed (the one exception to determinism).
         joint_limits: ``"reject"`` or ``"project"`` (see the module docstring).
@@ -350,6 +358,8 @@ def solve(
     T_d, is_pose = _target(target)
     task = _task_for(task, is_pose)
     q_start = _check_q0(robot, q0)
+    if attempt_iterations is None:
+        attempt_iterations = ATTEMPT_ITERATIONS[method]
     params = _params(position_tolerance, orientation_tolerance, max_iterations, max_restarts,
                      attempt_iterations, time_budget, joint_limits)
     key = _seed(seed)
@@ -368,17 +378,99 @@ def solve(
                        REASONS[reason], method, task)
 
 
+def _clik_controller(robot: Robot, task: Task, method: str, q: FloatArray) -> object:
+    """The CLIK controller of ``method`` for an off-line run with T = 1 starting at q."""
+    from .controllers import DampedLeastSquares, JacobianTranspose, PseudoInverse
+    from .stability import trace_bound
+
+    if method == "pinv":
+        return PseudoInverse(1.0)  # T k = 1: a Newton step (NOTES section 2)
+    if method == "dls":
+        return DampedLeastSquares(1.0, damping=_CLIK_DAMPING)
+    robust = method == "transpose-robust"
+    # Half the sufficient bound T sum_i k_i |j_i|^2 < 2 (NOTES section 2) at the start of
+    # the attempt; the loop's divergence check ends an attempt that outgrows it.
+    bound = trace_bound(robot, q, 1.0, JacobianTranspose(1.0, robust=robust), task)
+    gain = 0.5 * bound if math.isfinite(bound) else 1.0
+    return JacobianTranspose(gain, robust=robust)
+
+
+def _errors(robot: Robot, T_d: FloatArray, q: FloatArray, task: Task) -> tuple[float, float]:
+    """Unweighted (position [m], orientation [rad]) errors on the task's rows at q."""
+    T = robot.fk(q)
+    rows = task.rows
+    dp = (T_d[:3, 3] - T[:3, 3])[[r for r in rows if r < 3]]
+    if task.axis is not None:
+        a, a_d = T[:3, task.axis], T_d[:3, task.axis]
+        return float(np.linalg.norm(dp)), float(math.atan2(np.linalg.norm(np.cross(a, a_d)), a @ a_d))
+    angular = [r - 3 for r in rows if r >= 3]
+    if not angular:
+        return float(np.linalg.norm(dp)), 0.0
+    from .transforms import so3_log
+
+    w = so3_log(T_d[:3, :3] @ T[:3, :3].T)[angular]
+    return float(np.linalg.norm(dp)), float(np.linalg.norm(w))
+
+
 def _solve_clik(robot: Robot, T_d: FloatArray, q_start: FloatArray, task: Task, method: str,
                 params: FloatArray, key: np.uint64, start: float) -> SolveResult:
-    """The CLIK schemes run off-line (``kinverse.converge``) inside the same restart policy."""
-    try:
-        from .clik import converge  # noqa: F401  # the CLIK module, merged separately
-    except ImportError:
-        raise SolverError(
-            f"method {method!r} needs kinverse.converge (the CLIK module), which this build lacks; "
-            "use method='lm'"
-        ) from None
-    raise SolverError(f"method {method!r} is not wired to kinverse.converge yet; use method='lm'")
+    """A CLIK scheme run off-line (:func:`kinverse.converge`, T = 1, limits clamped) with restarts.
+
+    The restart configurations are the same draws as for ``"lm"``. Each attempt runs until
+    the weighted task error norm is below min_i(tolerance_i * w_i), which implies both
+    tolerances, for at most ``attempt_iterations`` steps.
+    """
+    from .simulation import converge
+
+    tol_p, tol_o = params[_lm.P_TOL_POSITION], params[_lm.P_TOL_ORIENTATION]
+    max_iterations = int(params[_lm.P_MAX_ITERATIONS])
+    max_restarts = int(params[_lm.P_MAX_RESTARTS])
+    attempt_cap = max(1, int(params[_lm.P_ATTEMPT_ITERATIONS]))
+    budget = params[_lm.P_TIME_BUDGET]
+    w = task.weights
+    tolerance = min([tol_p * w[r] for r in task.rows if r < 3] + [tol_o * w[r] for r in task.rows if r >= 3])
+    limits = _limits(robot)
+    q = q_start.copy()
+    best = (math.inf, q_start.copy(), *_errors(robot, T_d, q_start, task))
+    best_status = "max_iterations"
+    iterations, attempt, reason = 0, 0, "unreachable"
+    while True:
+        remaining = budget - (time.perf_counter() - start)
+        steps = min(attempt_cap, max_iterations - iterations)
+        if remaining <= 0:
+            reason = "time_budget"
+            break
+        if steps < 1:
+            reason = "iteration_budget"
+            break
+        run = converge(robot, T_d, q, _clik_controller(robot, task, method, q), dt=1.0, task=task,
+                       tolerance=tolerance, max_iterations=steps,
+                       time_budget=None if math.isinf(remaining) else remaining, limits="clamp")
+        iterations += max(len(run.q) - 1, 0)
+        # The last finite iterate of this attempt (a diverged run keeps the steps before it).
+        q_end = run.q[-1] if len(run.q) else q
+        p_err, o_err = _errors(robot, T_d, q_end, task)
+        score = (p_err / tol_p) ** 2 + (o_err / tol_o) ** 2
+        if score < best[0]:
+            best = (score, q_end.copy(), p_err, o_err)
+            best_status = run.status
+        if p_err <= tol_p and o_err <= tol_o:
+            reason = "converged"
+            break
+        if run.status == "time_budget":
+            reason = "time_budget"
+            break
+        if attempt >= max_restarts:
+            at_limit = bool(np.any((best[1] <= robot.lower) | (best[1] >= robot.upper)))
+            reason = ("iteration_budget" if best_status == "max_iterations"
+                      else "joint_limits" if at_limit else "unreachable")
+            break
+        attempt += 1
+        _lm.draw_configuration(key, attempt, limits, q)
+    q_out = np.clip(best[1], robot.lower, robot.upper)
+    q_out.setflags(write=False)
+    return SolveResult(q_out, reason == "converged", best[2], best[3], iterations, attempt,
+                       time.perf_counter() - start, reason, method, task)
 
 
 # ---------------------------------------------------------------------- batch
@@ -397,7 +489,7 @@ def solve_batch(
     orientation_tolerance: float = 1e-5,
     max_iterations: int = 5000,
     max_restarts: int = 500,
-    attempt_iterations: int = 30,
+    attempt_iterations: int | None = None,
     time_budget: float | None = None,
     joint_limits: JointLimitMode = "reject",
 ) -> BatchResult:
@@ -457,6 +549,8 @@ def solve_batch(
     N = arr.shape[0]
     n = robot.dof
     Q0 = _batch_q0(robot, q0, N)
+    if attempt_iterations is None:
+        attempt_iterations = ATTEMPT_ITERATIONS[method]
     params = _params(position_tolerance, orientation_tolerance, max_iterations, max_restarts,
                      attempt_iterations, time_budget, joint_limits)
     seed_array = _batch_seeds(seeds, seed, N)

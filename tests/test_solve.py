@@ -58,6 +58,54 @@ def test_pose_round_trip_every_robot(name, joint_limits):
         assert result.method == "lm" and result.task.name == "pose"
 
 
+CLIK_METHODS = ["pinv", "dls", "transpose", "transpose-robust"]
+PLANAR_ROWS = {"planar2r": ["x", "y"], "planar3r": ["x", "y", "rz"]}
+
+
+@pytest.mark.parametrize("method", CLIK_METHODS)
+@pytest.mark.parametrize("name", ROBOT_NAMES)
+def test_clik_methods_converge_every_robot(name, method):
+    """The CLIK schemes run off-line: the inverse family on the pose, the transpose family
+    on the position (the paper's case, where it converges in hundreds of steps)."""
+    robot = robots.load(name)
+    rng = np.random.default_rng(21)
+    if name in PLANAR_ROWS:
+        task = Task.select(PLANAR_ROWS[name] if method in ("pinv", "dls") else ["x", "y"])
+    else:
+        task = Task.pose() if method in ("pinv", "dls") else Task.position()
+    for q_true in random_q(robot, rng, 3):
+        T_d = robot.fk(q_true)
+        result = solve(robot, T_d, task=task, method=method, seed=4)
+        assert result.success and result.method == method, (name, method, result.reason)
+        T = robot.fk(result.q)
+        rows = list(task.rows)
+        full = np.concatenate([T_d[:3, 3] - T[:3, 3], so3_log(T_d[:3, :3] @ T[:3, :3].T)])
+        assert np.abs(full[[r for r in rows if r < 3]]).max(initial=0) < 1e-6
+        assert np.abs(full[[r for r in rows if r >= 3]]).max(initial=0) < 1e-5
+        assert inside(robot, result.q)
+
+
+@pytest.mark.parametrize("method", CLIK_METHODS)
+def test_clik_methods_share_the_restart_policy(method):
+    robot = robots.load("ur5")
+    target = np.array([2.0, 0.0, 0.3])  # out of reach
+    result = solve(robot, target, method=method, max_restarts=2, attempt_iterations=50)
+    assert not result.success and result.restarts == 2 and result.iterations <= 150
+    assert result.reason in ("unreachable", "iteration_budget", "joint_limits") and inside(robot, result.q)
+    again = solve(robot, target, method=method, max_restarts=2, attempt_iterations=50)
+    assert again.q.tobytes() == result.q.tobytes()
+    at_start = solve(robot, robot.fk(robot.home), method=method)
+    assert at_start.success and at_start.iterations == 0
+    batch = solve_batch(robot, robot.fk(random_q(robot, np.random.default_rng(2), 3))[:, :3, 3], method=method,
+                        workers=2, chunk_size=1, seed=9)
+    assert batch.success.all()
+    assert batch.q[1].tobytes() == solve(robot, batch_target(robot, 1), method=method, seed=10).q.tobytes()
+
+
+def batch_target(robot, i):
+    return robot.fk(random_q(robot, np.random.default_rng(2), 3))[i, :3, 3]
+
+
 @pytest.mark.parametrize("name", ["panda", "ur5", "puma560", "stanford", "dexter", "planar3r"])
 def test_position_target(name):
     robot = robots.load(name)
