@@ -50,8 +50,9 @@ P_DAMPING_BIAS = 6  # W_bar = bias * I
 P_PROJECT = 7  # 1: project every step onto the limits; 0: free steps, limits checked at the end
 P_DAMPING_SCALE = 8  # W_N = scale * E * I + W_bar (Sugihara: scale 1)
 P_ABANDON = 9  # E below which an attempt outside the limits is abandoned
+P_ROTATION_TOLERANCE = 10  # |R R^T - I| accepted in a target
 
-N_PARAMS = 10
+N_PARAMS = 11
 
 # stats indices
 S_POSITION_ERROR = 0
@@ -474,9 +475,34 @@ def _solve_one(chain, T_d, q_start, seed, limits, task, params, q_best, stats,
 
 
 @njit(**_OPTIONS)
+def solve_single(chain, T_d, q0, seed, limits, task, params, q_out, stats):
+    """One target T_d (4, 4) from q0 (n,): :func:`solve_chunk` for N = 1 with fewer arguments.
+
+    The same code path as :func:`solve_chunk`, hence bitwise the same results.
+    """
+    return solve_chunk(chain, T_d.reshape(1, 4, 4), q0.reshape(1, q0.shape[0]),
+                       np.full(1, seed, dtype=np.uint64), limits, task, params,
+                       q_out.reshape(1, q0.shape[0]), stats.reshape(1, N_STATS))
+
+
+@njit(**_OPTIONS)
 def solve_chunk(chain, targets, q0, seeds, limits, task, params, q_out, stats_out):
-    """Solve targets (N, 4, 4) from q0 (1 or N, n) with seeds (N,) into q_out (N, n), stats_out (N, 6)."""
+    """Solve targets (N, 4, 4) from q0 (1 or N, n) with seeds (N,) into q_out (N, n), stats_out (N, 6).
+
+    Checks the inputs first (checking here saves ~5 us of numpy per single solve):
+    returns -1 when solved, else the first row k whose target is not a rigid transform
+    or whose q0 is not finite or outside the limits, without solving anything.
+    """
     n = q_out.shape[1]
+    tolerance = params[P_ROTATION_TOLERANCE]
+    for k in range(max(targets.shape[0], q0.shape[0])):
+        if k < targets.shape[0] and not is_rigid(targets[k], tolerance):
+            return k
+        if k < q0.shape[0]:
+            for j in range(n):
+                v = q0[k, j]
+                if not (limits[0, j] <= v <= limits[1, j]) or v == math.inf or v == -math.inf:
+                    return k
     T = np.empty((4, 4))
     J = np.empty((6, n))
     A = np.empty((n, n))
@@ -494,3 +520,4 @@ def solve_chunk(chain, targets, q0, seeds, limits, task, params, q_out, stats_ou
         start = q0[k] if q0.shape[0] > 1 else q0[0]
         _solve_one(chain, targets[k], start, seeds[k], limits, task, params, q_out[k], stats_out[k],
                    T, J, A, R, e, g, dq, q, qw, errs, prismatic)
+    return -1

@@ -35,7 +35,7 @@ import os
 import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
-from functools import cache
+from functools import cache, lru_cache
 from typing import Literal, get_args
 
 import numpy as np
@@ -218,7 +218,9 @@ def _task_for(task: Task | None, is_pose: bool) -> Task:
     return task
 
 
+@lru_cache(maxsize=64)
 def _task_array(task: Task) -> FloatArray:
+    """(7,) the six row weights and the axis (-1 for row tasks); cached per task, never written."""
     out = np.empty(7)
     out[:6] = task.weights
     out[6] = -1.0 if task.axis is None else float(task.axis)
@@ -247,21 +249,35 @@ def _position_pose(p: FloatArray) -> FloatArray:
     return T
 
 
-def _target(target: ArrayLike) -> tuple[FloatArray, bool]:
-    """The target as a (4, 4) pose and whether it was a pose (else a position (3,))."""
+def _q0_array(robot: Robot, q0: ArrayLike | None) -> FloatArray:
+    """q0 as a new (n,) float array, shape checked only (values are checked by the kernel)."""
+    if q0 is None:
+        return np.array(robot.home, dtype=float)
+    try:
+        q = np.array(q0, dtype=float)
+    except (TypeError, ValueError):
+        return _check_q0(robot, q0)
+    return q if q.shape == (robot.dof,) else _check_q0(robot, q0)
+
+
+def _target(target: ArrayLike, check: bool = True) -> tuple[FloatArray, bool]:
+    """The target as a (4, 4) pose and whether it was a pose (else a position (3,)).
+
+    With ``check=False`` only the shape is checked (the kernel checks the values).
+    """
     try:
         arr = np.asarray(target, dtype=float)
     except (TypeError, ValueError):
         raise InputError(f"target must be a (4, 4) pose or a (3,) position, got {type(target).__name__}") from None
     if arr.shape == (3,):
-        if not np.all(np.isfinite(arr)):
+        if check and not np.all(np.isfinite(arr)):
             raise InputError("target position contains NaN or infinite values")
         return _position_pose(arr), False
     if arr.shape != (4, 4):
         raise InputError(f"target must be a (4, 4) pose or a (3,) position, got shape {arr.shape}")
     # A copy: numba dispatches read-only arrays some 50x more slowly.
     T = np.array(arr, order="C")
-    if not _lm.is_rigid(T, ROTATION_TOLERANCE):
+    if check and not _lm.is_rigid(T, ROTATION_TOLERANCE):
         as_pose(T, "target")
         raise InputError("target is not a rigid transform")  # as_pose is laxer: never here in practice
     return T, True
@@ -270,7 +286,23 @@ def _target(target: ArrayLike) -> tuple[FloatArray, bool]:
 def _params(position_tolerance: float, orientation_tolerance: float, max_iterations: int,
             max_restarts: int, attempt_iterations: int, time_budget: float | None,
             joint_limits: str) -> FloatArray:
-    """The kernel's parameter vector (see the ``P_*`` indices of :mod:`kinverse._lm`)."""
+    """The kernel's parameter vector (see the ``P_*`` indices of :mod:`kinverse._lm`).
+
+    Cached by argument values (the kernels never write it): checking and packing them
+    costs a few microseconds, a fifth of a whole solve.
+    """
+    args = (position_tolerance, orientation_tolerance, max_iterations, max_restarts, attempt_iterations,
+            time_budget, joint_limits)
+    try:
+        # Keyed on types too: True == 1 and 1.0 == 1, but only the int passes the checks.
+        return _cached_params(tuple((type(a), a) for a in args))
+    except TypeError:  # unhashable arguments: checked (and refused) without the cache
+        return _checked_params(*args)
+
+
+def _checked_params(position_tolerance: float, orientation_tolerance: float, max_iterations: int,
+                    max_restarts: int, attempt_iterations: int, time_budget: float | None,
+                    joint_limits: str) -> FloatArray:
     if joint_limits not in _LIMIT_MODES:
         raise SolverError(f"unknown joint_limits mode {joint_limits!r}; valid modes are {list(_LIMIT_MODES)}")
     # One array from a list: this runs on every solve, and each numpy call costs ~0.5 us.
@@ -285,10 +317,18 @@ def _params(position_tolerance: float, orientation_tolerance: float, max_iterati
         1.0 if joint_limits == "project" else 0.0,
         _DAMPING_SCALE,
         _ABANDON_E,
+        ROTATION_TOLERANCE,
     ])
 
 
+@lru_cache(maxsize=64)
+def _cached_params(key: tuple[tuple[type, object], ...]) -> FloatArray:
+    return _checked_params(*(value for _, value in key))  # type: ignore[arg-type]
+
+
+@lru_cache(maxsize=64)
 def _limits(robot: Robot) -> FloatArray:
+    """(2, n) lower and upper limits; cached per robot (robots are immutable), never written."""
     out = np.empty((2, robot.dof))
     out[0] = robot.lower
     out[1] = robot.upper
@@ -355,9 +395,14 @@ def solve(
     """
     start = time.perf_counter()
     _check_method(method)
-    T_d, is_pose = _target(target)
+    if method != "lm":
+        T_d, is_pose = _target(target)
+        q_start = _check_q0(robot, q0)
+    else:
+        # Shapes only: the kernel checks values, and the full checks run only to word an error.
+        T_d, is_pose = _target(target, check=False)
+        q_start = _q0_array(robot, q0)
     task = _task_for(task, is_pose)
-    q_start = _check_q0(robot, q0)
     if attempt_iterations is None:
         attempt_iterations = ATTEMPT_ITERATIONS[method]
     params = _params(position_tolerance, orientation_tolerance, max_iterations, max_restarts,
@@ -365,12 +410,14 @@ def solve(
     key = _seed(seed)
     if method != "lm":
         return _solve_clik(robot, T_d, q_start, task, method, params, key, start)
-    q = np.empty((1, robot.dof))
-    stats = np.empty((1, _lm.N_STATS))
-    _lm.solve_chunk(robot._packed, T_d[np.newaxis], q_start[np.newaxis], np.array([key]),  # type: ignore[attr-defined]
-                    _limits(robot), _task_array(task), params, q, stats)
-    s = stats[0].tolist()
-    out = q[0]
+    out = np.empty(robot.dof)
+    stats = np.empty(_lm.N_STATS)
+    if _lm.solve_single(robot._packed, T_d, q_start, key, _limits(robot), _task_array(task),  # type: ignore[attr-defined]
+                        params, out, stats) >= 0:
+        _target(target)
+        _check_q0(robot, q0)
+        raise InputError("target or q0 rejected")  # the checks above name the problem first
+    s = stats.tolist()
     out.setflags(write=False)
     reason = int(s[_lm.S_REASON])
     return SolveResult(out, reason == _lm.CONVERGED, s[_lm.S_POSITION_ERROR], s[_lm.S_ORIENTATION_ERROR],

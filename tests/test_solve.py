@@ -399,3 +399,12 @@ def test_public_api():
     with pytest.raises(AttributeError):
         result.success = False  # frozen
     assert not result.q.flags.writeable
+
+
+def test_parameter_checks_are_not_fooled_by_equal_values():
+    robot = robots.load("ur5")
+    T = robot.fk(robot.home)
+    assert solve(robot, T, max_restarts=1, max_iterations=1).success
+    for kwargs in ({"max_restarts": True}, {"max_restarts": 1.0}, {"max_iterations": 1.0}):
+        with pytest.raises(SolverError):
+            solve(robot, T, **kwargs)
