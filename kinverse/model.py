@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 import os
+from collections import Counter
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Literal
@@ -107,6 +108,8 @@ class Joint:
             raise ModelError(f"joint {self.name!r}: limits must not be NaN")
         if lower > upper:
             raise ModelError(f"joint {self.name!r}: lower limit {lower} exceeds upper limit {upper}")
+        if lower == math.inf or upper == -math.inf:
+            raise ModelError(f"joint {self.name!r}: limits [{lower}, {upper}] leave no finite position")
         if velocity <= 0:
             raise ModelError(f"joint {self.name!r}: velocity limit must be positive, got {velocity}")
         set_(self, "lower", lower)
@@ -201,7 +204,8 @@ class Robot:
             if not isinstance(j, Joint):
                 raise ModelError(f"robot {self.name!r}: joints must be Joint objects, got {type(j).__name__}")
         names = [j.name for j in joints]
-        duplicates = sorted({n for n in names if names.count(n) > 1})
+        counts = Counter(names)  # names.count per joint would be quadratic in long chains
+        duplicates = sorted(n for n, c in counts.items() if c > 1)
         if duplicates:
             raise ModelError(f"robot {self.name!r}: duplicate joint names {duplicates}")
         set_(self, "joints", joints)

@@ -53,14 +53,17 @@ class _UrdfJoint:
 def _read_source(urdf: str | os.PathLike[str] | bytes) -> str | bytes:
     if isinstance(urdf, bytes):
         text: str | bytes = urdf
-    elif isinstance(urdf, str) and urdf.lstrip().startswith("<"):
-        text = urdf
+    elif isinstance(urdf, str) and urdf.lstrip("\ufeff \t\r\n").startswith("<"):
+        # A byte order mark left by a decoder would be taken for text before the root.
+        text = urdf.lstrip("\ufeff")
     elif isinstance(urdf, (str, os.PathLike)):
         path = os.fspath(urdf)
+        if isinstance(path, bytes):
+            path = os.fsdecode(path)
         try:
             size = os.path.getsize(path)
-        except OSError as exc:
-            raise URDFError(f"cannot read URDF file {path!r}: {exc.strerror or exc}") from None
+        except (OSError, ValueError) as exc:  # ValueError: a NUL character in the path
+            raise URDFError(f"cannot read URDF file {path!r}: {getattr(exc, 'strerror', None) or exc}") from None
         if size > MAX_URDF_BYTES:
             raise URDFError(f"URDF file {path!r} is {size} bytes, above the limit of {MAX_URDF_BYTES}")
         try:
@@ -83,7 +86,7 @@ def _parse_xml(text: str | bytes) -> ET.Element:
                         "references are not allowed in URDF") from None
     except ET.ParseError as exc:
         raise URDFError(f"malformed XML: {exc}") from None
-    except (ValueError, UnicodeError) as exc:
+    except (ValueError, UnicodeError, LookupError) as exc:  # LookupError: unknown encoding
         raise URDFError(f"unreadable XML: {exc}") from None
     if root.tag != "robot":
         raise URDFError(f"the root element must be <robot>, got <{root.tag}>")
@@ -145,10 +148,12 @@ def _joint_from_element(element: ET.Element, links: set[str]) -> _UrdfJoint:
                    f"axis of joint {name!r}", (1, 0, 0))
     lower, upper, velocity = -math.inf, math.inf, math.inf
     if kind in ("revolute", "prismatic", "continuous"):
-        norm = float(np.linalg.norm(axis))
+        # Scaled first so that an axis such as (1e200, 1e200, 0) does not overflow.
+        scale = float(np.abs(axis).max())
+        norm = scale * float(np.linalg.norm(axis / scale)) if scale > 0 else 0.0
         if norm < 1e-9:
             raise URDFError(f"joint {name!r} has a zero axis {axis.tolist()}")
-        axis = axis / norm  # URDF asks for unit axes; parsers normalize, as urdfdom does
+        axis = axis / scale / (norm / scale)  # URDF asks for unit axes; parsers normalize, as urdfdom does
         limit = element.find("limit")
         if limit is None and kind != "continuous":
             raise URDFError(f"{kind} joint {name!r} needs a <limit> element")
@@ -159,6 +164,8 @@ def _joint_from_element(element: ET.Element, links: set[str]) -> _UrdfJoint:
                 upper = _float_attr(limit, "upper", what, 0.0)
                 if lower > upper:
                     raise URDFError(f"joint {name!r}: lower limit {lower} exceeds upper limit {upper}")
+                if lower == math.inf or upper == -math.inf:
+                    raise URDFError(f"joint {name!r}: limits [{lower}, {upper}] leave no finite position")
             velocity = _float_attr(limit, "velocity", what, math.inf)
             if velocity <= 0:
                 velocity = math.inf  # zero in many files means "not given"
@@ -169,16 +176,17 @@ def _joint_from_element(element: ET.Element, links: set[str]) -> _UrdfJoint:
 def _tree(root: ET.Element) -> tuple[list[str], dict[str, _UrdfJoint]]:
     """Links in document order and, per child link, the joint that moves it."""
     links: list[str] = []
+    link_set: set[str] = set()  # membership in the list would make large files quadratic
     for element in root.findall("link"):
         name = element.get("name")
         if not name:
             raise URDFError("a <link> element has no 'name' attribute")
-        if name in links:
+        if name in link_set:
             raise URDFError(f"link {name!r} is defined twice")
         links.append(name)
+        link_set.add(name)
     if not links:
         raise URDFError("the URDF has no <link> elements")
-    link_set = set(links)
     by_child: dict[str, _UrdfJoint] = {}
     names: set[str] = set()
     for element in root.findall("joint"):
@@ -190,15 +198,20 @@ def _tree(root: ET.Element) -> tuple[list[str], dict[str, _UrdfJoint]]:
             raise URDFError(f"link {joint.child!r} has two parents: joints "
                             f"{by_child[joint.child].name!r} and {joint.name!r}")
         by_child[joint.child] = joint
-    # With one parent per link, a cycle shows as links no root reaches.
+    # With one parent per link, a cycle shows as links no root reaches. Links already
+    # known to reach a root end the walk, so the check is linear in the number of links.
+    rooted: set[str] = set()
     for link in links:
         seen = {link}
+        walk = [link]
         current = link
-        while current in by_child:
+        while current in by_child and current not in rooted:
             current = by_child[current].parent
             if current in seen:
                 raise URDFError(f"the joints form a cycle through link {current!r}")
             seen.add(current)
+            walk.append(current)
+        rooted.update(walk)
     return links, by_child
 
 
@@ -226,6 +239,9 @@ def parse_urdf(
             lists the candidates), or a ``mimic``, ``floating`` or ``planar`` joint on
             the chain.
     """
+    for key, value in (("base_link", base_link), ("tip_link", tip_link)):
+        if value is not None and not isinstance(value, str):
+            raise URDFError(f"{key} must be a link name (str) or None, got {type(value).__name__}")
     root = _parse_xml(_read_source(urdf))
     robot_name = root.get("name") or "robot"
     links, by_child = _tree(root)
@@ -248,7 +264,8 @@ def parse_urdf(
             if not children[link]:
                 leaves.append(link)
         if len(leaves) != 1:
-            leaves.sort(key=links.index)
+            order = {name: i for i, name in enumerate(links)}
+            leaves.sort(key=order.__getitem__)
             raise URDFError(f"several leaf links below {base_link!r}: {leaves}; choose one with tip_link")
         tip_link = leaves[0]
     elif tip_link not in children:

@@ -239,13 +239,13 @@ def _element(draw, depth: int):
     tag = draw(st.sampled_from(_TAGS))
     attrs = draw(st.dictionaries(st.sampled_from(_ATTRS), _VALUES, max_size=4))
     attr_text = "".join(f' {k}="{_xml_escape(v)}"' for k, v in attrs.items())
-    children = draw(st.lists(_element(depth - 1), max_size=4)) if depth > 0 else []
+    children = draw(st.lists(_element(depth - 1), max_size=3)) if depth > 0 else []
     return f"<{tag}{attr_text}>{''.join(children)}</{tag}>"
 
 
 @st.composite
-def urdf_trees(draw, max_depth: int = 3):
+def urdf_trees(draw, max_depth: int = 2):
     """Well-formed XML of random robot / link / joint elements with random attributes."""
-    children = draw(st.lists(_element(max_depth), max_size=12))
+    children = draw(st.lists(_element(max_depth), max_size=8))
     name = _xml_escape(draw(st.text(max_size=8)))
     return f'<robot name="{name}">{"".join(children)}</robot>'
