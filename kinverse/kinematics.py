@@ -10,6 +10,7 @@ task, or any other selection.
 from __future__ import annotations
 
 import itertools
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -18,6 +19,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .exceptions import InputError
 from .model import Robot
+from .transforms import real_array, real_scalar
 
 __all__ = [
     "column_norms",
@@ -39,21 +41,31 @@ ORIENTATION_ROWS = (3, 4, 5)
 
 
 def _select(J: ArrayLike, rows: Sequence[int] | None) -> FloatArray:
-    J = np.asarray(J, dtype=float)
+    J = real_array(J, "Jacobian J")
     if J.ndim < 2:
         raise InputError(f"a Jacobian must have shape (..., m, n), got {J.shape}")
     if rows is None:
         return J
-    index = np.asarray(rows)
+    return J[..., _row_index(rows, J.shape[-2]), :]
+
+
+def _row_index(rows: object, m: int) -> NDArray[np.intp]:
+    """Row indices (k,) from a sequence of indices or a boolean mask of m entries."""
+    if rows is None or isinstance(rows, (str, bytes, dict, set)):
+        raise InputError(f"rows must be a non-empty sequence of row indices, got {rows!r}")
+    try:
+        index = np.asarray(rows)
+    except (ValueError, TypeError):
+        raise InputError(f"rows must be a non-empty sequence of row indices, got {rows!r}") from None
     if index.dtype == bool:
-        if index.shape != (J.shape[-2],):
-            raise InputError(f"row mask must have {J.shape[-2]} entries, got {index.shape}")
+        if index.shape != (m,):
+            raise InputError(f"row mask must have {m} entries, got {index.shape}")
         index = np.flatnonzero(index)
     if index.ndim != 1 or index.size == 0 or not np.issubdtype(index.dtype, np.integer):
-        raise InputError(f"rows must be a non-empty sequence of row indices, got {rows!r}")
-    if index.min() < 0 or index.max() >= J.shape[-2]:
-        raise InputError(f"rows {list(index)} out of range for a Jacobian with {J.shape[-2]} rows")
-    return J[..., index, :]
+        raise InputError(f"rows must be a non-empty sequence of row indices, got {rows!r}"[:200])
+    if index.min() < 0 or index.max() >= m:
+        raise InputError(f"rows {list(index)} out of range for a Jacobian with {m} rows")
+    return index
 
 
 def column_norms(J: ArrayLike, rows: Sequence[int] | None = None) -> FloatArray:
@@ -103,7 +115,7 @@ def manipulability(J: ArrayLike, rows: Sequence[int] | None = None) -> FloatArra
 def condition_number(J: ArrayLike, rows: Sequence[int] | None = None) -> FloatArray | float:
     """Ratio sigma_max / sigma_min of the selected rows; ``inf`` at a singularity."""
     sigma = singular_values(J, rows)
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         kappa = np.where(sigma[..., -1] > 0, sigma[..., 0] / sigma[..., -1], np.inf)
     return float(kappa) if np.ndim(kappa) == 0 else kappa
 
@@ -157,6 +169,12 @@ class SingularityReport:
         return "\n".join(lines)
 
 
+def _ratio(largest: float, smallest: float) -> float:
+    """sigma_max / sigma_min, ``inf`` when sigma_min is 0 or the ratio overflows."""
+    with np.errstate(over="ignore", divide="ignore"):
+        return float(np.float64(largest) / smallest) if smallest > 0 else math.inf
+
+
 def singularity_report(
     robot: Robot,
     q: ArrayLike,
@@ -179,13 +197,15 @@ def singularity_report(
     Raises:
         InputError: for a bad configuration, rows or tolerance.
     """
+    if not isinstance(robot, Robot):
+        raise InputError(f"robot must be a kinverse Robot, got {type(robot).__name__}")
+    tolerance = real_scalar(tolerance, "tolerance")
     if not 0 < tolerance < 1:
         raise InputError(f"tolerance must lie in (0, 1), got {tolerance}")
     q = robot.check_q(q)
     if q.ndim != 1:
         raise InputError(f"singularity_report takes one configuration (n,), got shape {q.shape}")
-    row_list = tuple(range(6)) if rows is None else tuple(int(r) for r in np.flatnonzero(rows)) \
-        if np.asarray(rows).dtype == bool else tuple(int(r) for r in rows)
+    row_list = tuple(range(6)) if rows is None else tuple(int(r) for r in _row_index(rows, 6))
     J = _select(robot.jacobian(q), row_list)
     sigma = np.linalg.svd(J, compute_uv=False)
     full = min(J.shape)
@@ -195,10 +215,12 @@ def singularity_report(
     null = tuple(int(i) for i in np.flatnonzero(norms <= tolerance * scale)) if scale > 0 \
         else tuple(range(robot.dof))
     pairs = []
+    # Unit columns first: a product of two tiny norms would underflow to zero.
+    unit = J / np.where(norms > 0, norms, 1.0)
     for i, k in itertools.combinations(range(robot.dof), 2):
         if i in null or k in null:
             continue
-        cosine = abs(float(J[:, i] @ J[:, k])) / (norms[i] * norms[k])
+        cosine = abs(float(unit[:, i] @ unit[:, k]))
         if 1.0 - cosine <= tolerance:
             pairs.append((i, k))
     w = float(np.prod(sigma)) if J.shape[0] <= J.shape[1] else 0.0
@@ -210,7 +232,8 @@ def singularity_report(
         singular=rank < full,
         singular_values=sigma,
         manipulability=w,
-        condition_number=float(sigma[0] / sigma[-1]) if sigma[-1] > 0 else float("inf"),
+        # A ratio of a regular to a subnormal singular value overflows to inf: singular.
+        condition_number=_ratio(sigma[0], sigma[-1]),
         column_norms=norms,
         null_columns=null,
         collinear_pairs=tuple(pairs),

@@ -28,7 +28,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from . import _kernels
 from .exceptions import InputError, ModelError
-from .transforms import rot_x, rot_z, transform
+from .transforms import real_array, real_scalar, rot_x, rot_z, transform
 
 __all__ = ["Joint", "DHRow", "Robot", "JointKind"]
 
@@ -39,10 +39,7 @@ _KINDS = ("revolute", "prismatic")
 
 
 def _frozen_array(value: ArrayLike, shape: tuple[int, ...], what: str) -> FloatArray:
-    try:
-        out = np.array(value, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise ModelError(f"{what} must be numeric with shape {shape}: {exc}") from None
+    out = np.array(real_array(value, what, error=ModelError, finite=False))
     if out.shape != shape:
         raise ModelError(f"{what} must have shape {shape}, got {out.shape}")
     if not np.all(np.isfinite(out)):
@@ -92,7 +89,7 @@ class Joint:
     child: str = ""
 
     def __post_init__(self) -> None:
-        if self.kind not in _KINDS:
+        if not isinstance(self.kind, str) or self.kind not in _KINDS:
             raise ModelError(f"joint {self.name!r}: unknown kind {self.kind!r}; expected one of {_KINDS}")
         set_ = object.__setattr__
         set_(self, "origin", _rigid(self.origin, f"origin of joint {self.name!r}"))
@@ -103,7 +100,11 @@ class Joint:
         axis = axis / norm
         axis.setflags(write=False)
         set_(self, "axis", axis)
-        lower, upper, velocity = float(self.lower), float(self.upper), float(self.velocity)
+        lower, upper, velocity = (
+            real_scalar(getattr(self, key), f"{key} limit of joint {self.name!r}", error=ModelError,
+                        finite=False)
+            for key in ("lower", "upper", "velocity")
+        )
         if math.isnan(lower) or math.isnan(upper) or math.isnan(velocity):
             raise ModelError(f"joint {self.name!r}: limits must not be NaN")
         if lower > upper:
@@ -197,6 +198,9 @@ class Robot:
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
+        if isinstance(self.joints, Joint) or not isinstance(self.joints, (tuple, list)):
+            raise ModelError(f"robot {self.name!r}: joints must be a tuple or list of Joint objects, "
+                             f"got {type(self.joints).__name__}")
         joints = tuple(self.joints)
         if not joints:
             raise ModelError(f"robot {self.name!r} has no moving joints")
@@ -292,6 +296,7 @@ class Robot:
     def within_limits(self, q: ArrayLike, tolerance: float = 0.0) -> bool | NDArray[np.bool_]:
         """Whether ``q`` (..., n) lies within the position limits, widened by ``tolerance``."""
         q = self.check_q(q)
+        tolerance = real_scalar(tolerance, "tolerance")
         inside = (q >= self._lower - tolerance) & (q <= self._upper + tolerance)  # type: ignore[attr-defined]
         result = np.all(inside, axis=-1)
         return bool(result) if result.ndim == 0 else result
@@ -302,10 +307,7 @@ class Robot:
         Raises:
             InputError: if the last axis is not of length n or a value is NaN or infinite.
         """
-        try:
-            arr = np.asarray(q, dtype=np.float64)
-        except (TypeError, ValueError):
-            raise InputError(f"{name} must be numeric, got {type(q).__name__}") from None
+        arr = real_array(q, name, finite=False)
         if arr.ndim == 0 or arr.shape[-1] != len(self.joints):
             raise InputError(
                 f"{name} must have shape (..., {self.dof}) for robot {self.name!r}, got shape {arr.shape}"
@@ -316,13 +318,11 @@ class Robot:
 
     def _q_array(self, q: ArrayLike) -> FloatArray:
         """``q`` as floats, checked for shape only: the kernels report non-finite values."""
-        try:
-            arr = np.asarray(q, dtype=np.float64)
-        except (TypeError, ValueError):
-            arr = np.empty(0)
-        if arr.ndim == 0 or arr.shape[-1] != len(self.joints):
+        if not (isinstance(q, np.ndarray) and q.dtype == np.float64):
+            return self.check_q(q)  # lists, ints, and what must be refused (complex, text, ...)
+        if q.ndim == 0 or q.shape[-1] != len(self.joints):
             self.check_q(q)
-        return arr
+        return q
 
     # ------------------------------------------------------------------ kinematics
     def fk(self, q: ArrayLike) -> FloatArray:
@@ -432,6 +432,9 @@ class Robot:
             ModelError: for an unknown joint, a value outside its limits, or locking
                 every joint.
         """
+        if not isinstance(values, Mapping):
+            raise ModelError("lock takes a mapping {joint name or index: value}, got "
+                             f"{type(values).__name__}")
         by_index: dict[int, float] = {}
         for key, value in values.items():
             if isinstance(key, (int, np.integer)) and not isinstance(key, bool):
@@ -444,7 +447,9 @@ class Robot:
                 index = self.joint_names.index(key)
             else:
                 raise ModelError(f"lock keys are joint names or indices, got {key!r}")
-            v = float(value)
+            # NaN and infinity are refused below as outside the limits.
+            v = value if isinstance(value, float) and math.isnan(value) else real_scalar(
+                value, f"lock value of joint {self.joints[index].name!r}", error=ModelError, finite=False)
             joint = self.joints[index]
             if not math.isfinite(v) or v < joint.lower or v > joint.upper:
                 raise ModelError(
@@ -476,12 +481,12 @@ class Robot:
 
     def with_tool(self, tool: ArrayLike) -> Robot:
         """The same robot with another tool transform (4, 4)."""
-        return Robot(self.joints, self.base, np.asarray(tool, dtype=float), self.name,
+        return Robot(self.joints, self.base, tool, self.name,
                      self.base_link, self.tip_link, self.source, self.home)
 
     def with_base(self, base: ArrayLike) -> Robot:
         """The same robot standing on another base transform (4, 4)."""
-        return Robot(self.joints, np.asarray(base, dtype=float), self.tool, self.name,
+        return Robot(self.joints, base, self.tool, self.name,
                      self.base_link, self.tip_link, self.source, self.home)
 
     # ------------------------------------------------------------------ constructors
@@ -519,8 +524,10 @@ class Robot:
         Raises:
             ModelError: on an unknown convention or joint type, or bad values.
         """
-        if convention not in ("standard", "modified"):
+        if not isinstance(convention, str) or convention not in ("standard", "modified"):
             raise ModelError(f"unknown DH convention {convention!r}; expected 'standard' or 'modified'")
+        if isinstance(rows, (str, bytes, Mapping, DHRow)) or not isinstance(rows, Sequence):
+            raise ModelError(f"DH rows must be a sequence of DHRow or mappings, got {type(rows).__name__}")
         parsed = [_as_dh_row(row, i) for i, row in enumerate(rows)]
         if not parsed:
             raise ModelError("a DH table needs at least one row")
@@ -547,7 +554,7 @@ class Robot:
                     velocity=row.velocity,
                 )
             )
-        tool_T = np.eye(4) if tool is None else np.asarray(tool, dtype=float)
+        tool_T = np.eye(4) if tool is None else _rigid(tool, f"tool transform of robot {name!r}")
         if convention == "standard":
             tool_T = before @ tool_T
         return cls(
@@ -604,14 +611,9 @@ def _as_dh_row(row: DHRow | Mapping[str, object], index: int) -> DHRow:
             raise ModelError(f"DH row {index + 1}: {exc}") from None
     else:
         raise ModelError(f"DH row {index + 1} must be a DHRow or a mapping, got {type(row).__name__}")
-    if parsed.kind not in _KINDS:
+    if not isinstance(parsed.kind, str) or parsed.kind not in _KINDS:
         raise ModelError(f"DH row {index + 1}: unknown joint type {parsed.kind!r}; expected one of {_KINDS}")
     for key in ("a", "alpha", "d", "theta"):
         value = getattr(parsed, key)
-        try:
-            ok = math.isfinite(float(value))  # type: ignore[arg-type]
-        except (TypeError, ValueError):
-            ok = False
-        if not ok:
-            raise ModelError(f"DH row {index + 1}: {key} must be a finite number, got {value!r}")
+        real_scalar(value, f"DH row {index + 1}: {key}", error=ModelError)
     return parsed

@@ -30,6 +30,7 @@ from numpy.typing import ArrayLike, NDArray
 from . import _kernels
 from .exceptions import SolverError
 from .model import Robot
+from .transforms import real_array, real_scalar
 
 __all__ = ["Task", "ROW_NAMES"]
 
@@ -38,6 +39,11 @@ FloatArray = NDArray[np.float64]
 #: Names of the six rows of the pose error and of the geometric Jacobian.
 ROW_NAMES = ("x", "y", "z", "rx", "ry", "rz")
 _AXES = {"x": 0, "y": 1, "z": 2}
+
+
+def _weight(value: object, name: str) -> float:
+    """A task weight as a float; its sign and finiteness are checked with the others."""
+    return real_scalar(value, f"task {name}", error=SolverError, finite=False)
 
 
 def _skew(v: FloatArray) -> FloatArray:
@@ -65,12 +71,14 @@ class Task:
     rows: tuple[int, ...] = field(init=False)
 
     def __post_init__(self) -> None:
-        w = np.array(self.weights, dtype=float)
+        w = np.array(real_array(self.weights, "task weights", error=SolverError, finite=False))
         if w.shape != (6,) or not np.all(np.isfinite(w)) or np.any(w < 0):
-            raise SolverError(f"task weights must be 6 finite non-negative numbers, got {self.weights!r}")
+            raise SolverError(
+                f"task weights must be 6 finite non-negative numbers, got {self.weights!r}"[:200])
         if not np.any(w > 0):
             raise SolverError("a task needs at least one row of positive weight")
-        if self.axis is not None and self.axis not in (0, 1, 2):
+        is_index = isinstance(self.axis, (int, np.integer)) and not isinstance(self.axis, bool)
+        if self.axis is not None and (not is_index or self.axis not in (0, 1, 2)):
             raise SolverError(f"task axis must be 0, 1 or 2 (x, y, z), got {self.axis!r}")
         w.setflags(write=False)
         object.__setattr__(self, "weights", w)
@@ -84,17 +92,18 @@ class Task:
     @classmethod
     def position(cls, weight: float = 1.0) -> Task:
         """The tool position only (m = 3), the paper's case."""
-        return cls(np.array([weight] * 3 + [0.0] * 3), name="position")
+        return cls(np.array([_weight(weight, "weight")] * 3 + [0.0] * 3), name="position")
 
     @classmethod
     def orientation(cls, weight: float = 1.0) -> Task:
         """The tool orientation only (m = 3)."""
-        return cls(np.array([0.0] * 3 + [weight] * 3), name="orientation")
+        return cls(np.array([0.0] * 3 + [_weight(weight, "weight")] * 3), name="orientation")
 
     @classmethod
     def pose(cls, position_weight: float = 1.0, orientation_weight: float = 1.0) -> Task:
         """The full pose (m = 6); the orientation weight converts [rad] into task units."""
-        return cls(np.array([position_weight] * 3 + [orientation_weight] * 3), name="pose")
+        return cls(np.array([_weight(position_weight, "position_weight")] * 3
+                            + [_weight(orientation_weight, "orientation_weight")] * 3), name="pose")
 
     @classmethod
     def select(cls, rows: Sequence[int | str], weights: Sequence[float] | None = None) -> Task:
@@ -104,19 +113,24 @@ class Task:
             >>> Task.select(["x", "y"]).rows        # a planar x-y task
             (0, 1)
         """
+        if rows is None or isinstance(rows, (str, bytes)) or not hasattr(rows, "__iter__") \
+                or (isinstance(rows, np.ndarray) and rows.ndim == 0):
+            raise SolverError(
+                f"task rows must be a sequence of indices 0-5 or names {list(ROW_NAMES)}, got {rows!r}")
         index = []
         for r in rows:
             if isinstance(r, str):
                 if r not in ROW_NAMES:
                     raise SolverError(f"unknown task row {r!r}; rows are {list(ROW_NAMES)}")
                 index.append(ROW_NAMES.index(r))
-            elif isinstance(r, (int, np.integer)) and 0 <= r < 6:
+            elif isinstance(r, (int, np.integer)) and not isinstance(r, bool) and 0 <= r < 6:
                 index.append(int(r))
             else:
                 raise SolverError(f"task rows are indices 0-5 or names {list(ROW_NAMES)}, got {r!r}")
         if len(set(index)) != len(index) or not index:
             raise SolverError(f"task rows must be distinct and non-empty, got {list(rows)}")
-        values = [1.0] * len(index) if weights is None else list(weights)
+        values = [1.0] * len(index) if weights is None else \
+            list(real_array(weights, "task weights", (-1,), error=SolverError, finite=False))
         if len(values) != len(index):
             raise SolverError(f"{len(index)} task rows but {len(values)} weights")
         w = np.zeros(6)
@@ -133,9 +147,10 @@ class Task:
         The axis error is e_a = a x a_d, a and a_d the current and desired directions of
         the chosen tool axis in the world frame; its Jacobian is -S(a_d) S(a) J_w.
         """
-        if axis not in _AXES:
+        if not isinstance(axis, str) or axis not in _AXES:
             raise SolverError(f"axis must be one of {list(_AXES)}, got {axis!r}")
-        return cls(np.array([position_weight] * 3 + [axis_weight] * 3), axis=_AXES[axis],
+        return cls(np.array([_weight(position_weight, "position_weight")] * 3
+                            + [_weight(axis_weight, "axis_weight")] * 3), axis=_AXES[axis],
                    name=f"position+{axis}-axis")
 
     # -------------------------------------------------------------- properties
@@ -153,8 +168,8 @@ class Task:
     def error(self, T_d: ArrayLike, T: ArrayLike) -> FloatArray:
         """Weighted task error e (m,) between a desired pose T_d (4, 4) and a pose T (4, 4)."""
         full = np.empty(6)
-        T_d = np.asarray(T_d, dtype=float)
-        T = np.asarray(T, dtype=float)
+        T_d = real_array(T_d, "desired pose T_d", (4, 4))
+        T = real_array(T, "current pose T", (4, 4))
         if self.axis is None:
             _kernels.pose_error(T_d, T, full)
         else:
@@ -183,12 +198,17 @@ class Task:
         """
         w = self._selected  # type: ignore[attr-defined]
         index = self._index  # type: ignore[attr-defined]
+        T_d = real_array(T_d, "desired pose T_d", (4, 4))
+        T = real_array(T, "current pose T", (4, 4))
+        J = real_array(J, "Jacobian J", (6, -1))
+        if twist_d is not None:
+            twist_d = real_array(twist_d, "desired twist twist_d", (6,))
         if self.axis is None:
             full = np.empty(6)
             _kernels.pose_error(T_d, T, full)
             e = full[index] * w
             J_task = J[index] * w[:, None]
-            xdot = np.zeros(len(index)) if twist_d is None else np.asarray(twist_d)[index] * w
+            xdot = np.zeros(len(index)) if twist_d is None else twist_d[index] * w
             return e, J_task, xdot
         a = T[:3, self.axis]
         a_d = T_d[:3, self.axis]
@@ -198,7 +218,6 @@ class Task:
         if twist_d is None:
             xdot = np.zeros(6)
         else:
-            twist_d = np.asarray(twist_d, dtype=float)
             xdot = np.concatenate([twist_d[:3], np.cross(a, np.cross(twist_d[3:], a_d))])
         return e[index] * w, J_task[index] * w[:, None], xdot[index] * w
 
@@ -211,6 +230,10 @@ class Task:
         Raises:
             SolverError: naming the rows the robot cannot move.
         """
+        if not isinstance(robot, Robot):
+            raise SolverError(f"robot must be a kinverse Robot, got {type(robot).__name__}")
+        if not isinstance(samples, (int, np.integer)) or isinstance(samples, bool) or samples < 1:
+            raise SolverError(f"samples must be a positive integer, got {samples!r}"[:200])
         rng = np.random.default_rng(0)
         lower = np.where(np.isfinite(robot.lower), robot.lower, -np.pi)
         upper = np.where(np.isfinite(robot.upper), robot.upper, np.pi)

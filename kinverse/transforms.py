@@ -45,20 +45,94 @@ FloatArray = NDArray[np.float64]
 ROTATION_TOLERANCE = 1e-6
 
 
+def _shape_text(shape: tuple[object, ...]) -> str:
+    return "(" + ", ".join("..." if d is Ellipsis else "n" if d == -1 else str(d) for d in shape) \
+        + ("," if len(shape) == 1 else "") + ")"
+
+
+def _shape_ok(actual: tuple[int, ...], shape: tuple[object, ...]) -> bool:
+    if shape and shape[0] is Ellipsis:
+        tail = shape[1:]
+        return len(actual) >= len(tail) and _shape_ok(actual[len(actual) - len(tail):], tail)
+    return len(actual) == len(shape) and all(d == -1 or d == a for a, d in zip(actual, shape))
+
+
+def real_array(value: object, name: str, shape: tuple[object, ...] | None = None, *,
+               error: type[Exception] = InputError, finite: bool = True) -> FloatArray:
+    """``value`` as a float64 array, or a clear error naming the argument (internal helper).
+
+    Refuses what ``np.asarray(value, dtype=float)`` would turn into a crash from inside
+    numpy or into a silently wrong number: None, text, mappings, ragged sequences,
+    complex numbers (their imaginary part would be dropped), booleans and objects.
+
+    Args:
+        value: What the caller passed.
+        name: The argument, as the message should name it.
+        shape: Expected shape; ``...`` first for any leading axes, ``-1`` for any length.
+        error: The kinverse exception class to raise.
+        finite: Whether NaN and infinite values are refused.
+
+    Returns:
+        A float64 array (a new one unless ``value`` already is a float64 array).
+    """
+    if isinstance(value, np.ndarray) and value.dtype == np.float64:
+        arr = value
+    else:
+        if value is None or isinstance(value, (str, bytes, dict, set)):
+            raise error(f"{name} must be real numbers, got {type(value).__name__}")
+        try:
+            raw = np.asarray(value)
+        except (ValueError, TypeError):
+            raise error(f"{name} must be real numbers in a regular (non-ragged) array") from None
+        if raw.dtype.kind not in "iuf":
+            kind = {"b": "booleans", "c": "complex numbers", "O": "objects", "U": "text", "S": "bytes"}
+            raise error(f"{name} must be real numbers, got {kind.get(raw.dtype.kind, raw.dtype.name)}")
+        arr = raw.astype(np.float64)
+    if shape is not None and not _shape_ok(arr.shape, shape):
+        raise error(f"{name} must have shape {_shape_text(shape)}, got {arr.shape}")
+    if finite and not np.all(np.isfinite(arr)):
+        raise error(f"{name} contains NaN or infinite values")
+    return arr
+
+
+def real_scalar(value: object, name: str, *, error: type[Exception] = InputError,
+                finite: bool = True) -> float:
+    """``value`` as a float, or a clear error naming the argument (internal helper).
+
+    Accepts Python and numpy real numbers (and 0-d or one-element arrays of them);
+    refuses booleans, text, None, complex numbers and arrays of other sizes.
+    """
+    if isinstance(value, (float, int)) and not isinstance(value, bool):
+        out = float(value)
+    else:
+        arr = real_array(value, name, error=error, finite=False)
+        if arr.size != 1:
+            raise error(f"{name} must be a single number, got an array of shape {arr.shape}")
+        out = float(arr.reshape(()))
+    if math.isnan(out):
+        raise error(f"{name} must be a number, got NaN")
+    if finite and math.isinf(out):
+        raise error(f"{name} must be a finite number, got {out}")
+    return out
+
+
 def rot_x(angle: float) -> FloatArray:
     """Rotation about x by ``angle`` [rad], shape (3, 3)."""
+    angle = real_scalar(angle, "angle")
     c, s = math.cos(angle), math.sin(angle)
     return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
 
 
 def rot_y(angle: float) -> FloatArray:
     """Rotation about y by ``angle`` [rad], shape (3, 3)."""
+    angle = real_scalar(angle, "angle")
     c, s = math.cos(angle), math.sin(angle)
     return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
 
 
 def rot_z(angle: float) -> FloatArray:
     """Rotation about z by ``angle`` [rad], shape (3, 3)."""
+    angle = real_scalar(angle, "angle")
     c, s = math.cos(angle), math.sin(angle)
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
@@ -72,20 +146,20 @@ def transform(rotation: ArrayLike | None = None, position: ArrayLike | None = No
     """
     T = np.eye(4)
     if rotation is not None:
-        T[:3, :3] = np.asarray(rotation, dtype=float)
+        T[:3, :3] = real_array(rotation, "rotation", (3, 3))
     if position is not None:
-        T[:3, 3] = np.asarray(position, dtype=float)
+        T[:3, 3] = real_array(position, "position", (3,))
     return T
 
 
 def translation(x: float, y: float, z: float) -> FloatArray:
     """Pure translation by (x, y, z) [m], shape (4, 4)."""
-    return transform(position=(x, y, z))
+    return transform(position=[real_scalar(v, k) for k, v in (("x", x), ("y", y), ("z", z))])
 
 
 def invert(T: ArrayLike) -> FloatArray:
     """Inverse of a rigid transform, shape (..., 4, 4), using R^T rather than a general inverse."""
-    T = np.asarray(T, dtype=float)
+    T = real_array(T, "transform T", (..., 4, 4))
     out = np.zeros_like(T)
     Rt = np.swapaxes(T[..., :3, :3], -1, -2)
     out[..., :3, :3] = Rt
@@ -96,7 +170,8 @@ def invert(T: ArrayLike) -> FloatArray:
 
 def rpy_to_matrix(roll: float, pitch: float, yaw: float) -> FloatArray:
     """Rotation ``Rz(yaw) @ Ry(pitch) @ Rx(roll)`` (URDF's rpy), angles [rad], shape (3, 3)."""
-    return rot_z(yaw) @ rot_y(pitch) @ rot_x(roll)
+    angles = [real_scalar(v, k) for k, v in (("roll", roll), ("pitch", pitch), ("yaw", yaw))]
+    return rot_z(angles[2]) @ rot_y(angles[1]) @ rot_x(angles[0])
 
 
 def matrix_to_rpy(R: ArrayLike) -> FloatArray:
@@ -107,7 +182,7 @@ def matrix_to_rpy(R: ArrayLike) -> FloatArray:
     Returns:
         Array (3,) of (roll, pitch, yaw).
     """
-    R = np.asarray(R, dtype=float)
+    R = real_array(R, "rotation R", (3, 3))
     sy = -R[2, 0]
     pitch = math.asin(max(-1.0, min(1.0, sy)))
     if abs(sy) > 1.0 - 1e-12:
@@ -125,9 +200,9 @@ def quaternion_to_matrix(quaternion_wxyz: ArrayLike) -> FloatArray:
     Raises:
         InputError: if the quaternion is not finite or not of unit norm (within 1e-6).
     """
-    qv = np.asarray(quaternion_wxyz, dtype=float)
+    qv = real_array(quaternion_wxyz, "quaternion (w, x, y, z)", finite=False)
     if qv.shape != (4,) or not np.all(np.isfinite(qv)):
-        raise InputError(f"quaternion must be 4 finite numbers (w, x, y, z), got {qv!r}")
+        raise InputError(f"quaternion must be 4 finite numbers (w, x, y, z), got {qv!r}"[:200])
     norm = float(np.linalg.norm(qv))
     if abs(norm - 1.0) > ROTATION_TOLERANCE:
         raise InputError(f"quaternion (w, x, y, z) must have unit norm, got norm {norm:.9g}")
@@ -143,7 +218,7 @@ def quaternion_to_matrix(quaternion_wxyz: ArrayLike) -> FloatArray:
 
 def matrix_to_quaternion(R: ArrayLike) -> FloatArray:
     """Unit quaternion ``wxyz`` of a rotation matrix, with w >= 0 (Shepperd's method)."""
-    R = np.asarray(R, dtype=float)
+    R = real_array(R, "rotation R", (3, 3))
     tr = R[0, 0] + R[1, 1] + R[2, 2]
     if tr > 0:
         s = 2.0 * math.sqrt(1.0 + tr)
@@ -164,7 +239,7 @@ def matrix_to_quaternion(R: ArrayLike) -> FloatArray:
 
 def so3_exp(w: ArrayLike) -> FloatArray:
     """Rotation matrix of a rotation vector ``w`` = angle * axis [rad] (Rodrigues), shape (3, 3)."""
-    w = np.asarray(w, dtype=float)
+    w = real_array(w, "rotation vector w", (3,))
     theta = float(np.linalg.norm(w))
     K = np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
     if theta < 1e-8:
@@ -179,7 +254,7 @@ def so3_log(R: ArrayLike) -> FloatArray:
     Accurate near the identity and near a half turn, where the usual
     ``angle / (2 sin angle)`` formula loses all precision.
     """
-    R = np.asarray(R, dtype=float)
+    R = real_array(R, "rotation R", (3, 3))
     v = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
     s = 0.5 * float(np.linalg.norm(v))
     c = 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0)
@@ -205,7 +280,7 @@ def as_rotation(R: ArrayLike, name: str = "rotation") -> FloatArray:
         InputError: if the shape is wrong, a value is not finite, or ``R`` is not
             orthonormal with determinant +1 (within :data:`ROTATION_TOLERANCE`).
     """
-    R = np.array(R, dtype=float)
+    R = np.array(real_array(R, name, finite=False))
     if R.shape != (3, 3):
         raise InputError(f"{name} must have shape (3, 3), got {R.shape}")
     if not np.all(np.isfinite(R)):
@@ -226,7 +301,7 @@ def as_pose(T: ArrayLike, name: str = "pose") -> FloatArray:
         InputError: if the shape is wrong, a value is not finite, the last row is not
             (0, 0, 0, 1), or the rotation block is not a rotation.
     """
-    T = np.array(T, dtype=float)
+    T = np.array(real_array(T, name, finite=False))
     if T.shape != (4, 4):
         raise InputError(f"{name} must be a (4, 4) homogeneous transform, got shape {T.shape}")
     if not np.all(np.isfinite(T)):

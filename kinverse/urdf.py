@@ -63,7 +63,8 @@ def _read_source(urdf: str | os.PathLike[str] | bytes) -> str | bytes:
         try:
             size = os.path.getsize(path)
         except (OSError, ValueError) as exc:  # ValueError: a NUL character in the path
-            raise URDFError(f"cannot read URDF file {path!r}: {getattr(exc, 'strerror', None) or exc}") from None
+            reason = getattr(exc, "strerror", None) or exc
+            raise URDFError(f"cannot read URDF file {path!r}: {reason}") from None
         if size > MAX_URDF_BYTES:
             raise URDFError(f"URDF file {path!r} is {size} bytes, above the limit of {MAX_URDF_BYTES}")
         try:

@@ -278,3 +278,15 @@ def test_huge_joint_values_still_give_rigid_transforms(name):
     np.testing.assert_allclose(T, robot.fk(reduced), atol=1e-8)
     big = np.where(robot.prismatic, 0.0, 1e15)
     assert_rigid(robot.fk(big), atol=1e-12)
+
+
+def test_singularity_report_with_subnormal_link_lengths():
+    """Found by hypothesis: a 1e-308 m link made sigma_max / sigma_min overflow (a
+    RuntimeWarning, an error under the test settings) and column products underflow."""
+    robot = Robot.from_dh([DHRow(a=1.1125369292536007e-308), DHRow()])
+    for rows in (None, POSITION_ROWS):
+        report = singularity_report(robot, [1.0956935, -1.84170629], rows=rows, tolerance=1e-9)
+        assert report.singular and report.condition_number == math.inf
+    tiny = Robot.from_dh([DHRow(a=1e-300), DHRow(a=1e-300)])
+    report = singularity_report(tiny, [0.3, 0.4], rows=(0, 1))
+    assert report.rank == 2 and not report.collinear_pairs and math.isfinite(report.condition_number)

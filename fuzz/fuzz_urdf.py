@@ -1,0 +1,88 @@
+"""Coverage-guided fuzzing of :func:`kinverse.urdf.parse_urdf` with atheris (libFuzzer).
+
+The only exceptions allowed out of ``parse_urdf`` are kinverse's own
+(:class:`kinverse.KinverseError`); anything else, a crash, a timeout (``-timeout``) or
+running out of memory (``-rss_limit_mb``) is a finding, written by libFuzzer to
+``crash-*`` / ``timeout-*`` / ``oom-*`` files in the working directory.
+
+Run (see fuzz/README.md)::
+
+    PYTHONPATH=. /tmp/venv/bin/python fuzz/fuzz_urdf.py fuzz/corpus/urdf -dict=fuzz/urdf.dict \\
+        -max_total_time=300 -timeout=5 -rss_limit_mb=2048
+
+Each input is tried twice: as bytes and, when it decodes, as the text of a URDF
+(``parse_urdf`` takes both, and they take different paths before the XML parser). A
+leading byte picks ``base_link`` / ``tip_link`` values so that those paths are fuzzed too.
+"""
+
+from __future__ import annotations
+
+import inspect
+import sys
+
+import atheris
+
+# XML layers: instrumented on import. kinverse: its numba kernels cannot be compiled from
+# instrumented bytecode, so kinverse is imported plainly and the pure-Python functions of
+# the modules a URDF goes through are instrumented in place afterwards.
+with atheris.instrument_imports(include=["defusedxml", "xml.etree"]):
+    import defusedxml.ElementTree  # noqa: F401
+    import xml.etree.ElementTree  # noqa: F401
+
+import kinverse.model
+import kinverse.transforms
+import kinverse.urdf
+from kinverse.exceptions import KinverseError
+from kinverse.urdf import parse_urdf
+
+
+def _instrument_module(module) -> int:
+    count = 0
+    for obj in list(vars(module).values()):
+        members = vars(obj).values() if inspect.isclass(obj) and obj.__module__ == module.__name__ else [obj]
+        for member in members:
+            member = getattr(member, "__func__", member)  # classmethods
+            if inspect.isfunction(member) and member.__module__ == module.__name__:
+                atheris.instrument_func(member)
+                count += 1
+    return count
+
+
+for _module in (kinverse.urdf, kinverse.model, kinverse.transforms):
+    _instrument_module(_module)
+
+_LINK_CHOICES = (None, "base_link", "world", "l0", "l1", "tool0", "link1", "")
+
+
+def test_one_input(data: bytes) -> None:
+    if not data:
+        return
+    selector, body = data[0], data[1:]
+    base_link = _LINK_CHOICES[selector % len(_LINK_CHOICES)] if selector & 0x80 else None
+    tip_link = _LINK_CHOICES[(selector >> 3) % len(_LINK_CHOICES)] if selector & 0x40 else None
+    inputs: list[str | bytes] = [body]
+    try:
+        text = body.decode("utf-8")
+    except UnicodeDecodeError:
+        pass
+    else:
+        if text.lstrip("\ufeff \t\r\n").startswith("<"):
+            inputs.append(text)  # a string not starting with "<" would be read as a path
+    for urdf in inputs:
+        try:
+            robot = parse_urdf(urdf, base_link=base_link, tip_link=tip_link)
+        except KinverseError:
+            continue
+        # An accepted robot must be usable: finite home and forward kinematics.
+        T = robot.fk(robot.home)
+        if not (T == T).all():
+            raise AssertionError(f"accepted URDF gives NaN forward kinematics at home: {T}")
+
+
+def main() -> None:
+    atheris.Setup(sys.argv, test_one_input)
+    atheris.Fuzz()
+
+
+if __name__ == "__main__":
+    main()
