@@ -37,10 +37,11 @@ def parse_or_refuse(source, **kwargs):
     except KinverseError as exc:
         assert str(exc), "an error without a message"
         robot, error = None, exc
-    else:
+    # Timed before any forward kinematics: a first call may compile a kernel.
+    assert time.perf_counter() - start < QUICK
+    if robot is not None:
         error = None
         assert np.all(np.isfinite(robot.home)) and np.all(np.isfinite(robot.fk(robot.home)))
-    assert time.perf_counter() - start < QUICK
     return robot, error
 
 
