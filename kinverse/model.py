@@ -34,6 +34,9 @@ __all__ = ["Joint", "DHRow", "Robot", "JointKind"]
 
 FloatArray = NDArray[np.float64]
 _F64 = np.dtype(np.float64)
+#: Largest translation [m] accepted in a joint origin, base or tool transform: beyond it a
+#: chain of offsets can overflow forward kinematics, and no real link is that long.
+MAX_OFFSET = 1e6
 JointKind = Literal["revolute", "prismatic"]
 _KINDS = ("revolute", "prismatic")
 
@@ -56,6 +59,9 @@ def _rigid(value: ArrayLike, what: str) -> FloatArray:
         raise ModelError(
             f"{what} is not a rigid transform (|R R^T - I| = {deviation:.3g}, last row {T[3]})"
         )
+    if np.abs(T[:3, 3]).max() > MAX_OFFSET:
+        raise ModelError(f"{what} has a translation of {np.abs(T[:3, 3]).max():.3g} m, above the "
+                         f"{MAX_OFFSET:g} m a robot link can plausibly have (a unit mistake?)")
     return T
 
 

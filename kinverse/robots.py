@@ -76,7 +76,6 @@ def info(name: str) -> RobotInfo:
     )
 
 
-@cache
 def load(name: str) -> Robot:
     """Load a built-in robot by name (robots are immutable, so each name is built once).
 
@@ -86,6 +85,13 @@ def load(name: str) -> Robot:
     Raises:
         ModelError: for an unknown name; the message lists the known ones.
     """
+    if not isinstance(name, str):
+        raise ModelError(f"robot name must be a string, got {type(name).__name__}; built-in robots are {names()}")
+    return _load(name)
+
+
+@cache
+def _load(name: str) -> Robot:
     entry = _entry(name)
     if "urdf" in entry:
         text = (_data_dir() / entry["urdf"]).read_text(encoding="utf-8")

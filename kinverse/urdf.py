@@ -67,6 +67,9 @@ def _read_source(urdf: str | os.PathLike[str] | bytes) -> str | bytes:
             raise URDFError(f"cannot read URDF file {path!r}: {reason}") from None
         if size > MAX_URDF_BYTES:
             raise URDFError(f"URDF file {path!r} is {size} bytes, above the limit of {MAX_URDF_BYTES}")
+        if not os.path.isfile(path):
+            # A FIFO or a device would block the read (or never end): only regular files.
+            raise URDFError(f"URDF path {path!r} is not a regular file")
         try:
             with open(path, "rb") as handle:
                 text = handle.read(MAX_URDF_BYTES + 1)

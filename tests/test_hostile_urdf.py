@@ -237,7 +237,7 @@ def test_undecodable_bytes_refused(data):
 @pytest.mark.parametrize("source", ["no/such/file.urdf", "nul\x00byte.urdf", "x" * 5000, "", "/"],
                          ids=["missing", "nul-byte", "too-long", "empty", "directory"])
 def test_unreadable_paths_refused(source):
-    with pytest.raises(URDFError, match="cannot read URDF file|malformed"):
+    with pytest.raises(URDFError, match="cannot read URDF file|malformed|not a regular file"):
         Robot.from_urdf(source)
 
 

@@ -191,3 +191,10 @@ def test_within_limits():
     assert robot.within_limits(robot.home)
     assert not robot.within_limits(robot.upper + 0.01)
     np.testing.assert_array_equal(robot.within_limits(np.stack([robot.lower, robot.upper + 1])), [True, False])
+
+
+def test_absurd_offsets_refused():
+    with pytest.raises(ModelError, match="translation"):
+        Joint("j", "revolute", origin=transform(position=[1e300, 0, 0]))
+    with pytest.raises(ModelError, match="translation"):
+        robots.load("panda").with_base(transform(position=[0, 0, 1e7]))

@@ -203,12 +203,10 @@ def _check(call, pattern, value):
 
 # Known gaps in modules this campaign may not edit, kept visible: each must fail (strict),
 # so fixing it makes the test suite ask for the entry to be removed from here.
-KNOWN_GAPS = {
-    ("robots.load", v): "robots.load is wrapped in functools.cache: an unhashable name raises "
-                        "TypeError('unhashable type') before the function can name the argument"
-    for v in ("ragged", "wrong-length", "short", "0-d", "complex-array", "object-array", "bool-array",
-              "nan-array", "dict", "empty-list", "nested-4x4-of-3", "huge")
-}
+# (entry point, bad value) pairs known to fail, each an xfail(strict=True) so that a fix
+# shows up as a failure until its row is removed. Empty: robots.load's functools.cache
+# leaked "unhashable type" until load checked its argument first.
+KNOWN_GAPS: dict[tuple[str, str], str] = {}
 
 
 def _cases():

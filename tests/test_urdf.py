@@ -1,4 +1,5 @@
 import math
+import os
 import pathlib
 import time
 
@@ -203,3 +204,14 @@ def test_missing_file_and_wrong_type(tmp_path):
         Robot.from_urdf(tmp_path / "missing.urdf")
     with pytest.raises(URDFError, match="path or the URDF text"):
         Robot.from_urdf(42)  # type: ignore[arg-type]
+
+
+def test_special_files_refused_without_blocking(tmp_path):
+    fifo = tmp_path / "pipe.urdf"
+    os.mkfifo(fifo)
+    start = time.perf_counter()
+    with pytest.raises(URDFError, match="not a regular file"):
+        Robot.from_urdf(fifo)
+    assert time.perf_counter() - start < 1.0
+    with pytest.raises(URDFError, match="not a regular file"):
+        Robot.from_urdf(tmp_path)
