@@ -483,21 +483,24 @@ def converge(robot: Robot, target_pose: ArrayLike, q0: ArrayLike, controller: ob
     loop = ClosedLoop(robot, controller, Task.position() if task is None else task, dt, limits, limit_gain)
     q = loop.check_start(q0)
     start_time = time.perf_counter()
-    n, m = robot.dof, loop.task.m
+    n = robot.dof
     rows = int(max_iterations) + 1
-    Q = np.empty((rows, n))
-    QD = np.empty((rows, n))
-    Q[0] = q
     e0 = loop.task.error(T_d, robot.fk(q))
     bound = ratio * max(float(np.linalg.norm(e0)), tol)
-    chunk = rows if budget is None else 64
     status, last = "max_iterations", rows - 1
     if loop._compiled:  # type: ignore[attr-defined]
-        G = np.empty((rows, n))
-        E6 = np.empty((rows, 6))
+        # Buffers grow by doubling, so a large iteration cap costs nothing until used; one
+        # spare row takes the q_next of a chunk's last iteration.
+        cap = min(rows, 256)
+        Q, QD, G, E6 = np.empty((cap + 1, n)), np.empty((cap + 1, n)), np.empty((cap + 1, n)), np.empty((cap + 1, 6))
+        Q[0] = q
         k = 0
         while k < rows:
-            stop = min(k + chunk, rows)
+            if k >= cap:
+                new = min(rows, 2 * cap)
+                Q, QD, G, E6 = (np.concatenate([a, np.empty((new - cap,) + a.shape[1:])]) for a in (Q, QD, G, E6))
+                cap = new
+            stop = min(cap, k + 64) if budget is not None else cap
             code, at = _laws.transpose_converge(robot._packed, loop._cfg, T_d, Q, QD, G, E6, k, stop,  # type: ignore[attr-defined]
                                                 tol, bound)
             if code == 0:
@@ -512,25 +515,28 @@ def converge(robot: Robot, target_pose: ArrayLike, q0: ArrayLike, controller: ob
                 break
         E = E6[:, list(loop.task.rows)]
     else:
-        E = np.empty((rows, m))
-        G_rows: list[FloatArray] = []
+        q_rows, qd_rows, e_rows, g_rows = [q], [], [], []
         for k in range(rows):
-            qdot, q_next, e, g = loop._python_step(Q[k], T_d, None, loop.dt)
+            qdot, q_next, e, g = loop._python_step(q_rows[k], T_d, None, loop.dt)
             norm = float(np.sqrt(e @ e))
             if not (norm <= bound) or not np.all(np.isfinite(q_next)):
                 status, last = "diverged", k
                 break
-            QD[k], E[k] = qdot, e
-            G_rows.append(g)
+            qd_rows.append(qdot)
+            e_rows.append(e)
+            g_rows.append(g)
             if norm <= tol:
                 status, last = "converged", k
                 break
-            if k + 1 < rows:
-                Q[k + 1] = q_next
+            q_rows.append(q_next)
             if budget is not None and k % 64 == 63 and time.perf_counter() - start_time > budget:
                 status, last = "time_budget", k
                 break
-        G = np.array(G_rows) if G_rows else np.empty((0, n))
+        K = len(qd_rows)
+        Q = np.array(q_rows[:K]).reshape(K, n)
+        QD = np.array(qd_rows).reshape(K, n)
+        E = np.array(e_rows).reshape(K, loop.task.m)
+        G = np.array(g_rows).reshape(K, -1) if g_rows else np.empty((0, n))
     K = last if status == "diverged" else last + 1
     t = np.arange(K) * loop.dt
     return _result(loop, t, Q[:K], QD[:K], E[:K], G[:K], status, last if status == "diverged" else None,
