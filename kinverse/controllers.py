@@ -79,6 +79,11 @@ def _expand(g: FloatArray, size: int, what: str) -> FloatArray:
     return g
 
 
+def _fmt(g: FloatArray) -> str:
+    # Cheaper than numpy's array repr, which costs tens of microseconds per result record.
+    return repr(g.tolist())
+
+
 def _positive(value: float, what: str, strict: bool = True) -> float:
     try:
         v = float(value)
@@ -126,6 +131,10 @@ class JacobianTranspose:
         object.__setattr__(self, "threshold", _positive(self.threshold, "JacobianTranspose threshold"))
         object.__setattr__(self, "robust", bool(self.robust))
         object.__setattr__(self, "feedforward", bool(self.feedforward))
+
+    def __repr__(self) -> str:
+        return (f"JacobianTranspose(gains={_fmt(self.gains)}, robust={self.robust}, "  # type: ignore[arg-type]
+                f"threshold={self.threshold}, feedforward={self.feedforward})")
 
     def joint_gains(self, n: int) -> FloatArray:
         """The constant gains k_i (n,) before normalization."""
@@ -184,6 +193,9 @@ class JointLimitAvoidance:
     def __post_init__(self) -> None:
         object.__setattr__(self, "gain", _positive(self.gain, "JointLimitAvoidance gain"))
 
+    def __repr__(self) -> str:
+        return f"JointLimitAvoidance(robot={self.robot.name!r}, gain={self.gain})"
+
     def __call__(self, q: FloatArray) -> FloatArray:
         """q̇0 (n,) at q (n,)."""
         lo, hi = self.robot.lower, self.robot.upper
@@ -236,6 +248,9 @@ class ManipulabilityGradient:
         object.__setattr__(self, "gain", _positive(self.gain, "ManipulabilityGradient gain"))
         if self.task.axis is not None:
             raise SolverError("ManipulabilityGradient supports row tasks only (Task.position, pose, select)")
+
+    def __repr__(self) -> str:
+        return f"ManipulabilityGradient(robot={self.robot.name!r}, task={self.task.name!r}, gain={self.gain})"
 
     def _task_jacobian(self, J: FloatArray) -> FloatArray:
         rows = list(self.task.rows)
@@ -313,6 +328,10 @@ class PseudoInverse:
         if self.null_space is not None and not callable(self.null_space):
             raise SolverError(f"null_space must be None or a callable q -> qdot0, got {self.null_space!r}")
 
+    def __repr__(self) -> str:
+        return (f"PseudoInverse(gains={_fmt(self.gains)}, null_space={self.null_space!r}, "  # type: ignore[arg-type]
+                f"damping_floor={self.damping_floor})")
+
     def joint_velocity(self, q: FloatArray, J: FloatArray, e: FloatArray, xdot_d: FloatArray) -> FloatArray:
         """q̇ (n,) from the task Jacobian J (m, n), error e (m,), xdot_d (m,) (Eq. 1.3)."""
         J = np.asarray(J, dtype=float)
@@ -364,6 +383,10 @@ class DampedLeastSquares:
         object.__setattr__(self, "threshold", _positive(self.threshold, "DampedLeastSquares threshold"))
         if self.rule not in _RULES:
             raise SolverError(f"unknown damping rule {self.rule!r}; valid rules are {list(_RULES)}")
+
+    def __repr__(self) -> str:
+        return (f"DampedLeastSquares(gains={_fmt(self.gains)}, damping={self.damping}, "  # type: ignore[arg-type]
+                f"rule={self.rule!r}, threshold={self.threshold})")
 
     def damping_at(self, J: FloatArray) -> float:
         """The damping λ² [task units²] the rule gives at task Jacobian J (m, n)."""

@@ -33,7 +33,7 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
-from functools import cached_property
+from functools import cached_property, lru_cache
 from typing import Literal, NamedTuple
 
 import numpy as np
@@ -194,6 +194,21 @@ class _SumNullSpace:
         return f"{self.first!r} + {self.second!r}"
 
 
+def _check_task(robot: Robot, task: Task) -> None:
+    try:
+        _check_rows(robot, task.weights.tobytes(), task.axis)
+    except SolverError as exc:
+        raise SolverError(str(exc).replace("task 'task'", f"task {task.name!r}")) from None
+
+
+@lru_cache(maxsize=256)
+def _check_rows(robot: Robot, weights: bytes, axis: int | None) -> None:
+    # Robots are immutable (hashed by identity) and a task is its weights and axis, so the
+    # outcome is fixed; memoized because the check samples Jacobians (about 100 us) and
+    # converge() runs once per query. Only successful checks are cached (errors propagate).
+    Task(np.frombuffer(weights), axis).check_robot(robot)
+
+
 def _positive(value: float, what: str) -> float:
     try:
         v = float(value)
@@ -248,7 +263,7 @@ class ClosedLoop:
             raise SolverError(f"controller must have a joint_velocity(q, J, e, xdot_d) method, got {self.controller!r}")
         if not isinstance(self.task, Task):
             raise SolverError(f"task must be a kinverse Task, got {self.task!r}")
-        self.task.check_robot(self.robot)
+        _check_task(self.robot, self.task)
         law = self.controller
         if self.limits == "null_space":
             if not isinstance(law, PseudoInverse):
@@ -323,8 +338,10 @@ class ClosedLoop:
         Raises:
             InputError: for wrong shapes or non-finite values.
         """
-        q = np.asarray(q, dtype=float)
-        T_d = np.asarray(T_d, dtype=float)
+        if type(q) is not np.ndarray or q.dtype != np.float64:
+            q = np.asarray(q, dtype=float)
+        if type(T_d) is not np.ndarray or T_d.dtype != np.float64:
+            T_d = np.asarray(T_d, dtype=float)
         n = self.robot.dof
         if q.shape != (n,) or T_d.shape != (4, 4):
             raise InputError(f"step needs q of shape ({n},) and T_d of shape (4, 4), got {q.shape} and {T_d.shape}")
