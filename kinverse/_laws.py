@@ -1,11 +1,13 @@
-"""Compiled kernels of the Jacobian-transpose laws and of the closed loop around them.
+"""Compiled kernels of the control laws and of the closed loop around them.
 
 Private: the public entry points are :class:`kinverse.JacobianTranspose`,
+:class:`kinverse.PseudoInverse`, :class:`kinverse.DampedLeastSquares`,
 :func:`kinverse.track`, :func:`kinverse.converge` and :class:`kinverse.ClosedLoop`.
-There is one implementation of the transpose law, :func:`transpose_law`; the Python
-controller calls it, and so do the fused step (:func:`transpose_step`) and the loops
-(:func:`transpose_track`, :func:`transpose_converge`), so the step API and ``track``
-run the same code.
+There is one implementation of each law (:func:`transpose_law`, :func:`pinv_law`,
+:func:`dls_law`); the Python controllers call them, and so do the fused step
+(:func:`transpose_step`) and the loops (:func:`transpose_track`,
+:func:`transpose_converge`, which despite their names run any of the three laws), so
+the step API and ``track`` run the same code.
 
 The loop kernels take a row task as a weight per pose row (0 = not controlled): the
 weighted full Jacobian diag(w) J (6, n) has zero rows where the task has none, so
@@ -18,6 +20,10 @@ numba's dispatcher about 0.1 us::
     cfg[2]  feed-forward (1.0) or not                cfg[3]  sampling time T [s]
     cfg[4]  clamp to the limits (1.0) or not         cfg[5:11]  task row weights (6,)
     cfg[11:11+n]  gains k_i    cfg[11+n:11+2n]  lower limits    cfg[11+2n:11+3n]  upper limits
+    cfg[11+3n]  law: 0 transpose, 1 pseudo-inverse, 2 damped least squares
+    cfg[12+3n]  damping rule (0 constant, 1 manipulability, 2 singular value)
+    cfg[13+3n]  damping    cfg[14+3n]  rcond (pseudo-inverse) or DLS threshold
+    cfg[15+3n:21+3n]  task-row gains (6,) of the inverse family
 """
 
 from __future__ import annotations
@@ -86,6 +92,92 @@ def transpose_law(J, e, xdot, robust, eps, feedforward, gains, qdot, applied):
 
 
 @njit(**_OPTIONS)
+def pinv_law(J, e, xdot, gains, rcond, q0dot, has_null, qdot):
+    """q̇ = J†(ẋ̂ + K e) + (I - J†J) q̇0 (Eq. 1.3), J† from the SVD.
+
+    Singular values at or below rcond * σ_max count as zero (numpy.linalg.pinv's rule),
+    so the projector I - J†J = I - V_r V_rᵀ over the kept right singular vectors V_r.
+
+    Args:
+        J: Task Jacobian (m, n), C-contiguous. e, xdot, gains: (m,). rcond: cut-off.
+        q0dot: (n,) null-space velocity, used when has_null. qdot: output (n,).
+    """
+    m, n = J.shape
+    U, S, Vt = np.linalg.svd(J, full_matrices=False)
+    r = S.shape[0]
+    cut = rcond * S[0] if r > 0 else 0.0
+    for i in range(n):
+        qdot[i] = 0.0
+    for j in range(r):
+        if S[j] <= cut or S[j] == 0.0:
+            continue
+        c = 0.0
+        for a in range(m):
+            c += U[a, j] * (xdot[a] + gains[a] * e[a])
+        c /= S[j]
+        for i in range(n):
+            qdot[i] += Vt[j, i] * c
+    if has_null:
+        for i in range(n):
+            qdot[i] += q0dot[i]
+        for j in range(r):
+            if S[j] <= cut or S[j] == 0.0:
+                continue
+            c = 0.0
+            for i in range(n):
+                c += Vt[j, i] * q0dot[i]
+            for i in range(n):
+                qdot[i] -= Vt[j, i] * c
+
+
+@njit(**_OPTIONS)
+def dls_damping(S, m, n, rule, damping, threshold):
+    """λ² from the singular values S (largest first) of an (m, n) task Jacobian.
+
+    rule 0: λ² = damping (Wampler 1986); 1: damping (1 - w/w0)² for w = Π σ < w0
+    (Nakamura and Hanafusa 1986); 2: (1 - (σ_min/eps)²) damping for σ_min < eps
+    (Chiaverini 1997). With more rows than joints, w = σ_min = 0.
+    """
+    if rule == 0:
+        return damping
+    if rule == 1:
+        w = 0.0
+        if m <= n:
+            w = 1.0
+            for j in range(m):
+                w *= S[j]
+        return damping * (1.0 - w / threshold) ** 2 if w < threshold else 0.0
+    s_min = S[m - 1] if m <= n else 0.0
+    return damping * (1.0 - (s_min / threshold) ** 2) if s_min < threshold else 0.0
+
+
+@njit(**_OPTIONS)
+def dls_law(J, e, xdot, gains, rule, damping, threshold, m_task, qdot):
+    """q̇ = Jᵀ(J Jᵀ + λ² I)⁻¹(ẋ̂ + K e) = Σ_j v_j σ_j / (σ_j² + λ²) u_jᵀ(ẋ̂ + K e); returns λ².
+
+    The SVD form equals the damped inverse for λ > 0 and is the minimum-norm
+    least-squares solution when the rule gives λ = 0 at an exact singularity.
+    m_task is the number of task rows (J may carry zero rows for unselected ones).
+    """
+    m, n = J.shape
+    U, S, Vt = np.linalg.svd(J, full_matrices=False)
+    lam2 = dls_damping(S, m_task, n, rule, damping, threshold)
+    for i in range(n):
+        qdot[i] = 0.0
+    for j in range(S.shape[0]):
+        den = S[j] * S[j] + lam2
+        if den <= 0.0 or S[j] == 0.0:
+            continue
+        c = 0.0
+        for a in range(m):
+            c += U[a, j] * (xdot[a] + gains[a] * e[a])
+        c *= S[j] / den
+        for i in range(n):
+            qdot[i] += Vt[j, i] * c
+    return lam2
+
+
+@njit(**_OPTIONS)
 def _core(chain, cfg, q, T_d, twist, dt, T, J, e6, x6, qdot, q_next, applied):
     """One step of the loop: e = x̂ - f(q), q̇ = law, q_next = q + T q̇ (clamped); False on non-finite."""
     n = q.shape[0]
@@ -107,8 +199,23 @@ def _core(chain, cfg, q, T_d, twist, dt, T, J, e6, x6, qdot, q_next, applied):
         x6[r] = w * twist[r]
         for i in range(n):
             J[r, i] *= w
-    transpose_law(J, e6, x6, cfg[0] != 0.0, cfg[1], cfg[2] != 0.0,
-                  cfg[CFG_GAINS:CFG_GAINS + n], qdot, applied)
+    base = CFG_GAINS + 3 * n
+    law = cfg[base]
+    if law == 0.0:
+        transpose_law(J, e6, x6, cfg[0] != 0.0, cfg[1], cfg[2] != 0.0,
+                      cfg[CFG_GAINS:CFG_GAINS + n], qdot, applied)
+    else:
+        task_gains = cfg[base + 4:base + 10]
+        if law == 1.0:
+            pinv_law(J, e6, x6, task_gains, cfg[base + 3], qdot, False, qdot)
+        else:
+            m_task = 0
+            for r in range(6):
+                if cfg[5 + r] != 0.0:
+                    m_task += 1
+            dls_law(J, e6, x6, task_gains, int(cfg[base + 1]), cfg[base + 2], cfg[base + 3], m_task, qdot)
+        for i in range(n):
+            applied[i] = 0.0
     clamp = cfg[4] != 0.0
     ok = True
     for i in range(n):

@@ -334,15 +334,15 @@ class PseudoInverse:
 
     def joint_velocity(self, q: FloatArray, J: FloatArray, e: FloatArray, xdot_d: FloatArray) -> FloatArray:
         """q̇ (n,) from the task Jacobian J (m, n), error e (m,), xdot_d (m,) (Eq. 1.3)."""
-        J = np.asarray(J, dtype=float)
+        J = np.ascontiguousarray(J, dtype=float)
         m, n = J.shape
-        k = _task_gains(self.gains, m, "PseudoInverse gains")  # type: ignore[arg-type]
-        J_pinv = np.linalg.pinv(J, rcond=self.damping_floor)
-        qdot = J_pinv @ (np.asarray(xdot_d) + k * np.asarray(e))
+        k = np.ascontiguousarray(_task_gains(self.gains, m, "PseudoInverse gains"))  # type: ignore[arg-type]
         q0dot = _null_space_velocity(self.null_space, q, n)
-        if q0dot is not None:
-            qdot = qdot + q0dot - J_pinv @ (J @ q0dot)
-        return qdot  # type: ignore[no-any-return]
+        qdot = np.empty(n)
+        _laws.pinv_law(J, np.ascontiguousarray(e, dtype=float), np.ascontiguousarray(xdot_d, dtype=float), k,
+                       self.damping_floor, qdot if q0dot is None else np.ascontiguousarray(q0dot),
+                       q0dot is not None, qdot)
+        return qdot
 
     def applied_gains(self, J: FloatArray) -> FloatArray:
         """Task-row gains (m,)."""
@@ -390,30 +390,20 @@ class DampedLeastSquares:
 
     def damping_at(self, J: FloatArray) -> float:
         """The damping λ² [task units²] the rule gives at task Jacobian J (m, n)."""
-        if self.rule == "constant":
-            return self.damping
-        sv = np.linalg.svd(np.asarray(J, dtype=float), compute_uv=False)
-        if self.rule == "manipulability":
-            m, n = np.shape(J)
-            w = float(np.prod(sv)) if m <= n else 0.0
-            return self.damping * (1.0 - w / self.threshold) ** 2 if w < self.threshold else 0.0
-        s_min = float(sv[-1]) if np.shape(J)[0] <= np.shape(J)[1] else 0.0
-        return self.damping * (1.0 - (s_min / self.threshold) ** 2) if s_min < self.threshold else 0.0
+        J = np.asarray(J, dtype=float)
+        S = np.linalg.svd(J, compute_uv=False) if self.rule != "constant" else np.zeros(1)
+        return float(_laws.dls_damping(S, J.shape[0], J.shape[1], _RULES.index(self.rule), self.damping,
+                                       self.threshold))
 
     def joint_velocity(self, q: FloatArray, J: FloatArray, e: FloatArray, xdot_d: FloatArray) -> FloatArray:
         """q̇ (n,) from the task Jacobian J (m, n), error e (m,), xdot_d (m,)."""
-        J = np.asarray(J, dtype=float)
-        m = J.shape[0]
-        k = _task_gains(self.gains, m, "DampedLeastSquares gains")  # type: ignore[arg-type]
-        lam2 = self.damping_at(J)
-        u = np.asarray(xdot_d) + k * np.asarray(e)
-        A = J @ J.T + lam2 * np.eye(m)
-        try:
-            y = np.linalg.solve(A, u)
-        except np.linalg.LinAlgError:
-            # Undamped at an exact singularity (rule gave 0): fall back to the least-squares solution.
-            y = np.linalg.lstsq(A, u, rcond=None)[0]
-        return J.T @ y  # type: ignore[no-any-return]
+        J = np.ascontiguousarray(J, dtype=float)
+        m, n = J.shape
+        k = np.ascontiguousarray(_task_gains(self.gains, m, "DampedLeastSquares gains"))  # type: ignore[arg-type]
+        qdot = np.empty(n)
+        _laws.dls_law(J, np.ascontiguousarray(e, dtype=float), np.ascontiguousarray(xdot_d, dtype=float), k,
+                      _RULES.index(self.rule), self.damping, self.threshold, m, qdot)
+        return qdot
 
     def applied_gains(self, J: FloatArray) -> FloatArray:
         """Task-row gains (m,)."""

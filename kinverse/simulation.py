@@ -11,9 +11,11 @@ At sampling time T the loop computes, for k = 0, 1, ...::
   state e = 0);
 - :class:`ClosedLoop` is one step for a user's own real-time loop.
 
-All three share one step: the Jacobian-transpose family on row tasks runs the compiled
-kernels of :mod:`kinverse._laws` (the loop and the step call the same compiled step);
-every other combination runs :meth:`ClosedLoop._python_step`.
+All three share one step: on row tasks the Jacobian-transpose family, damped least
+squares and the pseudo-inverse without a null-space term run the compiled kernels of
+:mod:`kinverse._laws` (the loop and the step call the same compiled step); every other
+combination (axis tasks, null-space criteria, user controllers) runs
+:meth:`ClosedLoop._python_step`, whose controllers call the same compiled laws.
 
 Joint limits (``limits``):
 
@@ -40,7 +42,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from . import _laws
-from .controllers import JacobianTranspose, JointLimitAvoidance, PseudoInverse
+from .controllers import _RULES, DampedLeastSquares, JacobianTranspose, JointLimitAvoidance, PseudoInverse
 from .exceptions import InputError, SolverError
 from .model import Robot
 from .tasks import Task
@@ -274,20 +276,36 @@ class ClosedLoop:
                                       else _SumNullSpace(law.null_space, avoid))
         set_(self, "_law", law)
         n = self.robot.dof
-        compiled = isinstance(law, JacobianTranspose) and self.task.axis is None
+        transpose = isinstance(law, JacobianTranspose)
+        inverse = isinstance(law, DampedLeastSquares) or (isinstance(law, PseudoInverse) and law.null_space is None)
+        compiled = (transpose or inverse) and self.task.axis is None
         set_(self, "_compiled", compiled)
         set_(self, "_clamp", self.limits != "ignore")
         if compiled:
-            cfg = np.empty(_laws.CFG_GAINS + 3 * n)
-            cfg[0] = 1.0 if law.robust else 0.0
-            cfg[1] = law.threshold
-            cfg[2] = 1.0 if law.feedforward else 0.0
+            base = _laws.CFG_GAINS + 3 * n
+            cfg = np.zeros(base + 10)
             cfg[3] = self.dt
             cfg[4] = 1.0 if self.limits != "ignore" else 0.0
             cfg[5:11] = self.task.weights
-            cfg[_laws.CFG_GAINS:_laws.CFG_GAINS + n] = law.joint_gains(n)
             cfg[_laws.CFG_GAINS + n:_laws.CFG_GAINS + 2 * n] = self.robot.lower
-            cfg[_laws.CFG_GAINS + 2 * n:] = self.robot.upper
+            cfg[_laws.CFG_GAINS + 2 * n:base] = self.robot.upper
+            if transpose:
+                cfg[0] = 1.0 if law.robust else 0.0
+                cfg[1] = law.threshold
+                cfg[2] = 1.0 if law.feedforward else 0.0
+                cfg[_laws.CFG_GAINS:_laws.CFG_GAINS + n] = law.joint_gains(n)
+            else:
+                task_gains = law.applied_gains(np.zeros((self.task.m, n)))
+                cfg[base + 4 + np.array(self.task.rows)] = task_gains
+                set_(self, "_task_gains", task_gains)
+                if isinstance(law, PseudoInverse):
+                    cfg[base] = 1.0
+                    cfg[base + 3] = law.damping_floor
+                else:
+                    cfg[base] = 2.0
+                    cfg[base + 1] = _RULES.index(law.rule)
+                    cfg[base + 2] = law.damping
+                    cfg[base + 3] = law.threshold
             # Private and writable: numba dispatches read-only arrays more slowly.
             set_(self, "_cfg", cfg)
             set_(self, "_zero_twist", np.zeros(6))
@@ -309,6 +327,11 @@ class ClosedLoop:
                 raise InputError(f"q0 is outside the joint limits at joints {names} "
                                  f"(values {q[out].tolist()}); pass limits='ignore' to run anyway")
         return q
+
+    def _gain_record(self, G: FloatArray) -> FloatArray:
+        """The compiled loops record joint gains; the inverse family's task gains are constant."""
+        task_gains = getattr(self, "_task_gains", None)
+        return G if task_gains is None else np.broadcast_to(task_gains, (G.shape[0], task_gains.size))
 
     # ------------------------------------------------------------------ the step
     def _python_step(self, q: FloatArray, T_d: FloatArray, twist_d: FloatArray | None,
@@ -423,6 +446,7 @@ def track(robot: Robot, trajectory: Trajectory, q0: ArrayLike, controller: objec
         stop = _laws.transpose_track(robot._packed, loop._cfg, poses, twists, dts, Q, QD, G, E6,  # type: ignore[attr-defined]
                                      bound)
         E = E6[:, list(loop.task.rows)]
+        G = loop._gain_record(G)
     else:
         E = np.empty((N, m))
         G_rows: list[FloatArray] = []
@@ -531,6 +555,7 @@ def converge(robot: Robot, target_pose: ArrayLike, q0: ArrayLike, controller: ob
                 status, last = "time_budget", k - 1
                 break
         E = E6[:, list(loop.task.rows)]
+        G = loop._gain_record(G)
     else:
         q_rows, qd_rows, e_rows, g_rows = [q], [], [], []
         for k in range(rows):

@@ -148,12 +148,29 @@ def test_compiled_and_python_loops_agree():
     robot = robots.load("panda")
     T0 = robot.fk(robot.home)
     traj = tr.circle(T0[:3, 3] - [0.1, 0, 0], 0.1, [0, 0, 1], 1.0, 1e-3)
-    for law in (kv.JacobianTranspose(30.0, robust=True), kv.JacobianTranspose(30.0, feedforward=True)):
+    laws = (kv.JacobianTranspose(30.0, robust=True), kv.JacobianTranspose(30.0, feedforward=True),
+            kv.PseudoInverse([30.0, 20.0, 10.0]),
+            kv.DampedLeastSquares(30.0, damping=1e-2, rule="singular_value", threshold=0.2),
+            kv.DampedLeastSquares(30.0, damping=1e-2, rule="manipulability", threshold=0.2))
+    for law in laws:
         fast = kv.track(robot, traj, robot.home, law)
         slow = kv.track(robot, traj, robot.home, Delegate(law))
+        assert fast.gains.shape == slow.gains.shape
         np.testing.assert_allclose(fast.q, slow.q, atol=1e-10)
         np.testing.assert_allclose(fast.error, slow.error, atol=1e-12)
         np.testing.assert_allclose(fast.gains, slow.gains, rtol=1e-12)
+    # A pose task (6 rows) and a planar x-y task (zero rows padded in the compiled loop).
+    for robot_, task, law in ((robot, kv.Task.pose(), kv.PseudoInverse(20.0)),
+                              (robots.load("planar3r"), kv.Task.select(["x", "y"]),
+                               kv.DampedLeastSquares(20.0, damping=1e-2, rule="manipulability", threshold=0.5))):
+        T1 = robot_.fk(robot_.home)
+        t = np.arange(500) * 1e-3
+        poses = np.broadcast_to(T1, (500, 4, 4)).copy()
+        poses[:, :3, 3] += np.outer(t, [0.1, -0.1, 0.0])
+        path = tr.sampled(t, poses)
+        fast = kv.track(robot_, path, robot_.home, law, task=task)
+        slow = kv.track(robot_, path, robot_.home, Delegate(law), task=task)
+        np.testing.assert_allclose(fast.q, slow.q, atol=1e-10)
 
 
 def test_step_api_is_one_step_of_track(rng):
