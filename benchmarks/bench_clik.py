@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
 import subprocess
 import sys
@@ -39,8 +40,6 @@ def machine() -> str:
                 model = line.split(":", 1)[1].strip()
     except (OSError, subprocess.CalledProcessError):
         pass
-    import os
-
     return (f"{model}, {os.cpu_count()} logical cores; Python {platform.python_version()}, numpy "
             f"{np.__version__}, numba {numba.__version__}")
 
@@ -58,8 +57,16 @@ def step_figures() -> dict[str, float]:
         T_d = robot.fk(q + 0.01)
         loop.step(q, T_d)
         out[f"step robust transpose, {label} task [us]"] = best_us(lambda: loop.step(q, T_d), 20000)
-    loop = kv.ClosedLoop(robot, kv.PseudoInverse(5.0), kv.Task.pose(), dt=1e-3)
-    out["step pseudo-inverse, pose task (Python path) [us]"] = best_us(lambda: loop.step(q, T_d), 2000)
+    for label, law in (("pseudo-inverse", kv.PseudoInverse(5.0)),
+                       ("damped least squares (singular-value rule)",
+                        kv.DampedLeastSquares(5.0, damping=1e-3, rule="singular_value", threshold=0.05))):
+        loop = kv.ClosedLoop(robot, law, kv.Task.pose(), dt=1e-3)
+        loop.step(q, T_d)
+        out[f"step {label}, pose task [us]"] = best_us(lambda: loop.step(q, T_d), 20000)
+    loop = kv.ClosedLoop(robot, kv.PseudoInverse(5.0, null_space=kv.controllers.JointLimitAvoidance(robot, 10.0)),
+                         kv.Task.pose(), dt=1e-3)
+    out["step pseudo-inverse + joint-limit null space (Python path), pose task [us]"] = best_us(
+        lambda: loop.step(q, T_d), 2000)
     return out
 
 
@@ -74,8 +81,12 @@ def track_figures() -> dict[str, float]:
         kv.track(robot, traj, robot.home, law, task=task)
         out[f"track 10,000 steps, robust transpose, {label} task [ms]"] = best_us(
             lambda: kv.track(robot, traj, robot.home, law, task=task), 3, 3) / 1e3
-    out["track 10,000 steps, pseudo-inverse, pose task (Python path) [ms]"] = best_us(
-        lambda: kv.track(robot, traj, robot.home, kv.PseudoInverse(50.0), task=kv.Task.pose()), 1, 1) / 1e3
+    law = kv.PseudoInverse(50.0)
+    out["track 10,000 steps, pseudo-inverse, pose task [ms]"] = best_us(
+        lambda: kv.track(robot, traj, robot.home, law, task=kv.Task.pose()), 3, 3) / 1e3
+    law = kv.PseudoInverse(50.0, null_space=kv.controllers.JointLimitAvoidance(robot, 10.0))
+    out["track 10,000 steps, pseudo-inverse + null space (Python path), pose task [ms]"] = best_us(
+        lambda: kv.track(robot, traj, robot.home, law, task=kv.Task.pose()), 1, 1) / 1e3
     target = robot.fk(robot.home + 0.2)
     law = kv.JacobianTranspose(0.5, robust=True)
     res = kv.converge(robot, target, robot.home, law, tolerance=1e-6, max_iterations=5000)
@@ -148,7 +159,8 @@ def main() -> None:
     T_d[:3, 3] = [0.4, 0.1, 0.5]
     _, q_next = kv.ClosedLoop(robot, kv.JacobianTranspose(5.0, robust=True), dt=1e-3).step(q, T_d)
     report = ["# Closed-loop inverse kinematics: benchmark", "",
-              f"Machine: {machine()}.", "",
+              f"Machine: {machine()}. Load average at the start: {os.getloadavg()[0]:.1f} (the 2 cores are "
+              "shared with other jobs; figures are best-of-repeats and vary about 2x with the load).", "",
               "Command: `PYTHONPATH=. /tmp/venv/bin/python benchmarks/bench_clik.py` (best of 3-5 repeats; "
               "numba caches warm).", "",
               "## kinverse", "", "| measurement | value |", "|---|---|"]

@@ -196,6 +196,12 @@ class _SumNullSpace:
         return f"{self.first!r} + {self.second!r}"
 
 
+@lru_cache(maxsize=1)
+def _position_task() -> Task:
+    # The default task, built once: Task construction costs more than a short converge().
+    return Task.position()
+
+
 def _check_task(robot: Robot, task: Task) -> None:
     try:
         _check_rows(robot, task.weights.tobytes(), task.axis)
@@ -431,7 +437,7 @@ def track(robot: Robot, trajectory: Trajectory, q0: ArrayLike, controller: objec
         raise InputError(f"trajectory must be a kinverse.trajectories.Trajectory, got {type(trajectory).__name__}")
     bound = _positive(divergence, "divergence bound")
     dts, mean_dt = _steps(trajectory, dt)
-    loop = ClosedLoop(robot, controller, Task.position() if task is None else task, float(dts[0]), limits,
+    loop = ClosedLoop(robot, controller, _position_task() if task is None else task, float(dts[0]), limits,
                       limit_gain)
     q = loop.check_start(q0)
     N, n, m = len(trajectory), robot.dof, loop.task.m
@@ -521,7 +527,7 @@ def converge(robot: Robot, target_pose: ArrayLike, q0: ArrayLike, controller: ob
     if isinstance(max_iterations, bool) or not isinstance(max_iterations, (int, np.integer)) or max_iterations < 1:
         raise SolverError(f"max_iterations must be an integer >= 1, got {max_iterations!r}")
     budget = None if time_budget is None else _positive(time_budget, "time_budget [s]")
-    loop = ClosedLoop(robot, controller, Task.position() if task is None else task, dt, limits, limit_gain)
+    loop = ClosedLoop(robot, controller, _position_task() if task is None else task, dt, limits, limit_gain)
     q = loop.check_start(q0)
     start_time = time.perf_counter()
     n = robot.dof
