@@ -17,7 +17,7 @@ q = np.array([0.1, -0.3, 0.2, -1.8, 0.1, 1.6, 0.3])
 k, eps, dt = 5.0, 0.01, 1e-3
 p_d = np.array([0.4, 0.1, 0.5])
 
-import pinocchio as pin  # noqa: E402
+import pinocchio as pin
 
 model = pin.buildModelFromUrdf(urdf)
 data = model.createData()
@@ -37,7 +37,7 @@ n = 20000
 out["pinocchio"] = min(timeit.repeat(lambda: pin_step(q), number=n, repeat=5)) / n * 1e6
 out["pinocchio_version"] = pin.__version__
 
-import roboticstoolbox as rtb  # noqa: E402
+import roboticstoolbox as rtb
 
 panda = rtb.models.Panda()
 ets = panda.ets(end="panda_link8")

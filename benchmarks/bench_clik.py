@@ -56,13 +56,13 @@ def step_figures() -> dict[str, float]:
         loop = kv.ClosedLoop(robot, kv.JacobianTranspose(5.0, robust=True), task, dt=1e-3)
         T_d = robot.fk(q + 0.01)
         loop.step(q, T_d)
-        out[f"step robust transpose, {label} task [us]"] = best_us(lambda: loop.step(q, T_d), 20000)
+        out[f"step robust transpose, {label} task [us]"] = best_us(lambda loop=loop, T_d=T_d: loop.step(q, T_d), 20000)
     for label, law in (("pseudo-inverse", kv.PseudoInverse(5.0)),
                        ("damped least squares (singular-value rule)",
                         kv.DampedLeastSquares(5.0, damping=1e-3, rule="singular_value", threshold=0.05))):
         loop = kv.ClosedLoop(robot, law, kv.Task.pose(), dt=1e-3)
         loop.step(q, T_d)
-        out[f"step {label}, pose task [us]"] = best_us(lambda: loop.step(q, T_d), 20000)
+        out[f"step {label}, pose task [us]"] = best_us(lambda loop=loop, T_d=T_d: loop.step(q, T_d), 20000)
     loop = kv.ClosedLoop(robot, kv.PseudoInverse(5.0, null_space=kv.controllers.JointLimitAvoidance(robot, 10.0)),
                          kv.Task.pose(), dt=1e-3)
     out["step pseudo-inverse + joint-limit null space (Python path), pose task [us]"] = best_us(
@@ -80,7 +80,7 @@ def track_figures() -> dict[str, float]:
         law = kv.JacobianTranspose(50.0, robust=True)
         kv.track(robot, traj, robot.home, law, task=task)
         out[f"track 10,000 steps, robust transpose, {label} task [ms]"] = best_us(
-            lambda: kv.track(robot, traj, robot.home, law, task=task), 3, 3) / 1e3
+            lambda law=law, task=task: kv.track(robot, traj, robot.home, law, task=task), 3, 3) / 1e3
     law = kv.PseudoInverse(50.0)
     out["track 10,000 steps, pseudo-inverse, pose task [ms]"] = best_us(
         lambda: kv.track(robot, traj, robot.home, law, task=kv.Task.pose()), 3, 3) / 1e3

@@ -153,8 +153,7 @@ class TrackResult:
     @cached_property
     def events(self) -> tuple[Event, ...]:
         """Near-singularity and near-limit episodes, by step."""
-        N, n = self.q.shape
-        if N == 0:
+        if self.q.shape[0] == 0:
             return ()
         J = self.robot.jacobian(self.q)
         if self.task.axis is None:

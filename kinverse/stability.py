@@ -53,7 +53,7 @@ def loop_matrix(J: ArrayLike, controller: object) -> FloatArray:
         SolverError: for a controller of unknown kind.
     """
     J = np.asarray(J, dtype=float)
-    m, n = J.shape
+    m = J.shape[0]
     if isinstance(controller, JacobianTranspose):
         k = controller.applied_gains(J)
         return (J * k) @ J.T  # type: ignore[no-any-return]
@@ -120,8 +120,8 @@ def trace_bound(robot: Robot, q: ArrayLike, dt: float, controller: object, task:
     elif isinstance(controller, (PseudoInverse, DampedLeastSquares)):
         tr = float(np.max(controller.applied_gains(J)))
     else:
-        loop_matrix(J, controller)  # raises the SolverError naming the valid kinds
-        raise AssertionError  # pragma: no cover
+        raise SolverError("gain bounds are defined for JacobianTranspose, PseudoInverse and DampedLeastSquares, "
+                          f"got {type(controller).__name__}")
     return float("inf") if tr <= 0 else 2.0 / (T * tr)
 
 

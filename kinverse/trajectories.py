@@ -182,7 +182,7 @@ def _times(duration: float, dt: float) -> FloatArray:
         raise InputError(f"dt must be positive and finite [s], got {dt}")
     if duration / dt > 1e8:
         raise InputError(f"duration / dt = {duration / dt:.3g} samples is too many (limit 1e8)")
-    N = int(math.ceil(duration / dt - 1e-9)) + 1
+    N = math.ceil(duration / dt - 1e-9) + 1
     return np.arange(N) * dt
 
 

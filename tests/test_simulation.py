@@ -19,7 +19,7 @@ import kinverse as kv
 from kinverse import robots
 from kinverse import trajectories as tr
 from kinverse.exceptions import InputError, SolverError
-from kinverse.transforms import rot_z, so3_log
+from kinverse.transforms import so3_log
 
 KINDS = ["transpose", "robust", "pinv", "dls", "dls_manipulability"]
 
@@ -380,3 +380,33 @@ def test_bad_track_arguments(setup):
         kv.converge(robot, np.ones((4, 4)), robot.home, law)
     with pytest.raises(SolverError, match="valid policies"):
         kv.track(robot, traj, robot.home, law, limits="wrap")
+
+
+@pytest.mark.parametrize("law", [kv.PseudoInverse(0.5), kv.JacobianTranspose(0.3, robust=True)])
+def test_position_and_axis_task_runs_the_python_loop(law):
+    robot = robots.load("panda")
+    q_star = robot.home + np.array([0.2, -0.1, 0.1, -0.2, 0.1, 0.2, 0.0])
+    T_d = robot.fk(q_star)
+    task = kv.Task.position_and_axis("z")
+    res = kv.converge(robot, T_d, robot.home, law, task=task, tolerance=1e-6, max_iterations=5000)
+    assert res.status == "converged", res
+    T = robot.fk(res.q[-1])
+    np.testing.assert_allclose(T[:3, 3], T_d[:3, 3], atol=1e-6)
+    np.testing.assert_allclose(T[:3, 2], T_d[:3, 2], atol=1e-5)  # the z axes align
+    assert res.desired.shape == (res.steps, 6)
+    np.testing.assert_allclose(res.desired[0, 3:], T_d[:3, 2])
+
+
+def test_near_limit_events():
+    robot = robots.load("panda")
+    q0 = robot.home.copy()
+    q0[3] = robot.upper[3] - 0.5
+    q_path = np.linspace(q0, q0 + np.r_[0, 0, 0, 0.49, 0, 0, 0], 200)
+    traj = tr.joint_path(robot, np.arange(200) * 1e-2, q_path)
+    res = kv.track(robot, traj, q0, kv.PseudoInverse(50.0), task=kv.Task.pose())
+    limit = [e for e in res.events if e.kind == "limit"]
+    assert limit and limit[0].joint == 3
+    # Independent: the first step within 1 % of the range of the upper limit.
+    span = robot.upper[3] - robot.lower[3]
+    first = int(np.flatnonzero(robot.upper[3] - res.q[:, 3] < 0.01 * span)[0])
+    assert limit[0].step == first

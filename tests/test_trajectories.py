@@ -35,7 +35,7 @@ def test_scaling_endpoints_and_derivative(profile):
 
 
 def test_quintic_rest_to_rest():
-    s, ds = tr.quintic([0.0, 1.0])
+    _, ds = tr.quintic([0.0, 1.0])
     assert ds.tolist() == [0.0, 0.0]
 
 
