@@ -92,6 +92,79 @@ def transpose_law(J, e, xdot, robust, eps, feedforward, gains, qdot, applied):
 
 
 @njit(**_OPTIONS)
+def small_svd(J, U, S, V):
+    """Thin SVD J = U diag(S) Vᵀ of a small (m, n) matrix by one-sided Jacobi (Hestenes 1958).
+
+    Writes U (m, r), S (r,) sorted largest first and V (n, r), r = min(m, n). One-sided
+    Jacobi gives every singular value to high relative accuracy and, for the at most
+    six task rows here, is several times faster than LAPACK through numba.
+    """
+    m, n = J.shape
+    wide = m <= n
+    p = n if wide else m  # length of the vectors being orthogonalized
+    r = m if wide else n  # their number
+    # Row-major storage of the vectors (A[j] is the j-th), so the inner loops are contiguous.
+    A = np.empty((r, p))
+    W = np.zeros((r, r))
+    d = np.zeros(r)  # squared norms, updated by each rotation instead of recomputed
+    for j in range(r):
+        for k in range(p):
+            v = J[j, k] if wide else J[k, j]
+            A[j, k] = v
+            d[j] += v * v
+        W[j, j] = 1.0
+    for _sweep in range(60):
+        rotated = False
+        for i in range(r - 1):
+            for j in range(i + 1, r):
+                gamma = 0.0
+                for k in range(p):
+                    gamma += A[i, k] * A[j, k]
+                if gamma == 0.0 or abs(gamma) <= 1e-15 * math.sqrt(d[i] * d[j]):
+                    continue
+                rotated = True
+                zeta = (d[j] - d[i]) / (2.0 * gamma)
+                t = (1.0 if zeta >= 0.0 else -1.0) / (abs(zeta) + math.sqrt(1.0 + zeta * zeta))
+                c = 1.0 / math.sqrt(1.0 + t * t)
+                s = c * t
+                for k in range(p):
+                    ai, aj = A[i, k], A[j, k]
+                    A[i, k] = c * ai - s * aj
+                    A[j, k] = s * ai + c * aj
+                for k in range(r):
+                    wi, wj = W[i, k], W[j, k]
+                    W[i, k] = c * wi - s * wj
+                    W[j, k] = s * wi + c * wj
+                d[i] -= t * gamma
+                d[j] += t * gamma
+        if not rotated:
+            break
+    norms = np.empty(r)
+    for j in range(r):
+        v = 0.0
+        for k in range(p):
+            v += A[j, k] * A[j, k]
+        norms[j] = math.sqrt(v)
+    order = np.argsort(-norms)
+    for jj in range(r):
+        j = order[jj]
+        sj = norms[j]
+        S[jj] = sj
+        # The normalized vectors of A are one side's singular vectors, W's rows the other's.
+        for k in range(p):
+            a = A[j, k] / sj if sj > 0.0 else 0.0
+            if wide:
+                V[k, jj] = a
+            else:
+                U[k, jj] = a
+        for k in range(r):
+            if wide:
+                U[k, jj] = W[j, k]
+            else:
+                V[k, jj] = W[j, k]
+
+
+@njit(**_OPTIONS)
 def pinv_law(J, e, xdot, gains, rcond, q0dot, has_null, qdot):
     """q̇ = J†(ẋ̂ + K e) + (I - J†J) q̇0 (Eq. 1.3), J† from the SVD.
 
@@ -103,8 +176,9 @@ def pinv_law(J, e, xdot, gains, rcond, q0dot, has_null, qdot):
         q0dot: (n,) null-space velocity, used when has_null. qdot: output (n,).
     """
     m, n = J.shape
-    U, S, Vt = np.linalg.svd(J, full_matrices=False)
-    r = S.shape[0]
+    r = min(m, n)
+    U, S, V = np.empty((m, r)), np.empty(r), np.empty((n, r))
+    small_svd(J, U, S, V)
     cut = rcond * S[0] if r > 0 else 0.0
     for i in range(n):
         qdot[i] = 0.0
@@ -116,7 +190,7 @@ def pinv_law(J, e, xdot, gains, rcond, q0dot, has_null, qdot):
             c += U[a, j] * (xdot[a] + gains[a] * e[a])
         c /= S[j]
         for i in range(n):
-            qdot[i] += Vt[j, i] * c
+            qdot[i] += V[i, j] * c
     if has_null:
         for i in range(n):
             qdot[i] += q0dot[i]
@@ -125,9 +199,9 @@ def pinv_law(J, e, xdot, gains, rcond, q0dot, has_null, qdot):
                 continue
             c = 0.0
             for i in range(n):
-                c += Vt[j, i] * q0dot[i]
+                c += V[i, j] * q0dot[i]
             for i in range(n):
-                qdot[i] -= Vt[j, i] * c
+                qdot[i] -= V[i, j] * c
 
 
 @njit(**_OPTIONS)
@@ -160,20 +234,25 @@ def dls_law(J, e, xdot, gains, rule, damping, threshold, m_task, qdot):
     m_task is the number of task rows (J may carry zero rows for unselected ones).
     """
     m, n = J.shape
-    U, S, Vt = np.linalg.svd(J, full_matrices=False)
+    r = min(m, n)
+    U, S, V = np.empty((m, r)), np.empty(r), np.empty((n, r))
+    small_svd(J, U, S, V)
     lam2 = dls_damping(S, m_task, n, rule, damping, threshold)
+    # Undamped (λ = 0) at an exact singularity this is the least-squares solution; singular
+    # values at rounding level (numpy.linalg.lstsq's default cut-off) are zero.
+    cut = max(m, n) * 2.220446049250313e-16 * S[0] if r > 0 else 0.0
     for i in range(n):
         qdot[i] = 0.0
-    for j in range(S.shape[0]):
+    for j in range(r):
         den = S[j] * S[j] + lam2
-        if den <= 0.0 or S[j] == 0.0:
+        if S[j] <= cut or den <= 0.0:
             continue
         c = 0.0
         for a in range(m):
             c += U[a, j] * (xdot[a] + gains[a] * e[a])
         c *= S[j] / den
         for i in range(n):
-            qdot[i] += Vt[j, i] * c
+            qdot[i] += V[i, j] * c
     return lam2
 
 

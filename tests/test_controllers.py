@@ -224,3 +224,24 @@ def test_controllers_are_frozen():
         c.gains = 2.0  # type: ignore[misc]
     with pytest.raises(ValueError):
         c.gains[...] = 3.0
+
+
+@pytest.mark.parametrize("shape", [(3, 7), (6, 7), (6, 6), (2, 2), (2, 3), (6, 2), (1, 4)])
+def test_compiled_small_svd_matches_numpy(shape, rng):
+    """The one-sided Jacobi SVD behind the compiled pseudo-inverse and DLS laws."""
+    from kinverse._laws import small_svd
+
+    for rank_deficient in (False, True):
+        J = rng.normal(size=shape)
+        if rank_deficient and min(shape) > 1:
+            J[0] = 0.0  # a zero row, as the compiled loop pads unselected task rows
+            J[:, -1] = J[:, 0]  # two equal columns
+        m, n = shape
+        r = min(m, n)
+        U, S, V = np.empty((m, r)), np.empty(r), np.empty((n, r))
+        small_svd(J, U, S, V)
+        np.testing.assert_allclose(S, np.linalg.svd(J, compute_uv=False), atol=1e-13)
+        np.testing.assert_allclose((U * S) @ V.T, J, atol=1e-13)
+        kept = S > 1e-12
+        np.testing.assert_allclose(V[:, kept].T @ V[:, kept], np.eye(kept.sum()), atol=1e-12)
+        np.testing.assert_allclose(U[:, kept].T @ U[:, kept], np.eye(kept.sum()), atol=1e-12)
