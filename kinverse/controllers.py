@@ -79,6 +79,11 @@ def _expand(g: FloatArray, size: int, what: str) -> FloatArray:
     return g
 
 
+def _fmt(g: FloatArray) -> str:
+    # Cheaper than numpy's array repr, which costs tens of microseconds per result record.
+    return repr(g.tolist())
+
+
 def _positive(value: float, what: str, strict: bool = True) -> float:
     try:
         v = float(value)
@@ -126,6 +131,10 @@ class JacobianTranspose:
         object.__setattr__(self, "threshold", _positive(self.threshold, "JacobianTranspose threshold"))
         object.__setattr__(self, "robust", bool(self.robust))
         object.__setattr__(self, "feedforward", bool(self.feedforward))
+
+    def __repr__(self) -> str:
+        return (f"JacobianTranspose(gains={_fmt(self.gains)}, robust={self.robust}, "  # type: ignore[arg-type]
+                f"threshold={self.threshold}, feedforward={self.feedforward})")
 
     def joint_gains(self, n: int) -> FloatArray:
         """The constant gains k_i (n,) before normalization."""
@@ -184,6 +193,9 @@ class JointLimitAvoidance:
     def __post_init__(self) -> None:
         object.__setattr__(self, "gain", _positive(self.gain, "JointLimitAvoidance gain"))
 
+    def __repr__(self) -> str:
+        return f"JointLimitAvoidance(robot={self.robot.name!r}, gain={self.gain})"
+
     def __call__(self, q: FloatArray) -> FloatArray:
         """q̇0 (n,) at q (n,)."""
         lo, hi = self.robot.lower, self.robot.upper
@@ -236,6 +248,9 @@ class ManipulabilityGradient:
         object.__setattr__(self, "gain", _positive(self.gain, "ManipulabilityGradient gain"))
         if self.task.axis is not None:
             raise SolverError("ManipulabilityGradient supports row tasks only (Task.position, pose, select)")
+
+    def __repr__(self) -> str:
+        return f"ManipulabilityGradient(robot={self.robot.name!r}, task={self.task.name!r}, gain={self.gain})"
 
     def _task_jacobian(self, J: FloatArray) -> FloatArray:
         rows = list(self.task.rows)
@@ -313,17 +328,21 @@ class PseudoInverse:
         if self.null_space is not None and not callable(self.null_space):
             raise SolverError(f"null_space must be None or a callable q -> qdot0, got {self.null_space!r}")
 
+    def __repr__(self) -> str:
+        return (f"PseudoInverse(gains={_fmt(self.gains)}, null_space={self.null_space!r}, "  # type: ignore[arg-type]
+                f"damping_floor={self.damping_floor})")
+
     def joint_velocity(self, q: FloatArray, J: FloatArray, e: FloatArray, xdot_d: FloatArray) -> FloatArray:
         """q̇ (n,) from the task Jacobian J (m, n), error e (m,), xdot_d (m,) (Eq. 1.3)."""
-        J = np.asarray(J, dtype=float)
+        J = np.ascontiguousarray(J, dtype=float)
         m, n = J.shape
-        k = _task_gains(self.gains, m, "PseudoInverse gains")  # type: ignore[arg-type]
-        J_pinv = np.linalg.pinv(J, rcond=self.damping_floor)
-        qdot = J_pinv @ (np.asarray(xdot_d) + k * np.asarray(e))
+        k = np.ascontiguousarray(_task_gains(self.gains, m, "PseudoInverse gains"))  # type: ignore[arg-type]
         q0dot = _null_space_velocity(self.null_space, q, n)
-        if q0dot is not None:
-            qdot = qdot + q0dot - J_pinv @ (J @ q0dot)
-        return qdot  # type: ignore[no-any-return]
+        qdot = np.empty(n)
+        _laws.pinv_law(J, np.ascontiguousarray(e, dtype=float), np.ascontiguousarray(xdot_d, dtype=float), k,
+                       self.damping_floor, qdot if q0dot is None else np.ascontiguousarray(q0dot),
+                       q0dot is not None, qdot)
+        return qdot
 
     def applied_gains(self, J: FloatArray) -> FloatArray:
         """Task-row gains (m,)."""
@@ -365,32 +384,26 @@ class DampedLeastSquares:
         if self.rule not in _RULES:
             raise SolverError(f"unknown damping rule {self.rule!r}; valid rules are {list(_RULES)}")
 
+    def __repr__(self) -> str:
+        return (f"DampedLeastSquares(gains={_fmt(self.gains)}, damping={self.damping}, "  # type: ignore[arg-type]
+                f"rule={self.rule!r}, threshold={self.threshold})")
+
     def damping_at(self, J: FloatArray) -> float:
         """The damping λ² [task units²] the rule gives at task Jacobian J (m, n)."""
-        if self.rule == "constant":
-            return self.damping
-        sv = np.linalg.svd(np.asarray(J, dtype=float), compute_uv=False)
-        if self.rule == "manipulability":
-            m, n = np.shape(J)
-            w = float(np.prod(sv)) if m <= n else 0.0
-            return self.damping * (1.0 - w / self.threshold) ** 2 if w < self.threshold else 0.0
-        s_min = float(sv[-1]) if np.shape(J)[0] <= np.shape(J)[1] else 0.0
-        return self.damping * (1.0 - (s_min / self.threshold) ** 2) if s_min < self.threshold else 0.0
+        J = np.asarray(J, dtype=float)
+        S = np.linalg.svd(J, compute_uv=False) if self.rule != "constant" else np.zeros(1)
+        return float(_laws.dls_damping(S, J.shape[0], J.shape[1], _RULES.index(self.rule), self.damping,
+                                       self.threshold))
 
     def joint_velocity(self, q: FloatArray, J: FloatArray, e: FloatArray, xdot_d: FloatArray) -> FloatArray:
         """q̇ (n,) from the task Jacobian J (m, n), error e (m,), xdot_d (m,)."""
-        J = np.asarray(J, dtype=float)
-        m = J.shape[0]
-        k = _task_gains(self.gains, m, "DampedLeastSquares gains")  # type: ignore[arg-type]
-        lam2 = self.damping_at(J)
-        u = np.asarray(xdot_d) + k * np.asarray(e)
-        A = J @ J.T + lam2 * np.eye(m)
-        try:
-            y = np.linalg.solve(A, u)
-        except np.linalg.LinAlgError:
-            # Undamped at an exact singularity (rule gave 0): fall back to the least-squares solution.
-            y = np.linalg.lstsq(A, u, rcond=None)[0]
-        return J.T @ y  # type: ignore[no-any-return]
+        J = np.ascontiguousarray(J, dtype=float)
+        m, n = J.shape
+        k = np.ascontiguousarray(_task_gains(self.gains, m, "DampedLeastSquares gains"))  # type: ignore[arg-type]
+        qdot = np.empty(n)
+        _laws.dls_law(J, np.ascontiguousarray(e, dtype=float), np.ascontiguousarray(xdot_d, dtype=float), k,
+                      _RULES.index(self.rule), self.damping, self.threshold, m, qdot)
+        return qdot
 
     def applied_gains(self, J: FloatArray) -> FloatArray:
         """Task-row gains (m,)."""

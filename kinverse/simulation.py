@@ -11,9 +11,11 @@ At sampling time T the loop computes, for k = 0, 1, ...::
   state e = 0);
 - :class:`ClosedLoop` is one step for a user's own real-time loop.
 
-All three share one step: the Jacobian-transpose family on row tasks runs the compiled
-kernels of :mod:`kinverse._laws` (the loop and the step call the same compiled step);
-every other combination runs :meth:`ClosedLoop._python_step`.
+All three share one step: on row tasks the Jacobian-transpose family, damped least
+squares and the pseudo-inverse without a null-space term run the compiled kernels of
+:mod:`kinverse._laws` (the loop and the step call the same compiled step); every other
+combination (axis tasks, null-space criteria, user controllers) runs
+:meth:`ClosedLoop._python_step`, whose controllers call the same compiled laws.
 
 Joint limits (``limits``):
 
@@ -33,14 +35,14 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
-from functools import cached_property
+from functools import cached_property, lru_cache
 from typing import Literal, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from . import _laws
-from .controllers import JacobianTranspose, JointLimitAvoidance, PseudoInverse
+from .controllers import _RULES, DampedLeastSquares, JacobianTranspose, JointLimitAvoidance, PseudoInverse
 from .exceptions import InputError, SolverError
 from .model import Robot
 from .tasks import Task
@@ -151,8 +153,7 @@ class TrackResult:
     @cached_property
     def events(self) -> tuple[Event, ...]:
         """Near-singularity and near-limit episodes, by step."""
-        N, n = self.q.shape
-        if N == 0:
+        if self.q.shape[0] == 0:
             return ()
         J = self.robot.jacobian(self.q)
         if self.task.axis is None:
@@ -192,6 +193,27 @@ class _SumNullSpace:
 
     def __repr__(self) -> str:
         return f"{self.first!r} + {self.second!r}"
+
+
+@lru_cache(maxsize=1)
+def _position_task() -> Task:
+    # The default task, built once: Task construction costs more than a short converge().
+    return Task.position()
+
+
+def _check_task(robot: Robot, task: Task) -> None:
+    try:
+        _check_rows(robot, task.weights.tobytes(), task.axis)
+    except SolverError as exc:
+        raise SolverError(str(exc).replace("task 'task'", f"task {task.name!r}")) from None
+
+
+@lru_cache(maxsize=256)
+def _check_rows(robot: Robot, weights: bytes, axis: int | None) -> None:
+    # Robots are immutable (hashed by identity) and a task is its weights and axis, so the
+    # outcome is fixed; memoized because the check samples Jacobians (about 100 us) and
+    # converge() runs once per query. Only successful checks are cached (errors propagate).
+    Task(np.frombuffer(weights), axis).check_robot(robot)
 
 
 def _positive(value: float, what: str) -> float:
@@ -248,7 +270,7 @@ class ClosedLoop:
             raise SolverError(f"controller must have a joint_velocity(q, J, e, xdot_d) method, got {self.controller!r}")
         if not isinstance(self.task, Task):
             raise SolverError(f"task must be a kinverse Task, got {self.task!r}")
-        self.task.check_robot(self.robot)
+        _check_task(self.robot, self.task)
         law = self.controller
         if self.limits == "null_space":
             if not isinstance(law, PseudoInverse):
@@ -259,20 +281,36 @@ class ClosedLoop:
                                       else _SumNullSpace(law.null_space, avoid))
         set_(self, "_law", law)
         n = self.robot.dof
-        compiled = isinstance(law, JacobianTranspose) and self.task.axis is None
+        transpose = isinstance(law, JacobianTranspose)
+        inverse = isinstance(law, DampedLeastSquares) or (isinstance(law, PseudoInverse) and law.null_space is None)
+        compiled = (transpose or inverse) and self.task.axis is None
         set_(self, "_compiled", compiled)
         set_(self, "_clamp", self.limits != "ignore")
         if compiled:
-            cfg = np.empty(_laws.CFG_GAINS + 3 * n)
-            cfg[0] = 1.0 if law.robust else 0.0
-            cfg[1] = law.threshold
-            cfg[2] = 1.0 if law.feedforward else 0.0
+            base = _laws.CFG_GAINS + 3 * n
+            cfg = np.zeros(base + 10)
             cfg[3] = self.dt
             cfg[4] = 1.0 if self.limits != "ignore" else 0.0
             cfg[5:11] = self.task.weights
-            cfg[_laws.CFG_GAINS:_laws.CFG_GAINS + n] = law.joint_gains(n)
             cfg[_laws.CFG_GAINS + n:_laws.CFG_GAINS + 2 * n] = self.robot.lower
-            cfg[_laws.CFG_GAINS + 2 * n:] = self.robot.upper
+            cfg[_laws.CFG_GAINS + 2 * n:base] = self.robot.upper
+            if transpose:
+                cfg[0] = 1.0 if law.robust else 0.0
+                cfg[1] = law.threshold
+                cfg[2] = 1.0 if law.feedforward else 0.0
+                cfg[_laws.CFG_GAINS:_laws.CFG_GAINS + n] = law.joint_gains(n)
+            else:
+                task_gains = law.applied_gains(np.zeros((self.task.m, n)))
+                cfg[base + 4 + np.array(self.task.rows)] = task_gains
+                set_(self, "_task_gains", task_gains)
+                if isinstance(law, PseudoInverse):
+                    cfg[base] = 1.0
+                    cfg[base + 3] = law.damping_floor
+                else:
+                    cfg[base] = 2.0
+                    cfg[base + 1] = _RULES.index(law.rule)
+                    cfg[base + 2] = law.damping
+                    cfg[base + 3] = law.threshold
             # Private and writable: numba dispatches read-only arrays more slowly.
             set_(self, "_cfg", cfg)
             set_(self, "_zero_twist", np.zeros(6))
@@ -294,6 +332,11 @@ class ClosedLoop:
                 raise InputError(f"q0 is outside the joint limits at joints {names} "
                                  f"(values {q[out].tolist()}); pass limits='ignore' to run anyway")
         return q
+
+    def _gain_record(self, G: FloatArray) -> FloatArray:
+        """The compiled loops record joint gains; the inverse family's task gains are constant."""
+        task_gains = getattr(self, "_task_gains", None)
+        return G if task_gains is None else np.broadcast_to(task_gains, (G.shape[0], task_gains.size))
 
     # ------------------------------------------------------------------ the step
     def _python_step(self, q: FloatArray, T_d: FloatArray, twist_d: FloatArray | None,
@@ -323,8 +366,10 @@ class ClosedLoop:
         Raises:
             InputError: for wrong shapes or non-finite values.
         """
-        q = np.asarray(q, dtype=float)
-        T_d = np.asarray(T_d, dtype=float)
+        if type(q) is not np.ndarray or q.dtype != np.float64:
+            q = np.asarray(q, dtype=float)
+        if type(T_d) is not np.ndarray or T_d.dtype != np.float64:
+            T_d = np.asarray(T_d, dtype=float)
         n = self.robot.dof
         if q.shape != (n,) or T_d.shape != (4, 4):
             raise InputError(f"step needs q of shape ({n},) and T_d of shape (4, 4), got {q.shape} and {T_d.shape}")
@@ -391,7 +436,7 @@ def track(robot: Robot, trajectory: Trajectory, q0: ArrayLike, controller: objec
         raise InputError(f"trajectory must be a kinverse.trajectories.Trajectory, got {type(trajectory).__name__}")
     bound = _positive(divergence, "divergence bound")
     dts, mean_dt = _steps(trajectory, dt)
-    loop = ClosedLoop(robot, controller, Task.position() if task is None else task, float(dts[0]), limits,
+    loop = ClosedLoop(robot, controller, _position_task() if task is None else task, float(dts[0]), limits,
                       limit_gain)
     q = loop.check_start(q0)
     N, n, m = len(trajectory), robot.dof, loop.task.m
@@ -406,6 +451,7 @@ def track(robot: Robot, trajectory: Trajectory, q0: ArrayLike, controller: objec
         stop = _laws.transpose_track(robot._packed, loop._cfg, poses, twists, dts, Q, QD, G, E6,  # type: ignore[attr-defined]
                                      bound)
         E = E6[:, list(loop.task.rows)]
+        G = loop._gain_record(G)
     else:
         E = np.empty((N, m))
         G_rows: list[FloatArray] = []
@@ -480,24 +526,27 @@ def converge(robot: Robot, target_pose: ArrayLike, q0: ArrayLike, controller: ob
     if isinstance(max_iterations, bool) or not isinstance(max_iterations, (int, np.integer)) or max_iterations < 1:
         raise SolverError(f"max_iterations must be an integer >= 1, got {max_iterations!r}")
     budget = None if time_budget is None else _positive(time_budget, "time_budget [s]")
-    loop = ClosedLoop(robot, controller, Task.position() if task is None else task, dt, limits, limit_gain)
+    loop = ClosedLoop(robot, controller, _position_task() if task is None else task, dt, limits, limit_gain)
     q = loop.check_start(q0)
     start_time = time.perf_counter()
-    n, m = robot.dof, loop.task.m
+    n = robot.dof
     rows = int(max_iterations) + 1
-    Q = np.empty((rows, n))
-    QD = np.empty((rows, n))
-    Q[0] = q
     e0 = loop.task.error(T_d, robot.fk(q))
     bound = ratio * max(float(np.linalg.norm(e0)), tol)
-    chunk = rows if budget is None else 64
     status, last = "max_iterations", rows - 1
     if loop._compiled:  # type: ignore[attr-defined]
-        G = np.empty((rows, n))
-        E6 = np.empty((rows, 6))
+        # Buffers grow by doubling, so a large iteration cap costs nothing until used; one
+        # spare row takes the q_next of a chunk's last iteration.
+        cap = min(rows, 256)
+        Q, QD, G, E6 = np.empty((cap + 1, n)), np.empty((cap + 1, n)), np.empty((cap + 1, n)), np.empty((cap + 1, 6))
+        Q[0] = q
         k = 0
         while k < rows:
-            stop = min(k + chunk, rows)
+            if k >= cap:
+                new = min(rows, 2 * cap)
+                Q, QD, G, E6 = (np.concatenate([a, np.empty((new - cap,) + a.shape[1:])]) for a in (Q, QD, G, E6))
+                cap = new
+            stop = min(cap, k + 64) if budget is not None else cap
             code, at = _laws.transpose_converge(robot._packed, loop._cfg, T_d, Q, QD, G, E6, k, stop,  # type: ignore[attr-defined]
                                                 tol, bound)
             if code == 0:
@@ -511,26 +560,30 @@ def converge(robot: Robot, target_pose: ArrayLike, q0: ArrayLike, controller: ob
                 status, last = "time_budget", k - 1
                 break
         E = E6[:, list(loop.task.rows)]
+        G = loop._gain_record(G)
     else:
-        E = np.empty((rows, m))
-        G_rows: list[FloatArray] = []
+        q_rows, qd_rows, e_rows, g_rows = [q], [], [], []
         for k in range(rows):
-            qdot, q_next, e, g = loop._python_step(Q[k], T_d, None, loop.dt)
+            qdot, q_next, e, g = loop._python_step(q_rows[k], T_d, None, loop.dt)
             norm = float(np.sqrt(e @ e))
             if not (norm <= bound) or not np.all(np.isfinite(q_next)):
                 status, last = "diverged", k
                 break
-            QD[k], E[k] = qdot, e
-            G_rows.append(g)
+            qd_rows.append(qdot)
+            e_rows.append(e)
+            g_rows.append(g)
             if norm <= tol:
                 status, last = "converged", k
                 break
-            if k + 1 < rows:
-                Q[k + 1] = q_next
+            q_rows.append(q_next)
             if budget is not None and k % 64 == 63 and time.perf_counter() - start_time > budget:
                 status, last = "time_budget", k
                 break
-        G = np.array(G_rows) if G_rows else np.empty((0, n))
+        K = len(qd_rows)
+        Q = np.array(q_rows[:K]).reshape(K, n)
+        QD = np.array(qd_rows).reshape(K, n)
+        E = np.array(e_rows).reshape(K, loop.task.m)
+        G = np.array(g_rows).reshape(K, -1) if g_rows else np.empty((0, n))
     K = last if status == "diverged" else last + 1
     t = np.arange(K) * loop.dt
     return _result(loop, t, Q[:K], QD[:K], E[:K], G[:K], status, last if status == "diverged" else None,
