@@ -21,6 +21,7 @@ import os
 from collections import Counter
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Literal
 
 import numpy as np
@@ -294,6 +295,22 @@ class Robot:
     def prismatic(self) -> NDArray[np.bool_]:
         """Mask (n,) of the prismatic joints, read-only."""
         return self._prismatic  # type: ignore[attr-defined,no-any-return]
+
+    @cached_property
+    def moving_rows(self) -> NDArray[np.bool_]:
+        """Which of the six pose rows [x, y, z, rx, ry, rz] the joints can move at all.
+
+        A row that is zero in the Jacobian at 16 configurations spread over the limits
+        (seeded, so the answer is fixed) is taken as never moving, such as z and the tilts
+        of a planar arm. Computed once per robot (robots are immutable). Read-only (6,).
+        """
+        rng = np.random.default_rng(0)
+        lower = np.where(np.isfinite(self._lower), self._lower, -np.pi)  # type: ignore[attr-defined]
+        upper = np.where(np.isfinite(self._upper), self._upper, np.pi)  # type: ignore[attr-defined]
+        J = self.jacobian(rng.uniform(lower, upper, (16, self.dof)))
+        moving = np.abs(J).max(axis=(0, 2)) > 1e-12
+        moving.setflags(write=False)
+        return moving
 
     def __repr__(self) -> str:
         kinds = "".join("P" if j.kind == "prismatic" else "R" for j in self.joints)

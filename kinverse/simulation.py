@@ -35,7 +35,7 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
-from functools import cached_property, lru_cache
+from functools import cached_property
 from typing import Literal, NamedTuple
 
 import numpy as np
@@ -195,27 +195,6 @@ class _SumNullSpace:
         return f"{self.first!r} + {self.second!r}"
 
 
-@lru_cache(maxsize=1)
-def _position_task() -> Task:
-    # The default task, built once: Task construction costs more than a short converge().
-    return Task.position()
-
-
-def _check_task(robot: Robot, task: Task) -> None:
-    try:
-        _check_rows(robot, task.weights.tobytes(), task.axis)
-    except SolverError as exc:
-        raise SolverError(str(exc).replace("task 'task'", f"task {task.name!r}")) from None
-
-
-@lru_cache(maxsize=256)
-def _check_rows(robot: Robot, weights: bytes, axis: int | None) -> None:
-    # Robots are immutable (hashed by identity) and a task is its weights and axis, so the
-    # outcome is fixed; memoized because the check samples Jacobians (about 100 us) and
-    # converge() runs once per query. Only successful checks are cached (errors propagate).
-    Task(np.frombuffer(weights), axis).check_robot(robot)
-
-
 def _positive(value: float, what: str) -> float:
     try:
         v = float(value)
@@ -270,7 +249,7 @@ class ClosedLoop:
             raise SolverError(f"controller must have a joint_velocity(q, J, e, xdot_d) method, got {self.controller!r}")
         if not isinstance(self.task, Task):
             raise SolverError(f"task must be a kinverse Task, got {self.task!r}")
-        _check_task(self.robot, self.task)
+        self.task.check_robot(self.robot)
         law = self.controller
         if self.limits == "null_space":
             if not isinstance(law, PseudoInverse):
@@ -436,7 +415,7 @@ def track(robot: Robot, trajectory: Trajectory, q0: ArrayLike, controller: objec
         raise InputError(f"trajectory must be a kinverse.trajectories.Trajectory, got {type(trajectory).__name__}")
     bound = _positive(divergence, "divergence bound")
     dts, mean_dt = _steps(trajectory, dt)
-    loop = ClosedLoop(robot, controller, _position_task() if task is None else task, float(dts[0]), limits,
+    loop = ClosedLoop(robot, controller, Task.position() if task is None else task, float(dts[0]), limits,
                       limit_gain)
     q = loop.check_start(q0)
     N, n, m = len(trajectory), robot.dof, loop.task.m
@@ -526,7 +505,7 @@ def converge(robot: Robot, target_pose: ArrayLike, q0: ArrayLike, controller: ob
     if isinstance(max_iterations, bool) or not isinstance(max_iterations, (int, np.integer)) or max_iterations < 1:
         raise SolverError(f"max_iterations must be an integer >= 1, got {max_iterations!r}")
     budget = None if time_budget is None else _positive(time_budget, "time_budget [s]")
-    loop = ClosedLoop(robot, controller, _position_task() if task is None else task, dt, limits, limit_gain)
+    loop = ClosedLoop(robot, controller, Task.position() if task is None else task, dt, limits, limit_gain)
     q = loop.check_start(q0)
     start_time = time.perf_counter()
     n = robot.dof

@@ -221,24 +221,18 @@ class Task:
             xdot = np.concatenate([twist_d[:3], np.cross(a, np.cross(twist_d[3:], a_d))])
         return e[index] * w, J_task[index] * w[:, None], xdot[index] * w
 
-    def check_robot(self, robot: Robot, samples: int = 8) -> None:
+    def check_robot(self, robot: Robot) -> None:
         """Refuse a task the robot cannot have, such as 6 rows on a planar arm.
 
-        A task row that is zero in the Jacobian at every sampled configuration can never
-        be controlled.
+        A task row the robot can never move (:attr:`Robot.moving_rows`) can never be
+        controlled.
 
         Raises:
             SolverError: naming the rows the robot cannot move.
         """
         if not isinstance(robot, Robot):
             raise SolverError(f"robot must be a kinverse Robot, got {type(robot).__name__}")
-        if not isinstance(samples, (int, np.integer)) or isinstance(samples, bool) or samples < 1:
-            raise SolverError(f"samples must be a positive integer, got {samples!r}"[:200])
-        rng = np.random.default_rng(0)
-        lower = np.where(np.isfinite(robot.lower), robot.lower, -np.pi)
-        upper = np.where(np.isfinite(robot.upper), robot.upper, np.pi)
-        J = robot.jacobian(rng.uniform(lower, upper, (samples, robot.dof)))
-        moving = np.abs(J).max(axis=(0, 2)) > 1e-12
+        moving = robot.moving_rows.copy()
         if self.axis is not None:
             # The axis error lives in the angular rows jointly: any moving one serves it.
             moving[3:] = moving[3:].any()

@@ -164,7 +164,6 @@ ENTRY_POINTS = [
     ("Task.linearize.axis.J", r"\bJ\b|Jacobian", lambda v: AXIS.linearize(T0, T0, v)),
     ("Task.linearize.axis.twist_d", r"twist_d", lambda v: AXIS.linearize(T0, T0, J0, twist_d=v)),
     ("Task.check_robot.robot", r"robot", lambda v: POSE.check_robot(v)),
-    ("Task.check_robot.samples", r"samples", lambda v: POSE.check_robot(PUMA, samples=v)),
 ]
 
 FORBIDDEN_INSIDE = (IndexError, KeyError, AttributeError, np.linalg.LinAlgError)
