@@ -2,25 +2,45 @@
 
 ``main(argv)`` returns the exit code: 0 on success, 1 when a solve or a run did not reach
 its tolerance, 2 for bad usage or bad input (one line on stderr, no traceback unless
-``--debug``).
+``--debug``), 3 for an internal error (a bug: please report it with the ``--debug`` output),
+130 when interrupted.
+
+Subcommands: ``robots``, ``fk``, ``jacobian``, ``ik``, ``track``, ``paper``, ``bench``; each
+has ``--help`` with a worked example and ``--json`` for machine-readable output.
 """
 
 from __future__ import annotations
 
 import argparse
+import csv
+import io
 import json
+import math
+import os
+import pathlib
+import subprocess
 import sys
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
 from . import robots
-from .exceptions import KinverseError
+from ._io import prepare_folder, write_atomic
+from .exceptions import InputError, KinverseError
 from .kinematics import column_norms, singularity_report
 from .model import Robot
-from .transforms import matrix_to_quaternion, matrix_to_rpy
+from .transforms import matrix_to_quaternion, matrix_to_rpy, quaternion_to_matrix, rpy_to_matrix
 
-__all__ = ["main"]
+__all__ = ["main", "build_parser", "read_path_file"]
+
+#: Largest coordinate accepted in a path file [m]: beyond it the file is not a robot path.
+_MAX_COORDINATE = 1.0e3
+#: Largest path file read [bytes].
+_MAX_PATH_BYTES = 64 * 2**20
+_PATH_COLUMNS = ("t", "x", "y", "z")
+_QUATERNION_COLUMNS = ("qw", "qx", "qy", "qz")
+_CONTROLLERS = ("transpose", "transpose-robust", "pinv", "dls")
 
 
 class _UsageError(Exception):
@@ -32,27 +52,96 @@ class _Parser(argparse.ArgumentParser):
         raise _UsageError(f"{self.prog}: {message}")
 
 
+# ---------------------------------------------------------------------------- argument types
+def _finite(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
+    return value
+
+
+def _positive(text: str) -> float:
+    value = _finite(text)
+    if value <= 0:
+        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
+    return value
+
+
+def _count(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected a non-negative whole number, got {text!r}")
+    return value
+
+
+# ---------------------------------------------------------------------------- shared helpers
 def _robot(args: argparse.Namespace) -> Robot:
     name = args.robot
-    if name.endswith(".urdf") or "/" in name:
+    if name.endswith(".urdf") or os.sep in name or "/" in name:
         return Robot.from_urdf(name, base_link=args.base_link, tip_link=args.tip_link)
+    if args.base_link or args.tip_link:
+        raise InputError(f"--base-link and --tip-link apply to a URDF path, not to the built-in robot {name!r}")
     return robots.load(name)
 
 
-def _q(args: argparse.Namespace, robot: Robot) -> np.ndarray:
-    q = np.array(args.q, dtype=float)
-    if args.deg:
+def _joint_values(values: Sequence[float], robot: Robot, deg: bool, what: str) -> np.ndarray:
+    q = np.array(values, dtype=float)
+    if q.shape != (robot.dof,):
+        raise InputError(f"{what} needs {robot.dof} joint values for {robot.name} "
+                         f"({', '.join(robot.joint_names)}), got {q.size}")
+    if deg:
         q = np.where(robot.prismatic, q, np.radians(q))
-    return robot.check_q(q)
+    return robot.check_q(q, what)
 
 
-def _print_pose(T: np.ndarray, out: dict) -> None:
-    out["matrix"] = T.tolist()
-    out["xyz"] = T[:3, 3].tolist()
-    out["rpy"] = matrix_to_rpy(T[:3, :3]).tolist()
-    out["quaternion_wxyz"] = matrix_to_quaternion(T[:3, :3]).tolist()
+def _q(args: argparse.Namespace, robot: Robot) -> np.ndarray:
+    return _joint_values(args.q, robot, args.deg, "q")
 
 
+def _pose_fields(T: np.ndarray) -> dict[str, Any]:
+    return {
+        "matrix": T.tolist(),
+        "xyz": T[:3, 3].tolist(),
+        "rpy": matrix_to_rpy(T[:3, :3]).tolist(),
+        "quaternion_wxyz": matrix_to_quaternion(T[:3, :3]).tolist(),
+    }
+
+
+def _print_json(data: Any) -> None:
+    print(json.dumps(data, indent=2, default=_json_default))
+
+
+def _json_default(value: Any) -> Any:
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, (np.floating, np.integer, np.bool_)):
+        return value.item()
+    if isinstance(value, pathlib.Path):
+        return str(value)
+    raise TypeError(f"not JSON serializable: {type(value).__name__}")
+
+
+def _finite_or_none(value: float) -> float | None:
+    # JSON has no inf/NaN: an infinite condition number or limit is written as null.
+    return float(value) if math.isfinite(value) else None
+
+
+def _unit_quaternion(values: Sequence[float]) -> np.ndarray:
+    qv = np.array(values, dtype=float)
+    norm = float(np.linalg.norm(qv))
+    # Quaternions typed at a shell carry 3-4 decimals; accept those, reject the rest.
+    if not abs(norm - 1.0) <= 1e-3:
+        raise InputError(f"--quat W X Y Z must have unit norm (within 1e-3), got norm {norm:.6g}")
+    return qv / norm
+
+
+# ---------------------------------------------------------------------------- robots, fk, jacobian
 def _cmd_robots(args: argparse.Namespace) -> int:
     if args.name is None:
         rows = []
@@ -60,40 +149,48 @@ def _cmd_robots(args: argparse.Namespace) -> int:
             robot = robots.load(name)
             info = robots.info(name)
             kinds = "".join("P" if k == "prismatic" else "R" for k in robot.joint_kinds)
-            rows.append({"name": name, "dof": robot.dof, "joints": kinds, "source": info.source})
+            rows.append({"name": name, "dof": robot.dof, "joints": kinds, "description": info.description,
+                         "source": info.source})
         if args.json:
-            print(json.dumps(rows, indent=2))
+            _print_json(rows)
         else:
+            print(f"{'name':10s} {'dof':>3s}  {'joints':8s} source")
             for row in rows:
-                print(f"{row['name']:10s} {row['dof']} dof  {row['joints']:8s} {row['source'][:70]}")
+                print(f"{row['name']:10s} {row['dof']:3d}  {row['joints']:8s} {row['source'][:70]}")
+            print("\nkinverse robots NAME shows a robot's joints, limits and home pose (R revolute, P prismatic)")
         return 0
     robot = robots.load(args.name)
     info = robots.info(args.name)
     joints = [
-        {"name": j.name, "kind": j.kind, "lower": j.lower, "upper": j.upper, "velocity": j.velocity}
+        {"name": j.name, "kind": j.kind, "lower": _finite_or_none(j.lower), "upper": _finite_or_none(j.upper),
+         "velocity": _finite_or_none(j.velocity)}
         for j in robot.joints
     ]
     data = {"name": robot.name, "dof": robot.dof, "description": info.description, "source": info.source,
-            "assumed": dict(info.assumed), "joints": joints, "home": robot.home.tolist()}
+            "assumed": dict(info.assumed), "joints": joints, "home": robot.home.tolist(),
+            "home_pose": _pose_fields(robot.fk(robot.home))}
     if args.json:
-        print(json.dumps(data, indent=2, default=float))
+        _print_json(data)
         return 0
     print(f"{robot.name}: {info.description}\nsource: {info.source}")
     for key, value in info.assumed:
         print(f"  assumed {key}: {value}")
     print(f"{'joint':16s} {'kind':9s} {'lower':>10s} {'upper':>10s} {'velocity':>9s} {'home':>9s}")
-    for j, h in zip(joints, robot.home):
-        print(f"{j['name']:16s} {j['kind']:9s} {j['lower']:10.4f} {j['upper']:10.4f} {j['velocity']:9.3f} {h:9.4f}")
+    for j, h in zip(robot.joints, robot.home):
+        print(f"{j.name:16s} {j.kind:9s} {j.lower:10.4f} {j.upper:10.4f} {j.velocity:9.3f} {h:9.4f}")
+    print("units: [rad] and [rad/s] for revolute joints, [m] and [m/s] for prismatic ones")
+    home = robot.fk(robot.home)
+    print(f"home tool position [m]: {np.array2string(home[:3, 3], precision=4, suppress_small=True)}")
     return 0
 
 
 def _cmd_fk(args: argparse.Namespace) -> int:
     robot = _robot(args)
-    T = robot.fk(_q(args, robot))
-    out: dict = {}
-    _print_pose(T, out)
+    q = _q(args, robot)
+    T = robot.fk(q)
+    out = {"robot": robot.name, "q": q.tolist(), **_pose_fields(T)}
     if args.json:
-        print(json.dumps(out, indent=2))
+        _print_json(out)
         return 0
     np.set_printoptions(precision=6, suppress=True)
     print(f"tool pose of {robot.name} (4x4, metres):\n{T}")
@@ -106,14 +203,21 @@ def _cmd_fk(args: argparse.Namespace) -> int:
 def _cmd_jacobian(args: argparse.Namespace) -> int:
     robot = _robot(args)
     q = _q(args, robot)
+    if args.rows is not None and any(not 0 <= r < 6 for r in args.rows):
+        raise InputError(f"--rows are indices of [vx vy vz wx wy wz], 0..5, got {args.rows}")
+    if args.rows is not None and len(set(args.rows)) != len(args.rows):
+        raise InputError(f"--rows must not repeat a row, got {args.rows}")
     J = robot.jacobian(q)
     report = singularity_report(robot, q, rows=args.rows, tolerance=args.tolerance)
     data = {
+        "robot": robot.name,
+        "q": q.tolist(),
         "jacobian": J.tolist(),
         "rows": list(report.rows),
         "column_norms": column_norms(J, report.rows).tolist(),
+        "singular_values": report.singular_values.tolist(),
         "manipulability": report.manipulability,
-        "condition_number": report.condition_number,
+        "condition_number": _finite_or_none(report.condition_number),
         "rank": report.rank,
         "full_rank": report.full_rank,
         "singular": report.singular,
@@ -121,57 +225,577 @@ def _cmd_jacobian(args: argparse.Namespace) -> int:
         "collinear_pairs": [[robot.joint_names[i], robot.joint_names[k]] for i, k in report.collinear_pairs],
     }
     if args.json:
-        print(json.dumps(data, indent=2, default=float))
+        _print_json(data)
         return 0
     np.set_printoptions(precision=6, suppress=True, linewidth=120)
     print(f"Jacobian of {robot.name} (rows vx vy vz wx wy wz, world frame):\n{J}")
     print(f"column norms (rows {list(report.rows)}): {np.array(data['column_norms'])}")
+    print(f"singular values: {report.singular_values}")
     print(report.describe(robot.joint_names))
     return 0
 
 
-def _add_robot_arguments(parser: argparse.ArgumentParser) -> None:
+# ---------------------------------------------------------------------------- ik
+def _target(args: argparse.Namespace) -> tuple[np.ndarray, bool]:
+    """The target pose (4, 4) and whether an orientation was given."""
+    if args.matrix is not None:
+        if args.xyz is not None:
+            raise InputError("give the target either as --xyz [with --rpy/--quat] or as --matrix, not both")
+        from .transforms import as_pose
+
+        return as_pose(np.array(args.matrix, dtype=float).reshape(4, 4), "--matrix"), True
+    if args.xyz is None:
+        raise InputError("a target is needed: --xyz X Y Z [--rpy R P Y | --quat W X Y Z], or --matrix")
+    T = np.eye(4)
+    T[:3, 3] = args.xyz
+    if args.rpy is not None:
+        rpy = np.radians(args.rpy) if args.deg else np.array(args.rpy)
+        T[:3, :3] = rpy_to_matrix(*rpy)
+        return T, True
+    if args.quat is not None:
+        T[:3, :3] = quaternion_to_matrix(_unit_quaternion(args.quat))
+        return T, True
+    return T, False
+
+
+def _cmd_ik(args: argparse.Namespace) -> int:
+    import kinverse
+    from .tasks import Task
+
+    robot = _robot(args)
+    T, oriented = _target(args)
+    position_only = args.position_only or not oriented
+    task = Task.position() if position_only else Task.pose()
+    options: dict[str, Any] = {"task": task, "method": args.method, "seed": args.seed}
+    if args.tolerance is not None:
+        if len(args.tolerance) > 2:
+            raise InputError(f"--tolerance takes a position [m] and optionally an orientation [rad] "
+                             f"tolerance, got {len(args.tolerance)} numbers")
+        options["position_tolerance"] = args.tolerance[0]
+        if len(args.tolerance) == 2:
+            options["orientation_tolerance"] = args.tolerance[1]
+    for key in ("max_iterations", "max_restarts", "time_budget"):
+        if getattr(args, key) is not None:
+            options[key] = getattr(args, key)
+    q0 = None if args.q0 is None else _joint_values(args.q0, robot, args.deg, "--q0")
+    result = kinverse.solve(robot, T[:3, 3] if position_only else T, q0, **options)
+    q = np.asarray(result.q, dtype=float)
+    reached = robot.fk(q)
+    data = {
+        "robot": robot.name,
+        "success": bool(result.success),
+        "reason": result.reason,
+        "q": q.tolist(),
+        "joint_names": list(robot.joint_names),
+        "task": "position" if position_only else "pose",
+        "position_error": float(result.position_error),
+        "orientation_error": None if position_only else float(result.orientation_error),
+        "iterations": int(result.iterations),
+        "restarts": int(result.restarts),
+        "time": float(result.time),
+        "method": result.method,
+        "seed": args.seed,
+        "target": _pose_fields(T) if not position_only else {"xyz": T[:3, 3].tolist()},
+        "reached": _pose_fields(reached),
+    }
+    if args.json:
+        _print_json(data)
+    else:
+        state = "solved" if result.success else "NOT solved"
+        print(f"{state} ({result.reason}) with {result.method} for a {data['task']} target on {robot.name}")
+        scale = np.where(robot.prismatic, 1.0, 180.0 / np.pi) if args.deg else np.ones(robot.dof)
+        unit = "deg" if args.deg else "rad"
+        for name, value, kind, s in zip(robot.joint_names, q, robot.joint_kinds, scale):
+            print(f"  {name:16s} {value * s:12.6f} {'m' if kind == 'prismatic' else unit}")
+        line = f"position error {data['position_error']:.3e} m"
+        if not position_only:
+            line += f", orientation error {data['orientation_error']:.3e} rad"
+        print(line)
+        print(f"{data['iterations']} iterations, {data['restarts']} restarts, {data['time'] * 1e3:.3f} ms, "
+              f"seed {args.seed}")
+        print("q as a line: " + " ".join(f"{v:.9g}" for v in q * scale))
+    return 0 if result.success else 1
+
+
+# ---------------------------------------------------------------------------- track
+def read_path_file(path: str | os.PathLike[str]) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """Read a timed path of tool positions (and optional orientations) from CSV or JSON.
+
+    CSV: a header line naming the columns ``t,x,y,z`` and optionally ``qw,qx,qy,qz`` (a
+    quaternion, order wxyz), in any order, then one sample per line. JSON: a list of
+    objects with the same keys, one per sample. Times [s] strictly increase; positions [m].
+
+    Args:
+        path: A ``.csv`` or ``.json`` file.
+
+    Returns:
+        ``(t, xyz, quaternions)``: times (N,), positions (N, 3) and unit quaternions
+        (N, 4) wxyz, or ``None`` when the file has no orientation columns.
+
+    Raises:
+        InputError: for an unreadable file, an unknown format, wrong or missing columns,
+            non-numbers, NaN or infinite values, coordinates beyond 1 km, quaternions far
+            from unit norm, fewer than two samples, or times that do not increase.
+    """
+    p = pathlib.Path(path)
+    suffix = p.suffix.lower()
+    if suffix not in (".csv", ".json"):
+        raise InputError(f"path file {str(p)!r}: expected a .csv or .json file, got {suffix or 'no extension'!r}")
+    try:
+        size = p.stat().st_size
+        if size > _MAX_PATH_BYTES:
+            raise InputError(f"path file {str(p)!r} is {size / 2**20:.0f} MiB; the limit is "
+                             f"{_MAX_PATH_BYTES // 2**20} MiB")
+        text = p.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise InputError(f"cannot read path file {str(p)!r}: {exc.strerror or exc}") from None
+    except UnicodeDecodeError:
+        raise InputError(f"path file {str(p)!r} is not UTF-8 text") from None
+    where = f"path file {str(p)!r}"
+    if suffix == ".csv":
+        columns, rows = _csv_rows(text, where)
+    else:
+        columns, rows = _json_rows(text, where)
+    expected = set(_PATH_COLUMNS)
+    with_quaternion = expected | set(_QUATERNION_COLUMNS)
+    if set(columns) not in (expected, with_quaternion) or len(set(columns)) != len(columns):
+        raise InputError(f"{where}: columns must be t,x,y,z or t,x,y,z,qw,qx,qy,qz; got {','.join(columns)}")
+    data = np.array(rows, dtype=float).reshape(len(rows), len(columns))
+    if len(data) < 2:
+        raise InputError(f"{where}: needs at least two samples, got {len(data)}")
+    bad = np.argwhere(~np.isfinite(data))
+    if bad.size:
+        row, col = bad[0]
+        raise InputError(f"{where}: sample {row + 1} has a non-finite {columns[col]} ({data[row, col]})")
+    index = {name: i for i, name in enumerate(columns)}
+    t = data[:, index["t"]]
+    xyz = data[:, [index["x"], index["y"], index["z"]]]
+    huge = np.argwhere(np.abs(xyz) > _MAX_COORDINATE)
+    if huge.size:
+        row, col = huge[0]
+        raise InputError(f"{where}: sample {row + 1} has {'xyz'[col]} = {xyz[row, col]:g} m, beyond "
+                         f"{_MAX_COORDINATE:g} m: not a robot path (positions are in metres)")
+    if abs(t).max() > 1e7:
+        raise InputError(f"{where}: times must be in seconds, within 1e7 s, got {abs(t).max():g}")
+    steps = np.diff(t)
+    if np.any(steps <= 0):
+        k = int(np.flatnonzero(steps <= 0)[0])
+        raise InputError(f"{where}: times must strictly increase; sample {k + 2} has t = {t[k + 1]:g} "
+                         f"after t = {t[k]:g}")
+    quaternions = None
+    if len(columns) == 8:
+        quaternions = data[:, [index[c] for c in _QUATERNION_COLUMNS]]
+        norms = np.linalg.norm(quaternions, axis=1)
+        off = np.flatnonzero(np.abs(norms - 1.0) > 1e-3)
+        if off.size:
+            raise InputError(f"{where}: sample {off[0] + 1} has a quaternion of norm {norms[off[0]]:.6g}; "
+                             "expected unit quaternions (qw, qx, qy, qz)")
+        quaternions = quaternions / norms[:, None]
+    return t, xyz, quaternions
+
+
+def _csv_rows(text: str, where: str) -> tuple[list[str], list[list[float]]]:
+    reader = csv.reader(io.StringIO(text))
+    try:
+        header = next(reader)
+    except StopIteration:
+        raise InputError(f"{where} is empty; expected a header line t,x,y,z[,qw,qx,qy,qz]") from None
+    except csv.Error as exc:
+        raise InputError(f"{where}: not a CSV file ({exc})") from None
+    columns = [c.strip().lower() for c in header]
+    rows: list[list[float]] = []
+    try:
+        for line_number, fields in enumerate(reader, start=2):
+            if not fields or all(not f.strip() for f in fields):
+                continue
+            if len(fields) != len(columns):
+                raise InputError(f"{where}: line {line_number} has {len(fields)} fields, the header {len(columns)}")
+            try:
+                rows.append([float(f) for f in fields])
+            except ValueError:
+                raise InputError(f"{where}: line {line_number} has a field that is not a number: "
+                                 f"{','.join(fields)[:80]!r}") from None
+    except csv.Error as exc:
+        raise InputError(f"{where}: not a CSV file ({exc})") from None
+    return columns, rows
+
+
+def _json_rows(text: str, where: str) -> tuple[list[str], list[list[float]]]:
+    try:
+        samples = json.loads(text)
+    except (json.JSONDecodeError, RecursionError) as exc:
+        raise InputError(f"{where}: not valid JSON ({str(exc)[:80]})") from None
+    if not isinstance(samples, list) or not samples or not all(isinstance(s, dict) for s in samples):
+        raise InputError(f"{where}: expected a JSON list of objects with keys t, x, y, z "
+                         "[, qw, qx, qy, qz], one per sample")
+    columns = list(samples[0])
+    rows = []
+    for k, sample in enumerate(samples, start=1):
+        if set(sample) != set(columns):
+            raise InputError(f"{where}: sample {k} has keys {sorted(sample)}, sample 1 has {sorted(columns)}")
+        row = []
+        for name in columns:
+            value = sample[name]
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise InputError(f"{where}: sample {k} has a {name} that is not a number: {str(value)[:40]!r}")
+            row.append(float(value))
+        rows.append(row)
+    return [c.lower() for c in columns], rows
+
+
+def _track_files(args: argparse.Namespace) -> list[str]:
+    names = ["q.csv", "summary.json"]
+    if not args.no_plots:
+        names += ["error.png", "joints.png", "conditioning.png", "arm.png"]
+    if args.gif:
+        names.append("run.gif")
+    return names
+
+
+def _controller(args: argparse.Namespace) -> Any:
+    import kinverse
+
+    if args.controller == "transpose":
+        return kinverse.JacobianTranspose(args.gain, robust=False)
+    if args.controller == "transpose-robust":
+        extra = {} if args.threshold is None else {"threshold": args.threshold}
+        return kinverse.JacobianTranspose(args.gain, robust=True, **extra)
+    if args.controller == "pinv":
+        return kinverse.PseudoInverse(args.gain)
+    return kinverse.DampedLeastSquares(args.gain, **({} if args.damping is None else {"damping": args.damping}))
+
+
+def _trajectory(args: argparse.Namespace, robot: Robot, q0: np.ndarray | None) -> Any:
+    from . import trajectories
+
+    if args.path is not None:
+        t, xyz, quaternions = read_path_file(args.path)
+        poses = np.tile(np.eye(4), (len(t), 1, 1))
+        poses[:, :3, 3] = xyz
+        if quaternions is not None:
+            poses[:, :3, :3] = [quaternion_to_matrix(qv) for qv in quaternions]
+        elif q0 is not None:
+            poses[:, :3, :3] = robot.fk(q0)[:3, :3]
+        return trajectories.sampled(t - t[0], poses)
+    rotation = np.eye(3) if q0 is None else robot.fk(q0)[:3, :3]
+    if args.line is not None:
+        start = np.eye(4)
+        start[:3, :3] = rotation
+        start[:3, 3] = args.line[:3]
+        end = start.copy()
+        end[:3, 3] = args.line[3:]
+        return trajectories.line(start, end, duration=args.duration, dt=args.dt)
+    centre, radius = np.array(args.circle[:3]), args.circle[3]
+    if radius <= 0:
+        raise InputError(f"--circle radius must be positive, got {radius}")
+    normal = np.array(args.normal if args.normal is not None else (0.0, 0.0, 1.0))
+    if not np.linalg.norm(normal) > 0:
+        raise InputError("--normal must be a non-zero vector")
+    return trajectories.circle(centre, radius, normal=normal, duration=args.duration, dt=args.dt,
+                               rotation=rotation)
+
+
+def _start_configuration(args: argparse.Namespace, robot: Robot, start: np.ndarray) -> np.ndarray:
+    """--q0, or a solution for the path's first point so the run starts on the path."""
+    if args.q0 is not None:
+        return _joint_values(args.q0, robot, args.deg, "--q0")
+    import kinverse
+    from .tasks import Task
+
+    result = kinverse.solve(robot, start[:3, 3], robot.home,
+                            task=Task.position() if args.task == "position" else Task.pose(),
+                            seed=0)
+    if not result.success:
+        raise InputError(f"the start of the path {np.round(start[:3, 3], 4).tolist()} is not reachable by "
+                         f"{robot.name} ({result.reason}); give --q0 or another path")
+    return np.asarray(result.q, dtype=float)
+
+
+def _write_q_csv(path: pathlib.Path, robot: Robot, result: Any) -> None:
+    from .plotting import positions
+
+    desired = positions(result.desired, "desired")
+    actual = positions(result.actual, "actual")
+    header = (["t"] + [f"q_{n}" for n in robot.joint_names] + [f"qdot_{n}" for n in robot.joint_names]
+              + ["x_desired", "y_desired", "z_desired", "x", "y", "z", "error_norm"])
+    table = np.column_stack([result.t, result.q, result.qdot, desired, actual, result.error_norm])
+
+    def write(temporary: str) -> None:
+        np.savetxt(temporary, table, delimiter=",", header=",".join(header), comments="", fmt="%.10g")
+
+    write_atomic(path, write)
+
+
+def _cmd_track(args: argparse.Namespace) -> int:
+    import kinverse
+    from .tasks import Task
+
+    robot = _robot(args)
+    names = _track_files(args)
+    if not args.no_plots:
+        from .plotting import _matplotlib
+
+        _matplotlib()  # fail before the run, not after it, when matplotlib is missing
+    folder = prepare_folder(args.out, names, args.force)
+    task = Task.position() if args.task == "position" else Task.pose()
+    # The path's orientation (for a pose task on a line or circle) is the tool's at q0,
+    # so q0 is settled first when given; otherwise the path decides it.
+    q0_given = None if args.q0 is None else _joint_values(args.q0, robot, args.deg, "--q0")
+    trajectory = _trajectory(args, robot, q0_given if q0_given is not None else robot.home)
+    q0 = _start_configuration(args, robot, np.asarray(trajectory.poses)[0])
+    controller = _controller(args)
+    result = kinverse.track(robot, trajectory, q0, controller, dt=args.dt, task=task)
+    error = np.asarray(result.error_norm, dtype=float)
+    final_error = float(error[-1])
+    diverged = result.diverged_at is not None
+    success = not diverged and final_error <= args.tolerance
+    _write_q_csv(folder / "q.csv", robot, result)
+    written = [folder / "q.csv"]
+    if not args.no_plots:
+        from . import plotting
+
+        figures = plotting.track_figures(robot, result, tolerance=args.tolerance)
+        for key, fig in figures.items():
+            written.append(plotting.save_figure(fig, folder / f"{key}.png"))
+        if args.gif:
+            plotting.save_animation(robot, result.t, result.q, folder / "run.gif",
+                                    desired=result.desired, actual=result.actual)
+            written.append(folder / "run.gif")
+    summary = {
+        "robot": robot.name,
+        "controller": args.controller,
+        "gain": args.gain,
+        "dt": args.dt,
+        "task": args.task,
+        "steps": int(len(result.t)),
+        "status": str(result.status),
+        "diverged_at": None if not diverged else int(result.diverged_at),
+        "final_error": final_error,
+        "max_error": float(error.max()),
+        "rms_error": float(np.sqrt(np.mean(error**2))),
+        "tolerance": args.tolerance,
+        "success": success,
+        "q0": np.asarray(q0).tolist(),
+        "q_final": np.asarray(result.q[-1]).tolist(),
+        "events": [str(e) for e in getattr(result, "events", ())],
+        "files": [str(p) for p in written] + [str(folder / "summary.json")],
+    }
+    write_atomic(folder / "summary.json",
+                 lambda temporary: pathlib.Path(temporary).write_text(json.dumps(summary, indent=2) + "\n"))
+    if args.json:
+        _print_json(summary)
+    else:
+        verdict = "diverged" if diverged else ("within tolerance" if success else "outside tolerance")
+        print(f"{robot.name} tracked with {args.controller} (gain {args.gain:g}, dt {args.dt:g} s): {verdict}")
+        print(f"  {summary['steps']} steps, status {summary['status']}"
+              + (f", diverged at step {summary['diverged_at']}" if diverged else ""))
+        print(f"  error: final {final_error:.3e} m, max {summary['max_error']:.3e} m, "
+              f"rms {summary['rms_error']:.3e} m (tolerance {args.tolerance:g} m)")
+        for event in summary["events"][:10]:
+            print(f"  event: {event}")
+        print(f"  wrote {len(summary['files'])} files to {folder}/: "
+              + ", ".join(pathlib.Path(f).name for f in summary["files"]))
+    return 0 if success else 1
+
+
+# ---------------------------------------------------------------------------- paper, bench
+def _register_paper(sub: Any) -> None:
+    """Registration point of the ``paper`` subcommand (written by the lead in ``kinverse/paper.py``).
+
+    ``kinverse.paper`` provides ``add_arguments(parser)`` and ``run_cli(args) -> int``; it is
+    imported here, when the parser is built, so its options show in ``--help``.
+    """
+    import importlib
+
+    try:
+        paper = importlib.import_module(f"{__package__}.paper")
+    except ModuleNotFoundError as exc:
+        if exc.name != f"{__package__}.paper":
+            raise
+        p = sub.add_parser("paper", help="the paper's experiments (not in this build)")
+        _add_common(p)
+        p.set_defaults(run=_paper_missing)
+        return
+    p = sub.add_parser("paper", help="rerun the paper's experiments (DEXTER, plain vs robust gains)",
+                       description=(paper.__doc__ or "").strip().splitlines()[0] if paper.__doc__ else None,
+                       epilog="example: kinverse paper --help", formatter_class=argparse.RawDescriptionHelpFormatter)
+    paper.add_arguments(p)
+    if not any("--debug" in a.option_strings for a in p._actions):
+        p.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help=argparse.SUPPRESS)
+    p.set_defaults(run=paper.run_cli)
+
+
+def _paper_missing(args: argparse.Namespace) -> int:
+    raise InputError("the paper subcommand is not in this build of kinverse (kinverse/paper.py is missing)")
+
+
+def _source_root() -> pathlib.Path | None:
+    """The source checkout kinverse runs from, if any (benchmarks are not in the wheel)."""
+    root = pathlib.Path(__file__).resolve().parent.parent
+    if (root / "pyproject.toml").is_file() and (root / "benchmarks").is_dir():
+        return root
+    return None
+
+
+def _cmd_bench(args: argparse.Namespace) -> int:
+    root = _source_root()
+    if root is None:
+        raise InputError("the benchmarks are not installed with kinverse (they are not in the wheel); "
+                         "clone the source, 'pip install -e .[bench]' there and run 'kinverse bench'")
+    scripts = {p.stem[len("bench_"):]: p for p in sorted((root / "benchmarks").glob("bench_*.py"))}
+    if args.list:
+        if args.json:
+            _print_json({name: str(path) for name, path in scripts.items()})
+        else:
+            for name, path in scripts.items():
+                print(f"{name:14s} {path}")
+        return 0
+    if args.name not in scripts:
+        raise InputError(f"unknown benchmark {args.name!r}; available: {sorted(scripts)}")
+    script = scripts[args.name]
+    command = [sys.executable, str(script), *args.script_args]
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join([str(root)] + ([env["PYTHONPATH"]] if env.get("PYTHONPATH") else []))
+    if args.json:
+        done = subprocess.run(command, cwd=root, env=env, capture_output=True, text=True)
+        _print_json({"benchmark": args.name, "command": command, "returncode": done.returncode,
+                     "stdout": done.stdout, "stderr": done.stderr,
+                     "results": str(root / "benchmarks" / "results")})
+        return 0 if done.returncode == 0 else 1
+    print(f"running {' '.join(command)} in {root}", file=sys.stderr)
+    done = subprocess.run(command, cwd=root, env=env)
+    return 0 if done.returncode == 0 else 1
+
+
+# ---------------------------------------------------------------------------- parser
+def _add_common(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--json", action="store_true", help="machine-readable output (JSON on stdout)")
+    # SUPPRESS keeps the top-level value when the flag is not repeated after the subcommand.
+    parser.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
+                        help="show the traceback of an error")
+
+
+def _add_robot_arguments(parser: argparse.ArgumentParser, with_q: bool = True) -> None:
     parser.add_argument("robot", help="a built-in robot name (see 'kinverse robots') or a URDF path")
     parser.add_argument("--base-link", help="URDF base link (default: the root)")
     parser.add_argument("--tip-link", help="URDF tip link (default: the single leaf)")
-    parser.add_argument("q", nargs="+", type=float, help="joint values, [rad] or [m]")
-    parser.add_argument("--deg", action="store_true", help="revolute joint values in degrees")
-    parser.add_argument("--json", action="store_true", help="machine-readable output")
+    if with_q:
+        parser.add_argument("q", nargs="+", type=_finite, help="joint values, [rad] or [m]")
+    parser.add_argument("--deg", action="store_true", help="revolute joint values (and rpy) in degrees")
+    _add_common(parser)
+
+
+def _subparser(sub: Any, name: str, help: str, example: str) -> argparse.ArgumentParser:
+    return sub.add_parser(name, help=help, description=help[0].upper() + help[1:] + ".",
+                          epilog=example, formatter_class=argparse.RawDescriptionHelpFormatter)
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every subcommand."""
-    parser = _Parser(prog="kinverse", description="Inverse kinematics of serial robot manipulators.")
-    parser.add_argument("--debug", action="store_true", help="show tracebacks")
-    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    parser = _Parser(
+        prog="kinverse",
+        description="Inverse kinematics of serial robot manipulators. Units: [m], [rad], [s].",
+        epilog="exit codes: 0 success, 1 a solve or run did not reach its tolerance, 2 bad usage or input, "
+               "3 internal error\nexample: kinverse fk puma560 0 0.5 -0.5 0 0.3 0",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("--debug", action="store_true", help="show the traceback of an error")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser, metavar="COMMAND")
 
-    p = sub.add_parser("robots", help="list the built-in robots, or show one",
-                       epilog="example: kinverse robots puma560")
-    p.add_argument("name", nargs="?")
-    p.add_argument("--json", action="store_true")
+    p = _subparser(sub, "robots", "list the built-in robots, or show one's joints, limits and home pose",
+                   "examples:\n  kinverse robots\n  kinverse robots puma560 --json")
+    p.add_argument("name", nargs="?", help="a built-in robot")
+    _add_common(p)
     p.set_defaults(run=_cmd_robots)
 
-    p = sub.add_parser("fk", help="tool pose for joint values", epilog="example: kinverse fk puma560 0 0.5 -0.5 0 0.3 0")
+    p = _subparser(sub, "fk", "tool pose for joint values: matrix, xyz + rpy, quaternion (wxyz)",
+                   "examples:\n  kinverse fk puma560 0 0.5 -0.5 0 0.3 0\n  kinverse fk panda 0 0 0 -90 0 90 45 --deg"
+                   "\n  kinverse fk arm.urdf --tip-link tool0 0 0 0 0 0 0 --json")
     _add_robot_arguments(p)
     p.set_defaults(run=_cmd_fk)
 
-    p = sub.add_parser("jacobian", help="Jacobian, column norms and singularity report",
-                       epilog="example: kinverse jacobian dexter 0 0 1.2 0.4 --rows 0 1 2")
+    p = _subparser(sub, "jacobian", "Jacobian, column norms, manipulability and singularity report",
+                   "examples:\n  kinverse jacobian dexter 0 0 1.2 0.4 --rows 0 1 2\n"
+                   "  kinverse jacobian dexter 0 0 1.5707963 0 --rows 0 1 2 --json   # on the shoulder axis")
     _add_robot_arguments(p)
-    p.add_argument("--rows", type=int, nargs="+", help="task rows (default all six)")
-    p.add_argument("--tolerance", type=float, default=1e-6, help="relative singularity tolerance")
+    p.add_argument("--rows", type=int, nargs="+", metavar="ROW",
+                   help="task rows of [vx vy vz wx wy wz], 0..5 (default all six)")
+    p.add_argument("--tolerance", type=_positive, default=1e-6, help="relative singularity tolerance (default 1e-6)")
     p.set_defaults(run=_cmd_jacobian)
+
+    p = _subparser(sub, "ik", "joint values that put the tool at a target (exit 1 when not solved)",
+                   "examples:\n  kinverse ik panda --xyz 0.4 0.1 0.5 --rpy 3.14159 0 0 --seed 1\n"
+                   "  kinverse ik puma560 --xyz 0.45 -0.15 0.43              # position only\n"
+                   "  kinverse ik dexter --xyz 0 0.5 0.6 --method transpose-robust --json\n"
+                   "  kinverse ik ur5 --matrix 1 0 0 0.3  0 -1 0 0.2  0 0 -1 0.3  0 0 0 1")
+    _add_robot_arguments(p, with_q=False)
+    p.add_argument("--xyz", type=_finite, nargs=3, metavar=("X", "Y", "Z"), help="target position [m]")
+    orientation = p.add_mutually_exclusive_group()
+    orientation.add_argument("--rpy", type=_finite, nargs=3, metavar=("R", "P", "Y"),
+                             help="target orientation, R = Rz(yaw) Ry(pitch) Rx(roll), [rad] (or --deg)")
+    orientation.add_argument("--quat", type=_finite, nargs=4, metavar=("W", "X", "Y", "Z"),
+                             help="target orientation as a unit quaternion, order w x y z")
+    orientation.add_argument("--matrix", type=_finite, nargs=16, metavar="T",
+                             help="the target pose as 16 numbers, a 4x4 matrix row by row (instead of --xyz)")
+    p.add_argument("--position-only", action="store_true",
+                   help="solve for the position only (the default when no orientation is given)")
+    p.add_argument("--q0", type=_finite, nargs="+", metavar="Q", help="initial guess (default: the solver's)")
+    p.add_argument("--method", default="lm", help="solver: lm (default), transpose, transpose-robust, pinv, dls")
+    p.add_argument("--seed", type=_count, default=0, help="seed of the random restarts (default 0)")
+    p.add_argument("--tolerance", type=_positive, nargs="+", metavar="TOL",
+                   help="position tolerance [m], and optionally orientation tolerance [rad]")
+    p.add_argument("--max-iterations", type=_count, help="iterations per attempt")
+    p.add_argument("--max-restarts", type=_count, help="random restarts after the first attempt")
+    p.add_argument("--time-budget", type=_positive, help="wall-clock budget [s]")
+    p.set_defaults(run=_cmd_ik)
+
+    p = _subparser(sub, "track", "follow a line, circle or timed path in closed loop; write q(t) and plots "
+                   "(exit 1 when it diverged or ended outside tolerance)",
+                   "examples:\n  kinverse track dexter --line -0.4 0.15 0.2 0.4 0.15 0.2 --controller transpose-robust"
+                   " --gain 50 --out run1\n"
+                   "  kinverse track panda --circle 0.4 0 0.5 0.1 --controller dls --gif --out circle\n"
+                   "  kinverse track ur5 --path path.csv --controller pinv --out run2 --force\n"
+                   "path files: CSV with header t,x,y,z[,qw,qx,qy,qz] (seconds, metres, quaternion wxyz),\n"
+                   "or a JSON list of objects with those keys; times strictly increasing.\n"
+                   "writes FOLDER/q.csv (t, q, qdot, desired and actual xyz, error), summary.json,\n"
+                   "error.png, joints.png, conditioning.png, arm.png (and run.gif with --gif).")
+    _add_robot_arguments(p, with_q=False)
+    shape = p.add_mutually_exclusive_group(required=True)
+    shape.add_argument("--line", type=_finite, nargs=6, metavar=("X0", "Y0", "Z0", "X1", "Y1", "Z1"),
+                       help="straight line from (X0, Y0, Z0) to (X1, Y1, Z1) [m]")
+    shape.add_argument("--circle", type=_finite, nargs=4, metavar=("CX", "CY", "CZ", "R"),
+                       help="one turn of a circle of centre C and radius R [m]")
+    shape.add_argument("--path", metavar="FILE", help="timed path, .csv or .json (see below)")
+    p.add_argument("--normal", type=_finite, nargs=3, metavar=("NX", "NY", "NZ"),
+                   help="normal of the circle's plane (default 0 0 1)")
+    p.add_argument("--controller", choices=_CONTROLLERS, default="transpose-robust",
+                   help="closed-loop law (default transpose-robust, the paper's)")
+    p.add_argument("--gain", type=_positive, default=50.0, help="gain k [1/s] (default 50)")
+    p.add_argument("--threshold", type=_positive, help="transpose-robust: column-norm threshold epsilon [m]")
+    p.add_argument("--damping", type=_positive, help="dls: damping factor")
+    p.add_argument("--dt", type=_positive, default=1e-3, help="sampling time T [s] (default 0.001)")
+    p.add_argument("--duration", type=_positive, default=5.0, help="duration of the line or circle [s] (default 5)")
+    p.add_argument("--task", choices=("position", "pose"), default="position",
+                   help="what is tracked (default position, the paper's case)")
+    p.add_argument("--tolerance", type=_positive, default=1e-3, help="final error tolerance [m] (default 0.001)")
+    p.add_argument("--q0", type=_finite, nargs="+", metavar="Q",
+                   help="start configuration (default: a solution for the path's first point)")
+    p.add_argument("--out", default="kinverse-track", metavar="FOLDER", help="output folder (default kinverse-track)")
+    p.add_argument("--force", action="store_true", help="replace existing output files")
+    p.add_argument("--gif", action="store_true", help="also write an animation run.gif")
+    p.add_argument("--no-plots", action="store_true", help="write q.csv and summary.json only")
+    p.set_defaults(run=_cmd_track)
+
     _register_paper(sub)
+
+    p = _subparser(sub, "bench", "run a benchmark script from a source checkout (exit 1 when it fails)",
+                   "examples:\n  kinverse bench --list\n  kinverse bench ik\n  kinverse bench kinematics")
+    p.add_argument("name", nargs="?", default="ik", help="benchmark name, bench_NAME.py (default ik)")
+    p.add_argument("script_args", nargs=argparse.REMAINDER, help="arguments passed to the script")
+    p.add_argument("--list", action="store_true", help="list the benchmarks")
+    _add_common(p)
+    p.set_defaults(run=_cmd_bench)
     return parser
-
-
-def _register_paper(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
-    from . import paper
-
-    p = sub.add_parser("paper", help="reproduce the paper's DEXTER experiments (Figs. 3.2, 3.3) and more",
-                       epilog="example: kinverse paper --out ./kinverse-paper --force")
-    paper.add_arguments(p)
-    p.set_defaults(run=paper.run_cli)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -182,12 +806,25 @@ def main(argv: Sequence[str] | None = None) -> int:
         args = build_parser().parse_args(argv)
         return int(args.run(args))
     except SystemExit as exc:  # --help
-        return int(exc.code or 0)
+        return int(exc.code or 0) if not isinstance(exc.code, str) else 2
     except _UsageError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:
+        # The reader of our output went away (e.g. '| head'): nothing left to say.
+        sys.stderr.close()
+        return 0
     except (KinverseError, OSError) as exc:
         if debug:
             raise
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    except Exception as exc:  # a bug: keep it to one line unless asked
+        if debug:
+            raise
+        print(f"internal error: {type(exc).__name__}: {exc} (rerun with --debug for the traceback)",
+              file=sys.stderr)
+        return 3
