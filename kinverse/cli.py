@@ -465,11 +465,12 @@ def _controller(args: argparse.Namespace) -> Any:
     return kinverse.DampedLeastSquares(args.gain, **({} if args.damping is None else {"damping": args.damping}))
 
 
-def _trajectory(args: argparse.Namespace, robot: Robot, q0: np.ndarray | None) -> Any:
+def _trajectory(args: argparse.Namespace, robot: Robot, q0: np.ndarray | None,
+                path: tuple[np.ndarray, np.ndarray, np.ndarray | None] | None) -> Any:
     from . import trajectories
 
-    if args.path is not None:
-        t, xyz, quaternions = read_path_file(args.path)
+    if path is not None:
+        t, xyz, quaternions = path
         poses = np.tile(np.eye(4), (len(t), 1, 1))
         poses[:, :3, 3] = xyz
         if quaternions is not None:
@@ -530,18 +531,21 @@ def _cmd_track(args: argparse.Namespace) -> int:
     import kinverse
     from .tasks import Task
 
+    # Every input is checked before anything is written or run.
     robot = _robot(args)
-    names = _track_files(args)
+    path = None if args.path is None else read_path_file(args.path)
+    # The path's orientation (for a pose task on a line or circle) is the tool's at q0,
+    # so q0 is settled first when given; otherwise the path decides it.
+    q0_given = None if args.q0 is None else _joint_values(args.q0, robot, args.deg, "--q0")
+    if args.normal is not None and args.circle is None:
+        raise InputError("--normal applies to --circle only")
     if not args.no_plots:
         from .plotting import _matplotlib
 
         _matplotlib()  # fail before the run, not after it, when matplotlib is missing
-    folder = prepare_folder(args.out, names, args.force)
+    folder = prepare_folder(args.out, _track_files(args), args.force)
     task = Task.position() if args.task == "position" else Task.pose()
-    # The path's orientation (for a pose task on a line or circle) is the tool's at q0,
-    # so q0 is settled first when given; otherwise the path decides it.
-    q0_given = None if args.q0 is None else _joint_values(args.q0, robot, args.deg, "--q0")
-    trajectory = _trajectory(args, robot, q0_given if q0_given is not None else robot.home)
+    trajectory = _trajectory(args, robot, q0_given if q0_given is not None else robot.home, path)
     q0 = _start_configuration(args, robot, np.asarray(trajectory.poses)[0])
     controller = _controller(args)
     result = kinverse.track(robot, trajectory, q0, controller, dt=args.dt, task=task)

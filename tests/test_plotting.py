@@ -1,0 +1,167 @@
+"""Plots render under Agg into real images and draw the numbers they are given."""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+import pytest
+
+matplotlib = pytest.importorskip("matplotlib")
+matplotlib.use("Agg")
+import matplotlib.image  # noqa: E402
+
+from kinverse import KinverseError, manipulability, plotting, robots, singular_values  # noqa: E402
+from kinverse.exceptions import InputError  # noqa: E402
+
+
+def _pixels(path):
+    image = matplotlib.image.imread(str(path))
+    assert image.ndim == 3 and image.shape[0] > 100 and image.shape[1] > 100
+    return image[..., :3]
+
+
+def _assert_drawn(path):
+    """A real picture: many distinct colours and a fair share of non-background pixels."""
+    rgb = _pixels(path)
+    assert rgb.std() > 0.05
+    assert np.mean(np.any(rgb < 0.9, axis=-1)) > 0.01
+    assert len(np.unique(rgb.reshape(-1, 3).round(2), axis=0)) > 20
+
+
+@pytest.fixture
+def run():
+    robot = robots.load("panda")
+    t = np.linspace(0.0, 2.0, 120)
+    q = robot.home + 0.4 * np.sin(t)[:, None] * np.linspace(0.5, 1.0, robot.dof)
+    qdot = 0.4 * np.cos(t)[:, None] * np.linspace(0.5, 1.0, robot.dof)
+    return robot, t, q, qdot
+
+
+def test_tracking_error_plot(tmp_path):
+    t = np.linspace(0, 1, 50)
+    e = 1e-3 * np.exp(-3 * t)
+    ax = plotting.plot_tracking_error(t, e, label="plain", tolerance=1e-4)
+    plotting.plot_tracking_error(t, 0.5 * e, ax=ax, label="robust")
+    lines = [line for line in ax.get_lines() if line.get_label() in ("plain", "robust")]
+    assert len(lines) == 2
+    np.testing.assert_allclose(lines[1].get_ydata(), 0.5 * e)
+    path = plotting.save_figure(ax.figure, tmp_path / "error.png")
+    _assert_drawn(path)
+
+
+def test_series_plot_images_differ_with_data(tmp_path):
+    t = np.linspace(0, 1, 50)
+    a = plotting.plot_series(t, np.sin(6 * t), ylabel="a")
+    b = plotting.plot_series(t, np.column_stack([np.cos(6 * t), t]), labels=["cos", "t"], limits=(-0.5, 0.5))
+    pa = plotting.save_figure(a.figure, tmp_path / "a.png")
+    pb = plotting.save_figure(b.figure, tmp_path / "b.png")
+    _assert_drawn(pa)
+    _assert_drawn(pb)
+    assert not np.array_equal(_pixels(pa), _pixels(pb))
+    with pytest.raises(InputError, match="labels"):
+        plotting.plot_series(t, np.column_stack([t, t]), labels=["one"])
+
+
+def test_joint_plot_shades_limits(run, tmp_path):
+    robot, t, q, qdot = run
+    fig = plotting.plot_joints(robot, t, q, qdot)
+    axes = fig.axes
+    assert len(axes) == 2 * robot.dof
+    for i in range(robot.dof):
+        pos, vel = axes[2 * i], axes[2 * i + 1]
+        np.testing.assert_allclose(pos.get_lines()[0].get_ydata(), q[:, i])
+        # One shaded band beyond each finite limit, drawn at the limit.
+        limits = sorted(line.get_ydata()[0] for line in pos.get_lines()[1:])
+        np.testing.assert_allclose(limits, [robot.lower[i], robot.upper[i]])
+        vlimits = sorted(line.get_ydata()[0] for line in vel.get_lines()[1:])
+        np.testing.assert_allclose(vlimits, [-robot.velocity_limits[i], robot.velocity_limits[i]])
+        assert len(pos.patches) == 2
+    _assert_drawn(plotting.save_figure(fig, tmp_path / "joints.png"))
+    fig2 = plotting.plot_joints(robot, t, q)  # positions only
+    assert len(fig2.axes) == robot.dof
+
+
+def test_joint_plot_without_limits_draws_no_band():
+    robot = robots.load("planar2r")
+    t = np.linspace(0, 1, 10)
+    q = np.zeros((10, 2))
+    fig = plotting.plot_joints(robot, t, q)
+    for i, ax in enumerate(fig.axes):
+        assert len(ax.patches) == int(np.isfinite(robot.lower[i])) + int(np.isfinite(robot.upper[i]))
+
+
+def test_conditioning_plot_matches_kinematics(run, tmp_path):
+    robot, t, q, _ = run
+    fig = plotting.plot_conditioning(robot, t, q, rows=[0, 1, 2])
+    top, bottom = fig.axes
+    J = robot.jacobian(q)
+    np.testing.assert_allclose(top.get_lines()[0].get_ydata(), manipulability(J, [0, 1, 2]), rtol=1e-9)
+    np.testing.assert_allclose(bottom.get_lines()[0].get_ydata(), singular_values(J, [0, 1, 2])[:, -1], rtol=1e-9)
+    _assert_drawn(plotting.save_figure(fig, tmp_path / "cond.png"))
+
+
+def test_arm_plot_ends_at_the_tool(run, tmp_path):
+    robot, t, q, _ = run
+    T = robot.fk(q)
+    ax = plotting.plot_arm(robot, q[-1], desired=T, actual=T[:, :3, 3] + 0.01)
+    arm = ax.get_lines()[0]
+    xs, ys, zs = arm.get_data_3d()
+    np.testing.assert_allclose([xs[-1], ys[-1], zs[-1]], T[-1, :3, 3], atol=1e-12)
+    np.testing.assert_allclose([xs[0], ys[0], zs[0]], robot.base[:3, 3], atol=1e-12)
+    labels = [line.get_label() for line in ax.get_lines()]
+    assert "desired path" in labels and "actual path" in labels
+    _assert_drawn(plotting.save_figure(ax.figure, tmp_path / "arm.png"))
+    with pytest.raises(InputError, match="poses"):
+        plotting.plot_arm(robot, q[-1], desired=np.zeros((5, 2)))
+
+
+def test_animation_writes_a_gif(run, tmp_path):
+    from PIL import Image
+
+    robot, t, q, _ = run
+    path = tmp_path / "run.gif"
+    plotting.save_animation(robot, t, q, path, desired=robot.fk(q), frames=6, dpi=40)
+    with Image.open(path) as gif:
+        assert gif.n_frames == 6
+        frames = []
+        for k in (0, gif.n_frames - 1):
+            gif.seek(k)
+            frames.append(np.asarray(gif.convert("RGB"), dtype=float))
+    assert frames[0].std() > 5
+    assert not np.array_equal(frames[0], frames[1])  # the arm moved
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run.gif"]  # no temporary left
+
+
+def test_track_figures_from_a_run_like_result(run, tmp_path):
+    from types import SimpleNamespace
+
+    from kinverse.tasks import Task
+
+    robot, t, q, qdot = run
+    T = robot.fk(q)
+    result = SimpleNamespace(t=t, q=q, qdot=qdot, error_norm=np.abs(np.sin(t)) * 1e-3, desired=T,
+                             actual=T[:, :3, 3], task=Task.position())
+    figures = plotting.track_figures(robot, result, tolerance=1e-3)
+    assert sorted(figures) == ["arm", "conditioning", "error", "joints"]
+    for name, fig in figures.items():
+        _assert_drawn(plotting.save_figure(fig, tmp_path / f"{name}.png"))
+
+
+def test_bad_shapes_are_input_errors(run):
+    robot, t, q, qdot = run
+    with pytest.raises(InputError, match="columns"):
+        plotting.plot_joints(robot, t, q[:, :3])
+    with pytest.raises(InputError, match="match t"):
+        plotting.plot_tracking_error(t, np.zeros(3))
+    with pytest.raises(InputError, match="frames"):
+        plotting.save_animation(robot, t, q, "/nonexistent/x.gif", frames=1)
+
+
+def test_missing_matplotlib_gives_the_fix(monkeypatch):
+    monkeypatch.setitem(sys.modules, "matplotlib", None)
+    monkeypatch.setitem(sys.modules, "matplotlib.figure", None)
+    with pytest.raises(plotting.MissingDependencyError) as info:
+        plotting.plot_tracking_error([0, 1], [0, 1])
+    assert isinstance(info.value, ImportError) and isinstance(info.value, KinverseError)
+    assert "pip install 'kinverse[plot]'" in str(info.value)
