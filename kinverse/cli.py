@@ -453,70 +453,86 @@ def _track_files(args: argparse.Namespace) -> list[str]:
 
 
 def _controller(args: argparse.Namespace) -> Any:
-    import kinverse
+    from .controllers import DampedLeastSquares, JacobianTranspose, PseudoInverse
 
-    if args.controller == "transpose":
-        return kinverse.JacobianTranspose(args.gain, robust=False)
-    if args.controller == "transpose-robust":
+    if args.controller in ("transpose", "transpose-robust"):
         extra = {} if args.threshold is None else {"threshold": args.threshold}
-        return kinverse.JacobianTranspose(args.gain, robust=True, **extra)
+        return JacobianTranspose(args.gain, robust=args.controller == "transpose-robust", **extra)
+    if args.threshold is not None:
+        raise InputError("--threshold applies to --controller transpose or transpose-robust")
     if args.controller == "pinv":
-        return kinverse.PseudoInverse(args.gain)
-    return kinverse.DampedLeastSquares(args.gain, **({} if args.damping is None else {"damping": args.damping}))
+        if args.damping is not None:
+            raise InputError("--damping applies to --controller dls")
+        return PseudoInverse(args.gain)
+    return DampedLeastSquares(args.gain, **({} if args.damping is None else {"damping": args.damping}))
 
 
-def _trajectory(args: argparse.Namespace, robot: Robot, q0: np.ndarray | None,
+def _resample(t: np.ndarray, poses: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Samples every dt from t[0] to t[-1]: positions linearly, orientations by slerp."""
+    from .transforms import so3_exp, so3_log
+
+    span = float(t[-1] - t[0])
+    count = int(math.floor(span / dt + 1e-9)) + 1
+    if count > 2_000_000:
+        raise InputError(f"the path lasts {span:g} s: at --dt {dt:g} s that is {count} steps, over the "
+                         "limit of 2,000,000; use a larger --dt")
+    times = t[0] + dt * np.arange(count)
+    if times[-1] < t[-1] - 1e-9 * max(1.0, span):
+        times = np.append(times, t[-1])
+    out = np.tile(np.eye(4), (times.size, 1, 1))
+    for axis in range(3):
+        out[:, axis, 3] = np.interp(times, t, poses[:, axis, 3])
+    segment = np.clip(np.searchsorted(t, times, side="right") - 1, 0, t.size - 2)
+    s = (times - t[segment]) / (t[segment + 1] - t[segment])
+    logs = [so3_log(poses[k, :3, :3].T @ poses[k + 1, :3, :3]) for k in range(t.size - 1)]
+    for i, (k, sk) in enumerate(zip(segment, s)):
+        out[i, :3, :3] = poses[k, :3, :3] @ so3_exp(sk * logs[k])
+    return times - t[0], out
+
+
+def _trajectory(args: argparse.Namespace, robot: Robot, q0: np.ndarray,
                 path: tuple[np.ndarray, np.ndarray, np.ndarray | None] | None) -> Any:
+    """The desired trajectory; the tool orientation at ``q0`` is held where none is given."""
     from . import trajectories
 
+    rotation = robot.fk(q0)[:3, :3]
     if path is not None:
         t, xyz, quaternions = path
         poses = np.tile(np.eye(4), (len(t), 1, 1))
         poses[:, :3, 3] = xyz
         if quaternions is not None:
             poses[:, :3, :3] = [quaternion_to_matrix(qv) for qv in quaternions]
-        elif q0 is not None:
-            poses[:, :3, :3] = robot.fk(q0)[:3, :3]
-        return trajectories.sampled(t - t[0], poses)
-    rotation = np.eye(3) if q0 is None else robot.fk(q0)[:3, :3]
+        else:
+            poses[:, :3, :3] = rotation
+        return trajectories.sampled(*_resample(t, poses, args.dt))
     if args.line is not None:
-        start = np.eye(4)
-        start[:3, :3] = rotation
-        start[:3, 3] = args.line[:3]
-        end = start.copy()
-        end[:3, 3] = args.line[3:]
-        return trajectories.line(start, end, duration=args.duration, dt=args.dt)
-    centre, radius = np.array(args.circle[:3]), args.circle[3]
+        return trajectories.line(args.line[:3], args.line[3:], duration=args.duration, dt=args.dt,
+                                 orientation=rotation)
+    centre, radius = args.circle[:3], args.circle[3]
     if radius <= 0:
         raise InputError(f"--circle radius must be positive, got {radius}")
-    normal = np.array(args.normal if args.normal is not None else (0.0, 0.0, 1.0))
-    if not np.linalg.norm(normal) > 0:
-        raise InputError("--normal must be a non-zero vector")
-    return trajectories.circle(centre, radius, normal=normal, duration=args.duration, dt=args.dt,
-                               rotation=rotation)
+    normal = args.normal if args.normal is not None else (0.0, 0.0, 1.0)
+    return trajectories.circle(centre, radius, normal, duration=args.duration, dt=args.dt, orientation=rotation)
 
 
-def _start_configuration(args: argparse.Namespace, robot: Robot, start: np.ndarray) -> np.ndarray:
-    """--q0, or a solution for the path's first point so the run starts on the path."""
-    if args.q0 is not None:
-        return _joint_values(args.q0, robot, args.deg, "--q0")
-    import kinverse
-    from .tasks import Task
+def _start_configuration(robot: Robot, start: np.ndarray, task: Any) -> np.ndarray:
+    """A configuration on the path's first pose, found from the home pose, so the run starts on the path."""
+    from .controllers import DampedLeastSquares
+    from .simulation import converge
 
-    result = kinverse.solve(robot, start[:3, 3], robot.home,
-                            task=Task.position() if args.task == "position" else Task.pose(),
-                            seed=0)
-    if not result.success:
-        raise InputError(f"the start of the path {np.round(start[:3, 3], 4).tolist()} is not reachable by "
-                         f"{robot.name} ({result.reason}); give --q0 or another path")
-    return np.asarray(result.q, dtype=float)
+    # Damped Newton steps (gain 0.5, lambda^2 = 1e-2): robust from a singular home pose.
+    result = converge(robot, start, robot.home, DampedLeastSquares(0.5, damping=1e-2), dt=1.0, task=task,
+                      tolerance=1e-7, max_iterations=500)
+    if result.status != "converged":
+        raise InputError(f"no start configuration found for the path's first point "
+                         f"{np.round(start[:3, 3], 4).tolist()} from {robot.name}'s home pose "
+                         f"(error {float(result.error_norm[-1]):.3g}); give --q0")
+    return np.array(result.q[-1])
 
 
 def _write_q_csv(path: pathlib.Path, robot: Robot, result: Any) -> None:
-    from .plotting import positions
-
-    desired = positions(result.desired, "desired")
-    actual = positions(result.actual, "actual")
+    desired = np.asarray(result.desired_poses)[:, :3, 3]
+    actual = robot.fk(result.q)[:, :3, 3]
     header = (["t"] + [f"q_{n}" for n in robot.joint_names] + [f"qdot_{n}" for n in robot.joint_names]
               + ["x_desired", "y_desired", "z_desired", "x", "y", "z", "error_norm"])
     table = np.column_stack([result.t, result.q, result.qdot, desired, actual, result.error_norm])
@@ -525,6 +541,11 @@ def _write_q_csv(path: pathlib.Path, robot: Robot, result: Any) -> None:
         np.savetxt(temporary, table, delimiter=",", header=",".join(header), comments="", fmt="%.10g")
 
     write_atomic(path, write)
+
+
+def _event_text(event: Any, robot: Robot) -> str:
+    joint = "" if event.joint < 0 else f" {robot.joint_names[event.joint]}"
+    return f"step {event.step}: {event.kind}{joint}"
 
 
 def _cmd_track(args: argparse.Namespace) -> int:
@@ -545,11 +566,13 @@ def _cmd_track(args: argparse.Namespace) -> int:
         _matplotlib()  # fail before the run, not after it, when matplotlib is missing
     folder = prepare_folder(args.out, _track_files(args), args.force)
     task = Task.position() if args.task == "position" else Task.pose()
-    trajectory = _trajectory(args, robot, q0_given if q0_given is not None else robot.home, path)
-    q0 = _start_configuration(args, robot, np.asarray(trajectory.poses)[0])
     controller = _controller(args)
-    result = kinverse.track(robot, trajectory, q0, controller, dt=args.dt, task=task)
+    trajectory = _trajectory(args, robot, q0_given if q0_given is not None else robot.home, path)
+    q0 = q0_given if q0_given is not None else _start_configuration(robot, trajectory.poses[0], task)
+    result = kinverse.track(robot, trajectory, q0, controller, dt=args.dt, task=task, limits=args.limits)
     error = np.asarray(result.error_norm, dtype=float)
+    if error.size == 0:
+        raise InputError("the run diverged at its first step: check --q0 and the path")
     final_error = float(error[-1])
     diverged = result.diverged_at is not None
     success = not diverged and final_error <= args.tolerance
@@ -563,7 +586,7 @@ def _cmd_track(args: argparse.Namespace) -> int:
             written.append(plotting.save_figure(fig, folder / f"{key}.png"))
         if args.gif:
             plotting.save_animation(robot, result.t, result.q, folder / "run.gif",
-                                    desired=result.desired, actual=result.actual)
+                                    desired=result.desired_poses)
             written.append(folder / "run.gif")
     summary = {
         "robot": robot.name,
@@ -581,7 +604,8 @@ def _cmd_track(args: argparse.Namespace) -> int:
         "success": success,
         "q0": np.asarray(q0).tolist(),
         "q_final": np.asarray(result.q[-1]).tolist(),
-        "events": [str(e) for e in getattr(result, "events", ())],
+        "events": [{"step": e.step, "kind": e.kind,
+                    "joint": None if e.joint < 0 else robot.joint_names[e.joint]} for e in result.events],
         "files": [str(p) for p in written] + [str(folder / "summary.json")],
     }
     write_atomic(folder / "summary.json",
@@ -595,8 +619,10 @@ def _cmd_track(args: argparse.Namespace) -> int:
               + (f", diverged at step {summary['diverged_at']}" if diverged else ""))
         print(f"  error: final {final_error:.3e} m, max {summary['max_error']:.3e} m, "
               f"rms {summary['rms_error']:.3e} m (tolerance {args.tolerance:g} m)")
-        for event in summary["events"][:10]:
-            print(f"  event: {event}")
+        for event in result.events[:10]:
+            print(f"  event: {_event_text(event, robot)}")
+        if len(result.events) > 10:
+            print(f"  ... {len(result.events) - 10} more events in summary.json")
         print(f"  wrote {len(summary['files'])} files to {folder}/: "
               + ", ".join(pathlib.Path(f).name for f in summary["files"]))
     return 0 if success else 1
@@ -784,6 +810,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--tolerance", type=_positive, default=1e-3, help="final error tolerance [m] (default 0.001)")
     p.add_argument("--q0", type=_finite, nargs="+", metavar="Q",
                    help="start configuration (default: a solution for the path's first point)")
+    p.add_argument("--limits", choices=("clamp", "null_space", "ignore"), default="clamp",
+                   help="joint limits: clamp (default), null_space (pinv only), ignore")
     p.add_argument("--out", default="kinverse-track", metavar="FOLDER", help="output folder (default kinverse-track)")
     p.add_argument("--force", action="store_true", help="replace existing output files")
     p.add_argument("--gif", action="store_true", help="also write an animation run.gif")

@@ -11,8 +11,7 @@ Typical use, on a run of :func:`kinverse.track`::
 
     figures = plotting.track_figures(robot, result)     # {"error": Figure, ...}
     plotting.save_figure(figures["error"], "error.png")
-    plotting.save_animation(robot, result.t, result.q, "run.gif",
-                            desired=result.desired, actual=result.actual)
+    plotting.save_animation(robot, result.t, result.q, "run.gif", desired=result.desired_poses)
 """
 
 from __future__ import annotations
@@ -356,16 +355,20 @@ def track_figures(robot: Robot, result: Any, tolerance: float | None = None) -> 
     Args:
         robot: The robot that ran.
         result: A :class:`kinverse.TrackResult` (uses ``t``, ``q``, ``qdot``, ``error_norm``,
-            ``desired``, ``actual`` and ``task.rows``).
+            ``desired_poses`` and ``task.rows``; the actual path is f(q)).
         tolerance: Drawn on the error plot when given.
 
     Returns:
         ``{"error": Figure, "joints": Figure, "conditioning": Figure, "arm": Figure}``.
     """
+    if len(result.t) == 0:
+        raise InputError("the run has no samples to plot (it diverged at its first step)")
     error_ax = plot_tracking_error(result.t, result.error_norm, tolerance=tolerance)
     error_ax.set_title(f"{robot.name}: tracking error")
-    rows = getattr(getattr(result, "task", None), "rows", None)
-    arm_ax = plot_arm(robot, result.q[-1], desired=result.desired, actual=result.actual,
+    task = getattr(result, "task", None)
+    rows = None if task is None or task.axis is not None else task.rows
+    actual = robot.fk(result.q)
+    arm_ax = plot_arm(robot, result.q[-1], desired=result.desired_poses, actual=actual,
                       title=f"{robot.name} at t = {float(result.t[-1]):.3g} s")
     return {
         "error": error_ax.figure,

@@ -133,17 +133,21 @@ def test_animation_writes_a_gif(run, tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run.gif"]  # no temporary left
 
 
-def test_track_figures_from_a_run_like_result(run, tmp_path):
-    from types import SimpleNamespace
+def test_track_figures_of_a_real_run(tmp_path):
+    import kinverse
+    from kinverse import trajectories
 
-    from kinverse.tasks import Task
-
-    robot, t, q, qdot = run
-    T = robot.fk(q)
-    result = SimpleNamespace(t=t, q=q, qdot=qdot, error_norm=np.abs(np.sin(t)) * 1e-3, desired=T,
-                             actual=T[:, :3, 3], task=Task.position())
+    robot = robots.load("planar2r")
+    q0 = np.array([0.3, 1.2])
+    p0 = robot.fk(q0)[:3, 3]
+    trajectory = trajectories.line(p0, p0 + [0.2, 0.1, 0.0], duration=0.5, dt=0.005)
+    result = kinverse.track(robot, trajectory, q0, kinverse.JacobianTranspose(20.0, robust=True),
+                            task=kinverse.Task.select([0, 1]))
     figures = plotting.track_figures(robot, result, tolerance=1e-3)
     assert sorted(figures) == ["arm", "conditioning", "error", "joints"]
+    np.testing.assert_allclose(figures["error"].axes[0].get_lines()[0].get_ydata(), result.error_norm)
+    desired = [line for line in figures["arm"].axes[0].get_lines() if line.get_label() == "desired path"][0]
+    np.testing.assert_allclose(desired.get_data_3d()[0], trajectory.positions[:, 0])
     for name, fig in figures.items():
         _assert_drawn(plotting.save_figure(fig, tmp_path / f"{name}.png"))
 
