@@ -516,18 +516,29 @@ def _trajectory(args: argparse.Namespace, robot: Robot, q0: np.ndarray,
 
 
 def _start_configuration(robot: Robot, start: np.ndarray, task: Any) -> np.ndarray:
-    """A configuration on the path's first pose, found from the home pose, so the run starts on the path."""
+    """A configuration on the path's first pose, so the run starts on the path.
+
+    Damped Newton steps (gain 0.5, lambda^2 = 1e-2, robust from a singular home pose) from
+    the home pose, then from up to 15 seeded random configurations within the limits.
+    """
     from .controllers import DampedLeastSquares
     from .simulation import converge
 
-    # Damped Newton steps (gain 0.5, lambda^2 = 1e-2): robust from a singular home pose.
-    result = converge(robot, start, robot.home, DampedLeastSquares(0.5, damping=1e-2), dt=1.0, task=task,
-                      tolerance=1e-7, max_iterations=500)
-    if result.status != "converged":
-        raise InputError(f"no start configuration found for the path's first point "
-                         f"{np.round(start[:3, 3], 4).tolist()} from {robot.name}'s home pose "
-                         f"(error {float(result.error_norm[-1]):.3g}); give --q0")
-    return np.array(result.q[-1])
+    rng = np.random.default_rng(0)
+    lower = np.where(np.isfinite(robot.lower), robot.lower, -np.pi)
+    upper = np.where(np.isfinite(robot.upper), robot.upper, np.pi)
+    best = math.inf
+    for attempt in range(16):
+        q0 = robot.home if attempt == 0 else rng.uniform(lower, upper)
+        result = converge(robot, start, q0, DampedLeastSquares(0.5, damping=1e-2), dt=1.0, task=task,
+                          tolerance=1e-7, max_iterations=300)
+        if result.status == "converged":
+            return np.array(result.q[-1])
+        if result.steps:
+            best = min(best, float(result.error_norm[-1]))
+    raise InputError(f"no start configuration found for the path's first point "
+                     f"{np.round(start[:3, 3], 4).tolist()} (closest error {best:.3g}); is it reachable? "
+                     "give --q0")
 
 
 def _write_q_csv(path: pathlib.Path, robot: Robot, result: Any) -> None:
@@ -642,7 +653,8 @@ def _register_paper(sub: Any) -> None:
     except ModuleNotFoundError as exc:
         if exc.name != f"{__package__}.paper":
             raise
-        p = sub.add_parser("paper", help="the paper's experiments (not in this build)")
+        p = sub.add_parser("paper", help="the paper's experiments (not in this build)",
+                           epilog="example: kinverse paper  (needs kinverse/paper.py, not in this build)")
         _add_common(p)
         p.set_defaults(run=_paper_missing)
         return

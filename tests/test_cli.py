@@ -1,0 +1,461 @@
+"""The command line through main(argv), and once per subcommand as a real process."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import os
+import pathlib
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from kinverse import cli, robots
+from kinverse.exceptions import ModelError
+from kinverse.transforms import quaternion_to_matrix, rpy_to_matrix
+
+from helpers import numeric_jacobian
+
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+DATA = pathlib.Path(__file__).resolve().parent / "data"
+HAS_PAPER = importlib.util.find_spec("kinverse.paper") is not None
+
+
+def run(capsys, *argv):
+    code = cli.main([str(a) for a in argv])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def run_json(capsys, *argv):
+    code, out, err = run(capsys, *argv, "--json")
+    assert err == "" or code != 0, err
+    return code, json.loads(out)
+
+
+def assert_one_line_error(code, err, *fragments):
+    assert code == 2
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert lines[0].startswith("error: ")
+    assert "Traceback" not in err
+    for fragment in fragments:
+        assert fragment in lines[0], lines[0]
+
+
+# ---------------------------------------------------------------------------- robots
+def test_robots_lists_every_built_in(capsys):
+    code, out, _ = run(capsys, "robots")
+    assert code == 0
+    for name in robots.names():
+        assert name in out
+    code, rows = run_json(capsys, "robots")
+    assert [r["name"] for r in rows] == robots.names()
+    for row in rows:
+        robot = robots.load(row["name"])
+        assert row["dof"] == robot.dof
+        assert row["joints"] == "".join("P" if p else "R" for p in robot.prismatic)
+
+
+@pytest.mark.parametrize("name", robots.names())
+def test_robots_shows_one(capsys, name):
+    robot = robots.load(name)
+    code, out, _ = run(capsys, "robots", name)
+    assert code == 0 and all(j in out for j in robot.joint_names)
+    code, data = run_json(capsys, "robots", name)
+    assert [j["name"] for j in data["joints"]] == list(robot.joint_names)
+    np.testing.assert_allclose(data["home"], robot.home)
+    np.testing.assert_allclose(data["home_pose"]["matrix"], robot.fk(robot.home), atol=1e-12)
+    for joint, lower in zip(data["joints"], robot.lower):
+        assert joint["lower"] == (lower if np.isfinite(lower) else None)
+
+
+def test_unknown_robot_lists_the_valid_names(capsys):
+    code, _, err = run(capsys, "robots", "pumaa")
+    assert_one_line_error(code, err, "unknown robot 'pumaa'", "puma560", "panda")
+    code, _, err = run(capsys, "fk", "nosuch", "0")
+    assert_one_line_error(code, err, "unknown robot 'nosuch'")
+
+
+# ---------------------------------------------------------------------------- fk
+def test_fk_matches_the_closed_form_of_dexter(capsys):
+    # NOTES section 3: q = (0.2, 0.3, 0.4, -0.8) -> p = (-0.0178, 0.7039, 0.5).
+    code, data = run_json(capsys, "fk", "dexter", 0.2, 0.3, 0.4, -0.8)
+    assert code == 0
+    q1, q2, q3, q4 = 0.2, 0.3, 0.4, -0.8
+    r = 0.4 * np.cos(q3) + 0.4 * np.cos(q3 + q4)
+    expected = [q1 - r * np.sin(q2), r * np.cos(q2), 0.5 + 0.4 * np.sin(q3) + 0.4 * np.sin(q3 + q4)]
+    np.testing.assert_allclose(data["xyz"], expected, atol=1e-12)
+    np.testing.assert_allclose(data["xyz"], [-0.0178, 0.7039, 0.5], atol=1e-4)
+    R = np.array(data["matrix"])[:3, :3]
+    np.testing.assert_allclose(quaternion_to_matrix(data["quaternion_wxyz"]), R, atol=1e-12)
+    np.testing.assert_allclose(rpy_to_matrix(*data["rpy"]), R, atol=1e-12)
+
+
+def test_fk_text_names_the_conventions(capsys):
+    code, out, _ = run(capsys, "fk", "puma560", 0, 0.5, -0.5, 0, 0.3, 0)
+    assert code == 0
+    assert "quaternion (w, x, y, z)" in out and "Rz(yaw) Ry(pitch) Rx(roll)" in out
+
+
+def test_fk_degrees_equal_radians_and_leave_prismatic_joints_alone(capsys):
+    _, rad = run_json(capsys, "fk", "stanford", 0.1, -0.4, 0.3, 0.2, 0.5, -0.6)
+    deg = np.degrees([0.1, -0.4, 0.3, 0.2, 0.5, -0.6])
+    deg[2] = 0.3  # the Stanford arm's third joint slides [m]
+    _, data = run_json(capsys, "fk", "stanford", *deg, "--deg")
+    np.testing.assert_allclose(data["matrix"], rad["matrix"], atol=1e-12)
+
+
+@pytest.mark.parametrize("bad, fragment", [("abc", "expected a number, got 'abc'"),
+                                           ("nan", "expected a finite number"),
+                                           ("inf", "expected a finite number")])
+def test_fk_bad_numbers(capsys, bad, fragment):
+    code, _, err = run(capsys, "fk", "dexter", 0, 0, bad, 0)
+    assert_one_line_error(code, err, fragment)
+
+
+def test_fk_wrong_number_of_joints(capsys):
+    code, _, err = run(capsys, "fk", "dexter", 0, 0)
+    assert_one_line_error(code, err, "needs 4 joint values", "q2_waist")
+
+
+def test_fk_of_a_urdf_path_equals_the_built_in(capsys):
+    q = [0.1, 0.4, -0.3, 0.9]
+    _, builtin = run_json(capsys, "fk", "dexter", *q)
+    code, data = run_json(capsys, "fk", DATA / "dexter.urdf", *q)
+    assert code == 0
+    np.testing.assert_allclose(data["matrix"], builtin["matrix"], atol=1e-9)
+
+
+def test_unreadable_urdf_files(capsys, tmp_path):
+    code, _, err = run(capsys, "fk", tmp_path / "missing.urdf", 0)
+    assert_one_line_error(code, err, "cannot read URDF file", "missing.urdf")
+    code, _, err = run(capsys, "fk", str(tmp_path) + "/", 0)
+    assert code == 2 and "error:" in err
+    junk = tmp_path / "junk.urdf"
+    junk.write_bytes(b"\x00\xff<robot")
+    code, _, err = run(capsys, "fk", junk, 0)
+    assert code == 2 and len(err.strip().splitlines()) == 1
+    code, _, err = run(capsys, "fk", DATA / "dexter.urdf", "--tip-link", "nolink", 0, 0, 0, 0)
+    assert code == 2 and "nolink" in err
+    code, _, err = run(capsys, "fk", "dexter", "--tip-link", "tool", 0, 0, 0, 0)
+    assert_one_line_error(code, err, "apply to a URDF path")
+
+
+# ---------------------------------------------------------------------------- jacobian
+def test_jacobian_against_finite_differences(capsys):
+    robot = robots.load("panda")
+    q = robot.home + 0.1
+    code, data = run_json(capsys, "jacobian", "panda", *q)
+    assert code == 0
+    J = np.array(data["jacobian"])
+    np.testing.assert_allclose(J, numeric_jacobian(robot, q), atol=1e-6)
+    np.testing.assert_allclose(data["column_norms"], np.linalg.norm(J, axis=0), rtol=1e-12)
+    assert data["manipulability"] == pytest.approx(np.sqrt(np.linalg.det(J @ J.T)), rel=1e-8)
+    assert data["singular"] is False and data["rank"] == 6
+
+
+def test_jacobian_reports_the_shoulder_singularity(capsys):
+    # q3 = pi/2, q4 = 0 puts DEXTER's tool on the q2 axis: ||j2|| = 0 (NOTES section 3).
+    code, data = run_json(capsys, "jacobian", "dexter", 0, 0, np.pi / 2, 0, "--rows", 0, 1, 2)
+    assert code == 0
+    assert data["singular"] is True and data["null_columns"] == ["q2_waist"]
+    assert data["condition_number"] is None or data["condition_number"] > 1e12
+    code, out, _ = run(capsys, "jacobian", "dexter", 0, 0, np.pi / 2, 0, "--rows", 0, 1, 2)
+    assert "null columns" in out and "q2_waist" in out
+
+
+def test_jacobian_bad_rows(capsys):
+    code, _, err = run(capsys, "jacobian", "dexter", 0, 0, 0, 0, "--rows", 0, 7)
+    assert_one_line_error(code, err, "0..5")
+
+
+# ---------------------------------------------------------------------------- conventions
+SUBCOMMANDS = ["robots", "fk", "jacobian", "ik", "track", "paper", "bench"]
+
+
+@pytest.mark.parametrize("command", SUBCOMMANDS)
+def test_help_has_a_worked_example(capsys, command):
+    code, out, _ = run(capsys, command, "--help")
+    assert code == 0
+    if command != "paper" or not HAS_PAPER:
+        assert "example" in out and f"kinverse {command}" in out
+    assert "--json" in out or command == "paper"
+
+
+def test_usage_errors_exit_2(capsys):
+    code, _, err = run(capsys)
+    assert code == 2 and "error:" in err
+    code, _, err = run(capsys, "frobnicate")
+    assert_one_line_error(code, err, "invalid choice")
+
+
+def test_debug_shows_the_traceback(capsys):
+    with pytest.raises(ModelError):
+        cli.main(["--debug", "fk", "nosuch", "0"])
+    with pytest.raises(ModelError):
+        cli.main(["fk", "nosuch", "0", "--debug"])
+
+
+def test_internal_errors_are_one_line_with_exit_3(capsys, monkeypatch):
+    def broken(args):
+        raise ZeroDivisionError("oops")
+
+    monkeypatch.setattr(cli, "_cmd_robots", broken)
+    code, _, err = run(capsys, "robots")
+    assert code == 3 and err.count("\n") == 1 and "ZeroDivisionError: oops" in err and "--debug" in err
+
+
+# ---------------------------------------------------------------------------- paper, bench
+@pytest.mark.skipif(HAS_PAPER, reason="kinverse.paper exists: its own tests cover the subcommand")
+def test_paper_without_its_module_says_so(capsys):
+    code, _, err = run(capsys, "paper")
+    assert_one_line_error(code, err, "paper subcommand is not in this build")
+
+
+def test_bench_lists_the_checkout_benchmarks(capsys):
+    code, out, _ = run(capsys, "bench", "--list")
+    assert code == 0 and "kinematics" in out
+    code, data = run_json(capsys, "bench", "--list")
+    assert "kinematics" in data and pathlib.Path(data["kinematics"]).is_file()
+    code, _, err = run(capsys, "bench", "nosuch")
+    assert_one_line_error(code, err, "unknown benchmark 'nosuch'", "kinematics")
+
+
+def test_bench_runs_a_script_and_passes_its_status(capsys, monkeypatch, tmp_path):
+    (tmp_path / "benchmarks").mkdir()
+    (tmp_path / "benchmarks" / "bench_echo.py").write_text(
+        "import sys\nprint('echo', *sys.argv[1:])\nsys.exit(int(sys.argv[1]))\n")
+    monkeypatch.setattr(cli, "_source_root", lambda: tmp_path)
+    # Everything after the benchmark name goes to the script, --json included.
+    code, out, _ = run(capsys, "bench", "--json", "echo", "0", "--quick", "--json")
+    data = json.loads(out)
+    assert code == 0 and data["returncode"] == 0 and data["stdout"] == "echo 0 --quick --json\n"
+    code, out, _ = run(capsys, "bench", "--json", "echo", "3")
+    assert code == 1 and json.loads(out)["returncode"] == 3
+
+
+def test_bench_outside_a_checkout(capsys, monkeypatch):
+    monkeypatch.setattr(cli, "_source_root", lambda: None)
+    code, _, err = run(capsys, "bench")
+    assert_one_line_error(code, err, "not installed", "not in the wheel")
+
+
+# ---------------------------------------------------------------------------- track
+LINE = ["--line", -0.2, 0.3, 0.3, 0.2, 0.3, 0.3, "--duration", 2.0]
+
+
+def _q_csv(folder):
+    with open(folder / "q.csv") as handle:
+        header = handle.readline().strip().split(",")
+    return header, np.loadtxt(folder / "q.csv", delimiter=",", skiprows=1)
+
+
+def test_track_a_line_writes_a_consistent_q_csv(capsys, tmp_path):
+    robot = robots.load("dexter")
+    out = tmp_path / "run"
+    code, summary = run_json(capsys, "track", "dexter", *LINE, "--out", out, "--no-plots")
+    assert code == 0 and summary["success"] and summary["status"] == "completed"
+    header, table = _q_csv(out)
+    n = robot.dof
+    assert header[0] == "t" and header[1:1 + n] == [f"q_{j}" for j in robot.joint_names]
+    assert table.shape == (summary["steps"], 1 + 2 * n + 7)
+    q = table[:, 1:1 + n]
+    # The actual columns are the FK of the q columns; the error is desired minus actual.
+    np.testing.assert_allclose(table[:, -4:-1], robot.fk(q)[:, :3, 3], atol=1e-8)
+    np.testing.assert_allclose(table[:, -1], np.linalg.norm(table[:, -7:-4] - table[:, -4:-1], axis=1), atol=1e-8)
+    np.testing.assert_allclose(table[[0, -1], -7:-4], [[-0.2, 0.3, 0.3], [0.2, 0.3, 0.3]], atol=1e-12)
+    # q[k + 1] = q[k] + T qdot[k] (Euler) where no joint was clamped.
+    np.testing.assert_allclose(q[1:], q[:-1] + 1e-3 * table[:-1, 1 + n:1 + 2 * n], atol=1e-8)
+    assert summary["final_error"] == pytest.approx(table[-1, -1], rel=1e-6)
+    assert json.loads((out / "summary.json").read_text()) == summary
+
+
+def test_track_refuses_to_overwrite_without_force(capsys, tmp_path):
+    args = ["track", "dexter", *LINE, "--out", tmp_path, "--no-plots"]
+    assert run(capsys, *args)[0] == 0
+    before = (tmp_path / "q.csv").stat().st_mtime_ns
+    code, _, err = run(capsys, *args)
+    assert_one_line_error(code, err, "already exist", "--force")
+    assert (tmp_path / "q.csv").stat().st_mtime_ns == before
+    assert run(capsys, *args, "--force")[0] == 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["q.csv", "summary.json"]  # no temporaries
+
+
+def test_track_exit_1_when_diverged_or_outside_tolerance(capsys, tmp_path):
+    code, summary = run_json(capsys, "track", "dexter", *LINE, "--controller", "transpose", "--gain", 1e5,
+                             "--out", tmp_path / "a", "--no-plots")
+    assert code == 1 and summary["diverged_at"] is not None and not summary["success"]
+    code, summary = run_json(capsys, "track", "dexter", *LINE, "--tolerance", 1e-15,
+                             "--out", tmp_path / "b", "--no-plots")
+    assert code == 1 and summary["diverged_at"] is None and summary["final_error"] > 1e-15
+
+
+@pytest.mark.parametrize("controller", ["transpose", "pinv", "dls"])
+def test_track_controllers(capsys, tmp_path, controller):
+    code, summary = run_json(capsys, "track", "dexter", *LINE, "--controller", controller,
+                             "--out", tmp_path, "--no-plots")
+    assert code == 0 and summary["controller"] == controller and summary["max_error"] < 0.05
+
+
+def test_track_a_circle_with_plots_and_gif(capsys, tmp_path):
+    import matplotlib.image
+
+    code, out, _ = run(capsys, "track", "panda", "--circle", 0.4, 0.0, 0.5, 0.1, "--duration", 1.0,
+                       "--dt", 0.005, "--controller", "dls", "--out", tmp_path, "--gif")
+    assert code == 0, out
+    for name in ("error", "joints", "conditioning", "arm"):
+        image = matplotlib.image.imread(str(tmp_path / f"{name}.png"))
+        assert image[..., :3].std() > 0.05
+    from PIL import Image
+
+    with Image.open(tmp_path / "run.gif") as gif:
+        assert gif.n_frames > 10
+    header, table = _q_csv(tmp_path)
+    radius = np.linalg.norm(table[:, -7:-4] - [0.4, 0.0, 0.5], axis=1)
+    np.testing.assert_allclose(radius, 0.1, atol=1e-12)
+
+
+def test_track_a_path_file(capsys, tmp_path):
+    t = np.linspace(0.0, 1.0, 6)
+    xyz = np.column_stack([np.linspace(-0.2, 0.2, 6), np.full(6, 0.3), np.full(6, 0.25)])
+    rows = ["t,x,y,z"] + [f"{ti},{x},{y},{z}" for ti, (x, y, z) in zip(t, xyz)]
+    (tmp_path / "path.csv").write_text("\n".join(rows) + "\n")
+    code, summary = run_json(capsys, "track", "panda", "--path", tmp_path / "path.csv", "--out", tmp_path / "csv",
+                             "--controller", "pinv", "--no-plots")
+    assert code == 0
+    _, table = _q_csv(tmp_path / "csv")
+    # Resampled every dt, through the given samples (linear between them).
+    np.testing.assert_allclose(table[:, 0], np.arange(1001) * 1e-3, atol=1e-12)
+    np.testing.assert_allclose(table[::200, -7:-4], xyz, atol=1e-12)
+    samples = [{"t": ti, "x": x, "y": y, "z": z} for ti, (x, y, z) in zip(t, xyz)]
+    (tmp_path / "path.json").write_text(json.dumps(samples))
+    code, again = run_json(capsys, "track", "panda", "--path", tmp_path / "path.json", "--out", tmp_path / "json",
+                           "--controller", "pinv", "--no-plots")
+    assert code == 0
+    np.testing.assert_allclose(_q_csv(tmp_path / "json")[1], table)
+
+
+def test_track_a_timed_pose_path(capsys, tmp_path):
+    robot = robots.load("ur5")
+    q0 = np.array([0.3, -1.2, 1.5, -1.0, 1.2, 0.4])
+    T = robot.fk(q0)
+    from kinverse.transforms import matrix_to_quaternion
+
+    w = matrix_to_quaternion(T[:3, :3])
+    lines = ["t,x,y,z,qw,qx,qy,qz"] + [f"{s},{T[0, 3] + 0.1 * s},{T[1, 3]},{T[2, 3]},{w[0]},{w[1]},{w[2]},{w[3]}"
+                                       for s in (0.0, 0.5, 1.0)]
+    (tmp_path / "pose.csv").write_text("\n".join(lines))
+    code, summary = run_json(capsys, "track", "ur5", "--path", tmp_path / "pose.csv", "--task", "pose",
+                             "--controller", "pinv", "--q0", *q0, "--out", tmp_path / "o", "--no-plots")
+    assert code == 0 and summary["task"] == "pose" and summary["max_error"] < 1e-5
+    _, table = _q_csv(tmp_path / "o")
+    robot_T = robot.fk(table[:, 1:7])
+    np.testing.assert_allclose(robot_T[:, :3, :3], np.broadcast_to(T[:3, :3], robot_T[:, :3, :3].shape), atol=1e-5)
+
+
+HOSTILE = {
+    "columns.csv": ("t,x,y\n0,0,0\n1,0,0\n", "columns must be t,x,y,z"),
+    "extra.csv": ("t,x,y,z,w\n0,0,0,0,1\n1,0,0,0,1\n", "columns must be"),
+    "repeat.csv": ("t,x,x,z\n0,0,0,0\n1,0,0,0\n", "columns must be"),
+    "nan.csv": ("t,x,y,z\n0,0.1,0.2,0.3\n1,nan,0.2,0.3\n", "sample 2 has a non-finite x"),
+    "inf.csv": ("t,x,y,z\n0,0.1,0.2,0.3\n1,0.1,inf,0.3\n", "non-finite y"),
+    "huge.csv": ("t,x,y,z\n0,0.1,0.2,0.3\n1,0.1,0.2,1e9\n", "beyond 1000 m"),
+    "backwards.csv": ("t,x,y,z\n0,0.1,0.2,0.3\n1,0.1,0.2,0.3\n0.5,0.1,0.2,0.3\n", "times must strictly increase"),
+    "same.csv": ("t,x,y,z\n0,0.1,0.2,0.3\n0,0.1,0.2,0.3\n", "strictly increase"),
+    "text.csv": ("t,x,y,z\n0,0.1,0.2,0.3\n1,one,0.2,0.3\n", "not a number"),
+    "ragged.csv": ("t,x,y,z\n0,0.1,0.2,0.3\n1,0.1,0.2\n", "line 3 has 3 fields"),
+    "empty.csv": ("", "is empty"),
+    "single.csv": ("t,x,y,z\n0,0.1,0.2,0.3\n", "at least two samples"),
+    "quat.csv": ("t,x,y,z,qw,qx,qy,qz\n0,0,0.3,0.3,1,0,0,0\n1,0,0.3,0.3,2,0,0,0\n", "norm 2"),
+    "longtime.csv": ("t,x,y,z\n0,0.1,0.2,0.3\n1e12,0.1,0.2,0.3\n", "within 1e7 s"),
+    "list.json": ('{"t": [0, 1], "x": [0, 0], "y": [0, 0], "z": [0, 0]}', "JSON list of objects"),
+    "nan.json": ('[{"t": 0, "x": 0, "y": 0, "z": 0}, {"t": 1, "x": NaN, "y": 0, "z": 0}]', "non-finite x"),
+    "overflow.json": ('[{"t": 0, "x": 0, "y": 0, "z": 0}, {"t": 1, "x": 1e400, "y": 0, "z": 0}]', "non-finite"),
+    "string.json": ('[{"t": 0, "x": "0", "y": 0, "z": 0}, {"t": 1, "x": 0, "y": 0, "z": 0}]', "not a number"),
+    "bool.json": ('[{"t": 0, "x": true, "y": 0, "z": 0}, {"t": 1, "x": 0, "y": 0, "z": 0}]', "not a number"),
+    "keys.json": ('[{"t": 0, "x": 0, "y": 0, "z": 0}, {"t": 1, "x": 0, "y": 0}]', "sample 2 has keys"),
+    "broken.json": ('[{"t": 0, "x": 0,', "not valid JSON"),
+    "deep.json": ("[" * 100000 + "]" * 100000, "not valid JSON"),
+    "path.txt": ("t,x,y,z\n0,0,0,0\n1,0,0,0\n", "expected a .csv or .json file"),
+}
+
+
+@pytest.mark.parametrize("name", sorted(HOSTILE))
+def test_track_rejects_hostile_path_files(capsys, tmp_path, name):
+    text, fragment = HOSTILE[name]
+    (tmp_path / name).write_text(text)
+    out = tmp_path / "out"
+    code, _, err = run(capsys, "track", "dexter", "--path", tmp_path / name, "--out", out)
+    assert_one_line_error(code, err, fragment)
+    assert not out.exists()  # nothing written for bad input
+
+
+def test_track_unreadable_path_files(capsys, tmp_path):
+    code, _, err = run(capsys, "track", "dexter", "--path", tmp_path / "missing.csv", "--out", tmp_path / "o")
+    assert_one_line_error(code, err, "cannot read path file", "missing.csv")
+    (tmp_path / "binary.csv").write_bytes(b"t,x,y,z\n\xff\xfe\x00\x01")
+    code, _, err = run(capsys, "track", "dexter", "--path", tmp_path / "binary.csv", "--out", tmp_path / "o")
+    assert_one_line_error(code, err, "not UTF-8")
+    (tmp_path / "dir.csv").mkdir()
+    code, _, err = run(capsys, "track", "dexter", "--path", tmp_path / "dir.csv", "--out", tmp_path / "o")
+    assert_one_line_error(code, err, "cannot read path file")
+
+
+def test_track_bad_options(capsys, tmp_path):
+    base = ["track", "dexter", *LINE, "--out", tmp_path / "o", "--no-plots"]
+    for extra, fragment in [(["--gain", 0], "expected a positive number"),
+                            (["--dt", "nan"], "expected a finite number"),
+                            (["--controller", "magic"], "invalid choice"),
+                            (["--q0", 0, 0], "needs 4 joint values"),
+                            (["--normal", 0, 0, 1], "--normal applies to --circle only"),
+                            (["--threshold", 0.1, "--controller", "pinv"], "--threshold applies")]:
+        code, _, err = run(capsys, *base, *extra)
+        assert_one_line_error(code, err, fragment)
+    code, _, err = run(capsys, "track", "dexter", "--out", tmp_path / "o")
+    assert_one_line_error(code, err, "one of the arguments --line --circle --path is required")
+    code, _, err = run(capsys, "track", "dexter", "--circle", 0, 0, 0.5, -1, "--out", tmp_path / "o")
+    assert_one_line_error(code, err, "radius")
+    code, _, err = run(capsys, "track", "dexter", "--line", 5, 5, 5, 6, 6, 6, "--out", tmp_path / "o",
+                       "--no-plots")
+    assert_one_line_error(code, err, "no start configuration", "--q0")
+
+
+def test_track_without_matplotlib_gives_the_fix(capsys, tmp_path, monkeypatch):
+    monkeypatch.setitem(sys.modules, "matplotlib", None)
+    code, _, err = run(capsys, "track", "dexter", *LINE, "--out", tmp_path / "o")
+    assert_one_line_error(code, err, "pip install 'kinverse[plot]'")
+    assert not (tmp_path / "o").exists()
+
+
+# ---------------------------------------------------------------------------- as a real process
+PROCESS_CASES = {
+    "robots": (["robots", "--json"], 0),
+    "fk": (["fk", "puma560", "0", "0.5", "-0.5", "0", "0.3", "0", "--json"], 0),
+    "jacobian": (["jacobian", "dexter", "0", "0", "1.2", "0.4", "--rows", "0", "1", "2", "--json"], 0),
+    "track": (["track", "dexter", "--line", "-0.2", "0.3", "0.3", "0.2", "0.3", "0.3", "--duration", "2",
+               "--no-plots", "--json", "--out", "{tmp}/track"], 0),
+    "bench": (["bench", "--list", "--json"], 0),
+    "bad-robot": (["fk", "nosuch", "0"], 2),
+    "paper": (["paper", "--help"], 0),
+}
+
+
+def test_every_subcommand_as_a_process(tmp_path):
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]),
+               MPLBACKEND="Agg")
+    procs = {}
+    for name, (argv, _) in PROCESS_CASES.items():
+        argv = [a.replace("{tmp}", str(tmp_path)) for a in argv]
+        procs[name] = subprocess.Popen([sys.executable, "-m", "kinverse", *argv], stdout=subprocess.PIPE,
+                                       stderr=subprocess.PIPE, text=True, env=env, cwd=tmp_path)
+    for name, proc in procs.items():
+        out, err = proc.communicate(timeout=120)
+        expected = PROCESS_CASES[name][1]
+        assert proc.returncode == expected, (name, err)
+        if "--json" in PROCESS_CASES[name][0]:
+            json.loads(out)
+        if expected == 2:
+            assert err.startswith("error: ") and err.count("\n") == 1 and "Traceback" not in err
