@@ -658,9 +658,8 @@ def _register_paper(sub: Any) -> None:
         _add_common(p)
         p.set_defaults(run=_paper_missing)
         return
-    p = sub.add_parser("paper", help="rerun the paper's experiments (DEXTER, plain vs robust gains)",
-                       description=(paper.__doc__ or "").strip().splitlines()[0] if paper.__doc__ else None,
-                       epilog="example: kinverse paper --help", formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = sub.add_parser("paper", help="reproduce the paper's DEXTER experiments (Figs. 3.2, 3.3) and more",
+                       epilog="example: kinverse paper --out ./kinverse-paper --force")
     paper.add_arguments(p)
     if not any("--debug" in a.option_strings for a in p._actions):
         p.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help=argparse.SUPPRESS)

@@ -4,7 +4,8 @@ matplotlib is imported inside each function, so ``import kinverse.plotting`` cos
 and works without it; calling a function without matplotlib raises
 :class:`MissingDependencyError` with the command that fixes it. Figures are built as
 :class:`matplotlib.figure.Figure` objects, not through ``pyplot``: no global figure state,
-no GUI backend, nothing ever blocks (there is no ``show``). Every function takes an ``ax``
+no GUI backend, nothing ever blocks (there is no ``show``). :class:`MissingDependencyError`
+is :class:`kinverse.MissingDependencyError`. Every function takes an ``ax``
 (or ``fig``) to draw into, creates one when it is ``None``, and returns what it drew into.
 
 Typical use, on a run of :func:`kinverse.track`::
@@ -25,11 +26,10 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ._io import write_atomic
-from .exceptions import InputError, KinverseError
+from .exceptions import InputError, MissingDependencyError, require
 from .model import Robot
 
 __all__ = [
-    "MissingDependencyError",
     "positions",
     "plot_series",
     "plot_tracking_error",
@@ -41,19 +41,11 @@ __all__ = [
     "save_animation",
 ]
 
-_FIX = "pip install 'kinverse[plot]'"
-
-
-class MissingDependencyError(KinverseError, ImportError):
-    """An optional dependency (here matplotlib) is not installed; the message gives the fix."""
-
-
 def _matplotlib() -> Any:
-    try:
-        import matplotlib
-        import matplotlib.figure  # noqa: F401  (the Figure class, without pyplot)
-    except ImportError as exc:
-        raise MissingDependencyError(f"plotting needs matplotlib ({exc}); install it with: {_FIX}") from None
+    """matplotlib with its Figure class (no pyplot), or MissingDependencyError with the fix."""
+    require("matplotlib.figure", "plot")
+    import matplotlib
+
     return matplotlib
 
 

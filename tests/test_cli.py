@@ -180,9 +180,8 @@ SUBCOMMANDS = ["robots", "fk", "jacobian", "ik", "track", "paper", "bench"]
 def test_help_has_a_worked_example(capsys, command):
     code, out, _ = run(capsys, command, "--help")
     assert code == 0
-    if command != "paper" or not HAS_PAPER:
-        assert "example" in out and f"kinverse {command}" in out
-    assert "--json" in out or command == "paper"
+    assert "example" in out and f"kinverse {command}" in out
+    assert "--json" in out and "--debug" in out
 
 
 def test_usage_errors_exit_2(capsys):

@@ -11,7 +11,7 @@ matplotlib = pytest.importorskip("matplotlib")
 matplotlib.use("Agg")
 import matplotlib.image  # noqa: E402
 
-from kinverse import KinverseError, manipulability, plotting, robots, singular_values  # noqa: E402
+from kinverse import KinverseError, MissingDependencyError, manipulability, plotting, robots, singular_values  # noqa: E402
 from kinverse.exceptions import InputError  # noqa: E402
 
 
@@ -165,7 +165,7 @@ def test_bad_shapes_are_input_errors(run):
 def test_missing_matplotlib_gives_the_fix(monkeypatch):
     monkeypatch.setitem(sys.modules, "matplotlib", None)
     monkeypatch.setitem(sys.modules, "matplotlib.figure", None)
-    with pytest.raises(plotting.MissingDependencyError) as info:
+    with pytest.raises(MissingDependencyError) as info:
         plotting.plot_tracking_error([0, 1], [0, 1])
     assert isinstance(info.value, ImportError) and isinstance(info.value, KinverseError)
     assert "pip install 'kinverse[plot]'" in str(info.value)
