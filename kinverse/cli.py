@@ -662,7 +662,8 @@ def _register_paper(sub: Any) -> None:
                        epilog="example: kinverse paper --out ./kinverse-paper --force")
     paper.add_arguments(p)
     if not any("--debug" in a.option_strings for a in p._actions):
-        p.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help=argparse.SUPPRESS)
+        p.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
+                       help="show the traceback of an error")
     p.set_defaults(run=paper.run_cli)
 
 

@@ -424,6 +424,7 @@ def test_track_bad_options(capsys, tmp_path):
 
 def test_track_without_matplotlib_gives_the_fix(capsys, tmp_path, monkeypatch):
     monkeypatch.setitem(sys.modules, "matplotlib", None)
+    monkeypatch.setitem(sys.modules, "matplotlib.figure", None)
     code, _, err = run(capsys, "track", "dexter", *LINE, "--out", tmp_path / "o")
     assert_one_line_error(code, err, "pip install 'kinverse[plot]'")
     assert not (tmp_path / "o").exists()
