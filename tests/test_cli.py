@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import os
 import pathlib
@@ -20,7 +19,6 @@ from helpers import numeric_jacobian
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 DATA = pathlib.Path(__file__).resolve().parent / "data"
-HAS_PAPER = importlib.util.find_spec("kinverse.paper") is not None
 
 
 def run(capsys, *argv):
@@ -208,8 +206,8 @@ def test_internal_errors_are_one_line_with_exit_3(capsys, monkeypatch):
 
 
 # ---------------------------------------------------------------------------- paper, bench
-@pytest.mark.skipif(HAS_PAPER, reason="kinverse.paper exists: its own tests cover the subcommand")
-def test_paper_without_its_module_says_so(capsys):
+def test_paper_without_its_module_says_so(capsys, monkeypatch):
+    monkeypatch.setitem(sys.modules, "kinverse.paper", None)  # a build without kinverse/paper.py
     code, _, err = run(capsys, "paper")
     assert_one_line_error(code, err, "paper subcommand is not in this build")
 
