@@ -274,7 +274,7 @@ def _cmd_ik(args: argparse.Namespace) -> int:
         options["position_tolerance"] = args.tolerance[0]
         if len(args.tolerance) == 2:
             options["orientation_tolerance"] = args.tolerance[1]
-    for key in ("max_iterations", "max_restarts", "time_budget"):
+    for key in ("max_iterations", "max_restarts", "time_budget", "joint_limits"):
         if getattr(args, key) is not None:
             options[key] = getattr(args, key)
     q0 = None if args.q0 is None else _joint_values(args.q0, robot, args.deg, "--q0")
@@ -305,8 +305,9 @@ def _cmd_ik(args: argparse.Namespace) -> int:
         print(f"{state} ({result.reason}) with {result.method} for a {data['task']} target on {robot.name}")
         scale = np.where(robot.prismatic, 1.0, 180.0 / np.pi) if args.deg else np.ones(robot.dof)
         unit = "deg" if args.deg else "rad"
+        width = max(len(name) for name in robot.joint_names)
         for name, value, kind, s in zip(robot.joint_names, q, robot.joint_kinds, scale):
-            print(f"  {name:16s} {value * s:12.6f} {'m' if kind == 'prismatic' else unit}")
+            print(f"  {name:{width}s} {value * s:12.6f} {'m' if kind == 'prismatic' else unit}")
         line = f"position error {data['position_error']:.3e} m"
         if not position_only:
             line += f", orientation error {data['orientation_error']:.3e} rad"
@@ -789,6 +790,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--max-iterations", type=_count, help="iterations per attempt")
     p.add_argument("--max-restarts", type=_count, help="random restarts after the first attempt")
     p.add_argument("--time-budget", type=_positive, help="wall-clock budget [s]")
+    p.add_argument("--joint-limits", choices=("reject", "project"),
+                   help="reject solutions outside the limits (default) or project every step onto them")
     p.set_defaults(run=_cmd_ik)
 
     p = _subparser(sub, "track", "follow a line, circle or timed path in closed loop; write q(t) and plots "
