@@ -4,7 +4,7 @@ The tool of a UR5 follows one turn of a 10 cm circle in a vertical plane with th
 singularity-robust Jacobian transpose (Eq. 2.3-2.4); kinverse.plotting draws the standard
 figures of the run, and an animation.
 
-Run: python examples/track_circle.py [OUTPUT_FOLDER]   (KINVERSE_EXAMPLES_QUICK=1: short run, few frames)
+Run: python examples/track_circle.py [OUTPUT_FOLDER]   (KINVERSE_EXAMPLES_QUICK=1: a short animation)
 The same from the shell:
     kinverse track ur5 --circle 0.4 0.1 0.4 0.1 --normal 1 0 0 --out circle --gif
 """
@@ -24,7 +24,7 @@ out = pathlib.Path(sys.argv[1] if len(sys.argv) > 1 else "example-output") / "tr
 robot = robots.load("ur5")
 centre, radius, normal = np.array([0.4, 0.1, 0.4]), 0.1, np.array([1.0, 0.0, 0.0])
 dt = 1e-3  # [s]
-circle = trajectories.circle(centre, radius, normal, duration=1.0 if quick else 4.0, dt=dt)
+circle = trajectories.circle(centre, radius, normal, duration=4.0, dt=dt)
 
 # A start configuration on the circle, found off-line by the same loop (DLS, damped Newton steps).
 q_guess = np.array([0.3, -1.2, 1.5, -1.0, 1.2, 0.4])
