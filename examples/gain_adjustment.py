@@ -40,22 +40,24 @@ runs = {
 results = {name: kinverse.track(arm, line, q0, controller, dt=dt) for name, controller in runs.items()}
 for name, result in results.items():
     peak = result.error_norm.max()
-    print(f"{name:42s} peak error {peak * 1e3:7.2f} mm, peak |q2dot| {np.abs(result.qdot[:, 0]).max():.3f} rad/s")
+    rate = np.abs(result.qdot[:, 0]).max()
+    print(f"{name:42s} peak error {peak * 1e3:7.2f} mm, peak |q2dot| {rate:.3f} rad/s")
 plain, robust = (r.error_norm.max() for r in results.values())
 print(f"the gain adjustment lowers the peak error {plain / robust:.1f}x")
 assert robust < plain
 
 try:
-    from kinverse import plotting
-
     from matplotlib.figure import Figure
+
+    from kinverse import plotting
 except ImportError:  # matplotlib is the optional 'plot' extra
     sys.exit(0)
 fig = Figure(figsize=(10, 4), layout="constrained")
 error_ax, rate_ax = fig.subplots(1, 2)
 for name, result in results.items():
     plotting.plot_tracking_error(result.t, result.error_norm * 1e3, ax=error_ax, label=name, unit="mm")
-    plotting.plot_series(result.t, result.qdot[:, 0], ax=rate_ax, labels=[name], ylabel="shoulder rate q2dot [rad/s]")
+    plotting.plot_series(result.t, result.qdot[:, 0], ax=rate_ax, labels=[name],
+                         ylabel="shoulder rate q2dot [rad/s]")
 error_ax.set_title("Fig. 3.2a: tool position error")
 rate_ax.set_title("Fig. 3.2b: q2 rate")
 out.mkdir(parents=True, exist_ok=True)

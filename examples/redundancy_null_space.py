@@ -32,13 +32,14 @@ def limit_margin(q):
 controllers = {
     "no null-space term": kinverse.PseudoInverse(20.0),
     "joint-limit avoidance": kinverse.PseudoInverse(20.0, null_space=JointLimitAvoidance(robot, gain=50.0)),
-    "manipulability gradient": kinverse.PseudoInverse(20.0, null_space=ManipulabilityGradient(robot, gain=5.0)),
+    "manipulability gradient": kinverse.PseudoInverse(20.0,
+                                                      null_space=ManipulabilityGradient(robot, gain=5.0)),
 }
 results = {}
 for name, controller in controllers.items():
     result = kinverse.track(robot, line, q0, controller)
     results[name] = result
-    w = kinverse.manipulability(robot.jacobian(result.q[-1]), kinverse.kinematics.POSITION_ROWS)
+    w = kinverse.manipulability(robot.jacobian(result.q[-1]), (0, 1, 2))
     print(f"{name:24s} max error {result.error_norm.max():.2e} m, final limit margin "
           f"{limit_margin(result.q[-1]):.3f}, final manipulability {w:.4f}")
 
@@ -49,7 +50,7 @@ for name in ("joint-limit avoidance", "manipulability gradient"):
     assert np.abs(other.q[-1] - plain.q[-1]).max() > 1e-3
     assert other.error_norm.max() < 1e-3
 assert limit_margin(results["joint-limit avoidance"].q[-1]) > limit_margin(plain.q[-1])
-w_plain, w_grad = (kinverse.manipulability(robot.jacobian(results[k].q[-1]), kinverse.kinematics.POSITION_ROWS)
+w_plain, w_grad = (kinverse.manipulability(robot.jacobian(results[k].q[-1]), (0, 1, 2))
                    for k in ("no null-space term", "manipulability gradient"))
 assert w_grad > w_plain
 print("the null-space terms moved the joints without disturbing the task: ok")

@@ -32,7 +32,7 @@ from .kinematics import column_norms, singularity_report
 from .model import Robot
 from .transforms import matrix_to_quaternion, matrix_to_rpy, quaternion_to_matrix, rpy_to_matrix
 
-__all__ = ["main", "build_parser", "read_path_file"]
+__all__ = ["build_parser", "main", "read_path_file"]
 
 #: Largest coordinate accepted in a path file [m]: beyond it the file is not a robot path.
 _MAX_COORDINATE = 1.0e3
@@ -86,7 +86,8 @@ def _robot(args: argparse.Namespace) -> Robot:
     if name.endswith(".urdf") or os.sep in name or "/" in name:
         return Robot.from_urdf(name, base_link=args.base_link, tip_link=args.tip_link)
     if args.base_link or args.tip_link:
-        raise InputError(f"--base-link and --tip-link apply to a URDF path, not to the built-in robot {name!r}")
+        raise InputError(f"--base-link and --tip-link apply to a URDF path, "
+                         f"not to the built-in robot {name!r}")
     return robots.load(name)
 
 
@@ -157,7 +158,8 @@ def _cmd_robots(args: argparse.Namespace) -> int:
             print(f"{'name':10s} {'dof':>3s}  {'joints':8s} source")
             for row in rows:
                 print(f"{row['name']:10s} {row['dof']:3d}  {row['joints']:8s} {row['source'][:70]}")
-            print("\nkinverse robots NAME shows a robot's joints, limits and home pose (R revolute, P prismatic)")
+            print("\nkinverse robots NAME shows a robot's joints, limits and home pose "
+                  "(R revolute, P prismatic)")
         return 0
     robot = robots.load(args.name)
     info = robots.info(args.name)
@@ -260,6 +262,7 @@ def _target(args: argparse.Namespace) -> tuple[np.ndarray, bool]:
 
 def _cmd_ik(args: argparse.Namespace) -> int:
     import kinverse
+
     from .tasks import Task
 
     robot = _robot(args)
@@ -341,7 +344,8 @@ def read_path_file(path: str | os.PathLike[str]) -> tuple[np.ndarray, np.ndarray
     p = pathlib.Path(path)
     suffix = p.suffix.lower()
     if suffix not in (".csv", ".json"):
-        raise InputError(f"path file {str(p)!r}: expected a .csv or .json file, got {suffix or 'no extension'!r}")
+        raise InputError(f"path file {str(p)!r}: expected a .csv or .json file, "
+                         f"got {suffix or 'no extension'!r}")
     try:
         size = p.stat().st_size
         if size > _MAX_PATH_BYTES:
@@ -410,7 +414,8 @@ def _csv_rows(text: str, where: str) -> tuple[list[str], list[list[float]]]:
             if not fields or all(not f.strip() for f in fields):
                 continue
             if len(fields) != len(columns):
-                raise InputError(f"{where}: line {line_number} has {len(fields)} fields, the header {len(columns)}")
+                raise InputError(f"{where}: line {line_number} has {len(fields)} fields, "
+                                 f"the header {len(columns)}")
             try:
                 rows.append([float(f) for f in fields])
             except ValueError:
@@ -438,7 +443,8 @@ def _json_rows(text: str, where: str) -> tuple[list[str], list[list[float]]]:
         for name in columns:
             value = sample[name]
             if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise InputError(f"{where}: sample {k} has a {name} that is not a number: {str(value)[:40]!r}")
+                raise InputError(f"{where}: sample {k} has a {name} that is not a number: "
+                                 f"{str(value)[:40]!r}")
             row.append(float(value))
         rows.append(row)
     return [c.lower() for c in columns], rows
@@ -473,7 +479,7 @@ def _resample(t: np.ndarray, poses: np.ndarray, dt: float) -> tuple[np.ndarray, 
     from .transforms import so3_exp, so3_log
 
     span = float(t[-1] - t[0])
-    count = int(math.floor(span / dt + 1e-9)) + 1
+    count = math.floor(span / dt + 1e-9) + 1
     if count > 2_000_000:
         raise InputError(f"the path lasts {span:g} s: at --dt {dt:g} s that is {count} steps, over the "
                          "limit of 2,000,000; use a larger --dt")
@@ -513,7 +519,8 @@ def _trajectory(args: argparse.Namespace, robot: Robot, q0: np.ndarray,
     if radius <= 0:
         raise InputError(f"--circle radius must be positive, got {radius}")
     normal = args.normal if args.normal is not None else (0.0, 0.0, 1.0)
-    return trajectories.circle(centre, radius, normal, duration=args.duration, dt=args.dt, orientation=rotation)
+    return trajectories.circle(centre, radius, normal, duration=args.duration, dt=args.dt,
+                               orientation=rotation)
 
 
 def _start_configuration(robot: Robot, start: np.ndarray, task: Any) -> np.ndarray:
@@ -562,6 +569,7 @@ def _event_text(event: Any, robot: Robot) -> str:
 
 def _cmd_track(args: argparse.Namespace) -> int:
     import kinverse
+
     from .tasks import Task
 
     # Every input is checked before anything is written or run.
@@ -606,7 +614,7 @@ def _cmd_track(args: argparse.Namespace) -> int:
         "gain": args.gain,
         "dt": args.dt,
         "task": args.task,
-        "steps": int(len(result.t)),
+        "steps": len(result.t),
         "status": str(result.status),
         "diverged_at": None if not diverged else int(result.diverged_at),
         "final_error": final_error,
@@ -626,7 +634,8 @@ def _cmd_track(args: argparse.Namespace) -> int:
         _print_json(summary)
     else:
         verdict = "diverged" if diverged else ("within tolerance" if success else "outside tolerance")
-        print(f"{robot.name} tracked with {args.controller} (gain {args.gain:g}, dt {args.dt:g} s): {verdict}")
+        print(f"{robot.name} tracked with {args.controller} (gain {args.gain:g}, dt {args.dt:g} s): "
+              f"{verdict}")
         print(f"  {summary['steps']} steps, status {summary['status']}"
               + (f", diverged at step {summary['diverged_at']}" if diverged else ""))
         print(f"  error: final {final_error:.3e} m, max {summary['max_error']:.3e} m, "
@@ -700,13 +709,13 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     env = dict(os.environ)
     env["PYTHONPATH"] = os.pathsep.join([str(root)] + ([env["PYTHONPATH"]] if env.get("PYTHONPATH") else []))
     if args.json:
-        done = subprocess.run(command, cwd=root, env=env, capture_output=True, text=True)
+        done = subprocess.run(command, cwd=root, env=env, capture_output=True, text=True, check=False)
         _print_json({"benchmark": args.name, "command": command, "returncode": done.returncode,
                      "stdout": done.stdout, "stderr": done.stderr,
                      "results": str(root / "benchmarks" / "results")})
         return 0 if done.returncode == 0 else 1
     print(f"running {' '.join(command)} in {root}", file=sys.stderr)
-    done = subprocess.run(command, cwd=root, env=env)
+    done = subprocess.run(command, cwd=root, env=env, check=False)
     return 0 if done.returncode == 0 else 1
 
 
@@ -752,7 +761,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(run=_cmd_robots)
 
     p = _subparser(sub, "fk", "tool pose for joint values: matrix, xyz + rpy, quaternion (wxyz)",
-                   "examples:\n  kinverse fk puma560 0 0.5 -0.5 0 0.3 0\n  kinverse fk panda 0 0 0 -90 0 90 45 --deg"
+                   "examples:\n  kinverse fk puma560 0 0.5 -0.5 0 0.3 0\n"
+                   "  kinverse fk panda 0 0 0 -90 0 90 45 --deg"
                    "\n  kinverse fk arm.urdf --tip-link tool0 0 0 0 0 0 0 --json")
     _add_robot_arguments(p)
     p.set_defaults(run=_cmd_fk)
@@ -763,7 +773,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_robot_arguments(p)
     p.add_argument("--rows", type=int, nargs="+", metavar="ROW",
                    help="task rows of [vx vy vz wx wy wz], 0..5 (default all six)")
-    p.add_argument("--tolerance", type=_positive, default=1e-6, help="relative singularity tolerance (default 1e-6)")
+    p.add_argument("--tolerance", type=_positive, default=1e-6,
+                   help="relative singularity tolerance (default 1e-6)")
     p.set_defaults(run=_cmd_jacobian)
 
     p = _subparser(sub, "ik", "joint values that put the tool at a target (exit 1 when not solved)",
@@ -783,7 +794,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--position-only", action="store_true",
                    help="solve for the position only (the default when no orientation is given)")
     p.add_argument("--q0", type=_finite, nargs="+", metavar="Q", help="initial guess (default: the solver's)")
-    p.add_argument("--method", default="lm", help="solver: lm (default), transpose, transpose-robust, pinv, dls")
+    p.add_argument("--method", default="lm",
+                   help="solver: lm (default), transpose, transpose-robust, pinv, dls")
     p.add_argument("--seed", type=_count, default=0, help="seed of the random restarts (default 0)")
     p.add_argument("--tolerance", type=_positive, nargs="+", metavar="TOL",
                    help="position tolerance [m], and optionally orientation tolerance [rad]")
@@ -796,7 +808,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = _subparser(sub, "track", "follow a line, circle or timed path in closed loop; write q(t) and plots "
                    "(exit 1 when it diverged or ended outside tolerance)",
-                   "examples:\n  kinverse track dexter --line -0.4 0.15 0.2 0.4 0.15 0.2 --controller transpose-robust"
+                   "examples:\n"
+                   "  kinverse track dexter --line -0.4 0.15 0.2 0.4 0.15 0.2 --controller transpose-robust"
                    " --gain 50 --out run1\n"
                    "  kinverse track panda --circle 0.4 0 0.5 0.1 --controller dls --gif --out circle\n"
                    "  kinverse track ur5 --path path.csv --controller pinv --out run2 --force\n"
@@ -819,15 +832,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--threshold", type=_positive, help="transpose-robust: column-norm threshold epsilon [m]")
     p.add_argument("--damping", type=_positive, help="dls: damping factor")
     p.add_argument("--dt", type=_positive, default=1e-3, help="sampling time T [s] (default 0.001)")
-    p.add_argument("--duration", type=_positive, default=5.0, help="duration of the line or circle [s] (default 5)")
+    p.add_argument("--duration", type=_positive, default=5.0,
+                   help="duration of the line or circle [s] (default 5)")
     p.add_argument("--task", choices=("position", "pose"), default="position",
                    help="what is tracked (default position, the paper's case)")
-    p.add_argument("--tolerance", type=_positive, default=1e-3, help="final error tolerance [m] (default 0.001)")
+    p.add_argument("--tolerance", type=_positive, default=1e-3,
+                   help="final error tolerance [m] (default 0.001)")
     p.add_argument("--q0", type=_finite, nargs="+", metavar="Q",
                    help="start configuration (default: a solution for the path's first point)")
     p.add_argument("--limits", choices=("clamp", "null_space", "ignore"), default="clamp",
                    help="joint limits: clamp (default), null_space (pinv only), ignore")
-    p.add_argument("--out", default="kinverse-track", metavar="FOLDER", help="output folder (default kinverse-track)")
+    p.add_argument("--out", default="kinverse-track", metavar="FOLDER",
+                   help="output folder (default kinverse-track)")
     p.add_argument("--force", action="store_true", help="replace existing output files")
     p.add_argument("--gif", action="store_true", help="also write an animation run.gif")
     p.add_argument("--no-plots", action="store_true", help="write q.csv and summary.json only")

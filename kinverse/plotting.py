@@ -26,19 +26,19 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ._io import write_atomic
-from .exceptions import InputError, MissingDependencyError, require
+from .exceptions import InputError, require
 from .model import Robot
 
 __all__ = [
-    "positions",
+    "plot_arm",
+    "plot_conditioning",
+    "plot_joints",
     "plot_series",
     "plot_tracking_error",
-    "plot_joints",
-    "plot_conditioning",
-    "plot_arm",
-    "track_figures",
-    "save_figure",
+    "positions",
     "save_animation",
+    "save_figure",
+    "track_figures",
 ]
 
 def _matplotlib() -> Any:
@@ -65,7 +65,8 @@ def _series(t: ArrayLike, values: ArrayLike, what: str) -> tuple[np.ndarray, np.
     if v.ndim == 1:
         v = v[:, None]
     if v.ndim != 2 or v.shape[0] != t_arr.size:
-        raise InputError(f"{what} must have shape ({t_arr.size},) or ({t_arr.size}, k) to match t, got {v.shape}")
+        raise InputError(f"{what} must have shape ({t_arr.size},) or ({t_arr.size}, k) to match t, "
+                         f"got {v.shape}")
     return t_arr, v
 
 
@@ -179,7 +180,9 @@ def plot_tracking_error(
     return ax
 
 
-def plot_joints(robot: Robot, t: ArrayLike, q: ArrayLike, qdot: ArrayLike | None = None, fig: Any = None) -> Any:
+def plot_joints(
+    robot: Robot, t: ArrayLike, q: ArrayLike, qdot: ArrayLike | None = None, fig: Any = None
+) -> Any:
     """Joint positions and velocities against time, one row per joint, limits shaded.
 
     Args:
@@ -412,7 +415,7 @@ def save_animation(
         The matplotlib Figure of the last frame.
     """
     mpl = _matplotlib()
-    import matplotlib.animation as animation
+    from matplotlib import animation
 
     t_arr, q_arr = _series(t, q, "q")
     if q_arr.shape[1] != robot.dof:

@@ -25,7 +25,7 @@ def test_example_runs(script, tmp_path):
     env = dict(os.environ, KINVERSE_EXAMPLES_QUICK="1", MPLBACKEND="Agg",
                PYTHONPATH=os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]))
     done = subprocess.run([sys.executable, str(script), str(tmp_path)], cwd=tmp_path, env=env,
-                          capture_output=True, text=True, timeout=180)
+                          capture_output=True, text=True, timeout=180, check=False)
     assert done.returncode == 0, done.stderr[-2000:]
     assert done.stdout.strip(), "an example says what it found"
     assert "Traceback" not in done.stderr

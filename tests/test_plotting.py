@@ -9,10 +9,10 @@ import pytest
 
 matplotlib = pytest.importorskip("matplotlib")
 matplotlib.use("Agg")
-import matplotlib.image  # noqa: E402
+import matplotlib.image
 
-from kinverse import KinverseError, MissingDependencyError, manipulability, plotting, robots, singular_values  # noqa: E402
-from kinverse.exceptions import InputError  # noqa: E402
+from kinverse import KinverseError, MissingDependencyError, manipulability, plotting, robots, singular_values
+from kinverse.exceptions import InputError
 
 
 def _pixels(path):
@@ -102,7 +102,7 @@ def test_conditioning_plot_matches_kinematics(run, tmp_path):
 
 
 def test_arm_plot_ends_at_the_tool(run, tmp_path):
-    robot, t, q, _ = run
+    robot, _, q, _ = run
     T = robot.fk(q)
     ax = plotting.plot_arm(robot, q[-1], desired=T, actual=T[:, :3, 3] + 0.01)
     arm = ax.get_lines()[0]
@@ -146,14 +146,14 @@ def test_track_figures_of_a_real_run(tmp_path):
     figures = plotting.track_figures(robot, result, tolerance=1e-3)
     assert sorted(figures) == ["arm", "conditioning", "error", "joints"]
     np.testing.assert_allclose(figures["error"].axes[0].get_lines()[0].get_ydata(), result.error_norm)
-    desired = [line for line in figures["arm"].axes[0].get_lines() if line.get_label() == "desired path"][0]
+    desired = next(line for line in figures["arm"].axes[0].get_lines() if line.get_label() == "desired path")
     np.testing.assert_allclose(desired.get_data_3d()[0], trajectory.positions[:, 0])
     for name, fig in figures.items():
         _assert_drawn(plotting.save_figure(fig, tmp_path / f"{name}.png"))
 
 
 def test_bad_shapes_are_input_errors(run):
-    robot, t, q, qdot = run
+    robot, t, q, _ = run
     with pytest.raises(InputError, match="columns"):
         plotting.plot_joints(robot, t, q[:, :3])
     with pytest.raises(InputError, match="match t"):
