@@ -580,6 +580,8 @@ def _cmd_track(args: argparse.Namespace) -> int:
     q0_given = None if args.q0 is None else _joint_values(args.q0, robot, args.deg, "--q0")
     if args.normal is not None and args.circle is None:
         raise InputError("--normal applies to --circle only")
+    if args.gif and args.no_plots:
+        raise InputError("--gif draws with matplotlib; it cannot go with --no-plots")
     if not args.no_plots:
         from .plotting import _matplotlib
 
@@ -606,7 +608,7 @@ def _cmd_track(args: argparse.Namespace) -> int:
             written.append(plotting.save_figure(fig, folder / f"{key}.png"))
         if args.gif:
             plotting.save_animation(robot, result.t, result.q, folder / "run.gif",
-                                    desired=result.desired_poses)
+                                    desired=result.desired_poses, show_progress=None)
             written.append(folder / "run.gif")
     summary = {
         "robot": robot.name,

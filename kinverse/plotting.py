@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._io import write_atomic
+from ._io import progress, write_atomic
 from .exceptions import InputError, require
 from .model import Robot
 
@@ -396,6 +396,7 @@ def save_animation(
     fps: int = 15,
     dpi: int = 72,
     fig: Any = None,
+    show_progress: bool | None = False,
 ) -> Any:
     """Animate a run as a GIF: the arm moving along its path, the desired path dashed.
 
@@ -410,6 +411,8 @@ def save_animation(
         fps: Frames per second of the GIF.
         dpi: Resolution of each frame.
         fig: Figure to draw into (cleared); a new one when ``None``.
+        show_progress: Draw a progress bar on stderr while rendering; ``None`` draws it
+            only when stderr is a terminal.
 
     Returns:
         The matplotlib Figure of the last frame.
@@ -449,7 +452,9 @@ def save_animation(
         writer = animation.PillowWriter(fps=int(fps))
         try:
             with writer.saving(fig, gif, dpi):
-                for frame, i in enumerate(indices):
+                frames_done = progress(enumerate(indices), len(indices), f"rendering {final.name}",
+                                       enabled=show_progress)
+                for frame, i in frames_done:
                     arm.set_data_3d(arms[frame, :, 0], arms[frame, :, 1], arms[frame, :, 2])
                     trace.set_data_3d(tool[: i + 1, 0], tool[: i + 1, 1], tool[: i + 1, 2])
                     ax.set_title(f"{robot.name}  t = {t_arr[i]:.2f} s")

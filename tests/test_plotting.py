@@ -169,3 +169,11 @@ def test_missing_matplotlib_gives_the_fix(monkeypatch):
         plotting.plot_tracking_error([0, 1], [0, 1])
     assert isinstance(info.value, ImportError) and isinstance(info.value, KinverseError)
     assert "pip install 'kinverse[plot]'" in str(info.value)
+
+
+def test_animation_progress_bar_only_when_asked(run, tmp_path, capsys):
+    robot, t, q, _ = run
+    plotting.save_animation(robot, t, q, tmp_path / "a.gif", frames=3, dpi=30)
+    assert capsys.readouterr().err == ""
+    plotting.save_animation(robot, t, q, tmp_path / "b.gif", frames=3, dpi=30, show_progress=True)
+    assert "rendering b.gif" in capsys.readouterr().err
