@@ -25,7 +25,8 @@ assert result.success
 T = panda.fk(result.q)
 position_error = np.linalg.norm(T[:3, 3] - target[:3, 3])
 orientation_error = np.linalg.norm(so3_log(target[:3, :3] @ T[:3, :3].T))
-print(f"FK check: {position_error:.2e} m, {orientation_error:.2e} rad; within limits: {panda.within_limits(result.q)}")
+print(f"FK check: {position_error:.2e} m, {orientation_error:.2e} rad; "
+      f"within limits: {panda.within_limits(result.q)}")
 assert position_error < 1e-5 and orientation_error < 1e-4 and panda.within_limits(result.q)
 
 # Same seed, same answer (the restarts come from a counter-based generator).
@@ -39,5 +40,6 @@ for task in (kinverse.Task.position(), kinverse.Task.position_and_axis("z")):
 # Out of reach: the closest configuration found, success False and why.
 far = transform(np.eye(3), [2.0, 0.0, 0.5])
 miss = kinverse.solve(panda, far, max_restarts=5, seed=1)
-print(f"out of reach: success {miss.success}, reason {miss.reason!r}, position error {miss.position_error:.3f} m")
+print(f"out of reach: success {miss.success}, reason {miss.reason!r}, "
+      f"position error {miss.position_error:.3f} m")
 assert not miss.success

@@ -523,30 +523,38 @@ def _trajectory(args: argparse.Namespace, robot: Robot, q0: np.ndarray,
                                orientation=rotation)
 
 
+def _limit_margin(robot: Robot, q: np.ndarray) -> float:
+    """Smallest distance to a finite joint limit, as a fraction of that joint's range."""
+    span = robot.upper - robot.lower
+    bounded = np.isfinite(span)
+    if not np.any(bounded):
+        return 0.0
+    margin = np.minimum(q - robot.lower, robot.upper - q)[bounded] / span[bounded]
+    return float(margin.min())
+
+
 def _start_configuration(robot: Robot, start: np.ndarray, task: Any) -> np.ndarray:
     """A configuration on the path's first pose, so the run starts on the path.
 
-    Damped Newton steps (gain 0.5, lambda^2 = 1e-2, robust from a singular home pose) from
-    the home pose, then from up to 15 seeded random configurations within the limits.
+    kinverse.solve from the home pose and from 7 configurations drawn (seeded) within the
+    limits; of the solutions, the one farthest from the joint limits (a run that starts next
+    to a limit soon gets clamped there).
     """
-    from .controllers import DampedLeastSquares
-    from .simulation import converge
+    from .solve import solve
 
+    target = start[:3, 3] if task.rows == (0, 1, 2) and task.axis is None else start
     rng = np.random.default_rng(0)
     lower = np.where(np.isfinite(robot.lower), robot.lower, -np.pi)
     upper = np.where(np.isfinite(robot.upper), robot.upper, np.pi)
-    best = math.inf
-    for attempt in range(16):
-        q0 = robot.home if attempt == 0 else rng.uniform(lower, upper)
-        result = converge(robot, start, q0, DampedLeastSquares(0.5, damping=1e-2), dt=1.0, task=task,
-                          tolerance=1e-7, max_iterations=300)
-        if result.status == "converged":
-            return np.array(result.q[-1])
-        if result.steps:
-            best = min(best, float(result.error_norm[-1]))
-    raise InputError(f"no start configuration found for the path's first point "
-                     f"{np.round(start[:3, 3], 4).tolist()} (closest error {best:.3g}); is it reachable? "
-                     "give --q0")
+    starts = [robot.home] + list(rng.uniform(lower, upper, size=(7, robot.dof)))
+    results = [solve(robot, target, q0, task=task, seed=0, time_budget=2.0) for q0 in starts]
+    solved = [r for r in results if r.success]
+    if not solved:
+        best = min(results, key=lambda r: r.position_error)
+        raise InputError(f"no start configuration found for the path's first point "
+                         f"{np.round(start[:3, 3], 4).tolist()} ({best.reason}, position error "
+                         f"{best.position_error:.3g} m); is it reachable? give --q0")
+    return np.array(max(solved, key=lambda r: _limit_margin(robot, np.asarray(r.q))).q)
 
 
 def _write_q_csv(path: pathlib.Path, robot: Robot, result: Any) -> None:
@@ -841,7 +849,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--tolerance", type=_positive, default=1e-3,
                    help="final error tolerance [m] (default 0.001)")
     p.add_argument("--q0", type=_finite, nargs="+", metavar="Q",
-                   help="start configuration (default: a solution for the path's first point)")
+                   help="start configuration (default: the IK solution for the path's first point "
+                        "farthest from the joint limits, of 8 starts)")
     p.add_argument("--limits", choices=("clamp", "null_space", "ignore"), default="clamp",
                    help="joint limits: clamp (default), null_space (pinv only), ignore")
     p.add_argument("--out", default="kinverse-track", metavar="FOLDER",

@@ -10,12 +10,11 @@ import sys
 
 import numpy as np
 import pytest
+from helpers import numeric_jacobian
 
 from kinverse import cli, robots
 from kinverse.exceptions import ModelError
 from kinverse.transforms import quaternion_to_matrix, rpy_to_matrix
-
-from helpers import numeric_jacobian
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 DATA = pathlib.Path(__file__).resolve().parent / "data"
@@ -282,8 +281,9 @@ def test_track_refuses_to_overwrite_without_force(capsys, tmp_path):
 
 
 def test_track_exit_1_when_diverged_or_outside_tolerance(capsys, tmp_path):
+    # Far past the gain bound of T k sigma_max^2 < 2 (clamping at the limits would contain it).
     code, summary = run_json(capsys, "track", "dexter", *LINE, "--controller", "transpose", "--gain", 1e5,
-                             "--out", tmp_path / "a", "--no-plots")
+                             "--limits", "ignore", "--out", tmp_path / "a", "--no-plots")
     assert code == 1 and summary["diverged_at"] is not None and not summary["success"]
     code, summary = run_json(capsys, "track", "dexter", *LINE, "--tolerance", 1e-15,
                              "--out", tmp_path / "b", "--no-plots")
@@ -310,7 +310,7 @@ def test_track_a_circle_with_plots_and_gif(capsys, tmp_path):
 
     with Image.open(tmp_path / "run.gif") as gif:
         assert gif.n_frames > 10
-    header, table = _q_csv(tmp_path)
+    _, table = _q_csv(tmp_path)
     radius = np.linalg.norm(table[:, -7:-4] - [0.4, 0.0, 0.5], axis=1)
     np.testing.assert_allclose(radius, 0.1, atol=1e-12)
 
@@ -320,8 +320,8 @@ def test_track_a_path_file(capsys, tmp_path):
     xyz = np.column_stack([np.linspace(-0.2, 0.2, 6), np.full(6, 0.3), np.full(6, 0.25)])
     rows = ["t,x,y,z"] + [f"{ti},{x},{y},{z}" for ti, (x, y, z) in zip(t, xyz)]
     (tmp_path / "path.csv").write_text("\n".join(rows) + "\n")
-    code, summary = run_json(capsys, "track", "panda", "--path", tmp_path / "path.csv", "--out", tmp_path / "csv",
-                             "--controller", "pinv", "--no-plots")
+    code, _ = run_json(capsys, "track", "panda", "--path", tmp_path / "path.csv", "--out", tmp_path / "csv",
+                       "--controller", "pinv", "--no-plots")
     assert code == 0
     _, table = _q_csv(tmp_path / "csv")
     # Resampled every dt, through the given samples (linear between them).
@@ -329,8 +329,8 @@ def test_track_a_path_file(capsys, tmp_path):
     np.testing.assert_allclose(table[::200, -7:-4], xyz, atol=1e-12)
     samples = [{"t": ti, "x": x, "y": y, "z": z} for ti, (x, y, z) in zip(t, xyz)]
     (tmp_path / "path.json").write_text(json.dumps(samples))
-    code, again = run_json(capsys, "track", "panda", "--path", tmp_path / "path.json", "--out", tmp_path / "json",
-                           "--controller", "pinv", "--no-plots")
+    code, _ = run_json(capsys, "track", "panda", "--path", tmp_path / "path.json", "--out", tmp_path / "json",
+                       "--controller", "pinv", "--no-plots")
     assert code == 0
     np.testing.assert_allclose(_q_csv(tmp_path / "json")[1], table)
 
@@ -408,7 +408,8 @@ def test_track_bad_options(capsys, tmp_path):
                             (["--controller", "magic"], "invalid choice"),
                             (["--q0", 0, 0], "needs 4 joint values"),
                             (["--normal", 0, 0, 1], "--normal applies to --circle only"),
-                            (["--threshold", 0.1, "--controller", "pinv"], "--threshold applies")]:
+                            (["--threshold", 0.1, "--controller", "pinv"], "--threshold applies"),
+                            (["--gif"], "cannot go with --no-plots")]:
         code, _, err = run(capsys, *base, *extra)
         assert_one_line_error(code, err, fragment)
     code, _, err = run(capsys, "track", "dexter", "--out", tmp_path / "o")
@@ -435,7 +436,8 @@ PROCESS_CASES = {
     "jacobian": (["jacobian", "dexter", "0", "0", "1.2", "0.4", "--rows", "0", "1", "2", "--json"], 0),
     "track": (["track", "dexter", "--line", "-0.2", "0.3", "0.3", "0.2", "0.3", "0.3", "--duration", "2",
                "--no-plots", "--json", "--out", "{tmp}/track"], 0),
-    "bench": (["bench", "--list", "--json"], 0),
+    "bench": (["bench", "--json", "--list"], 0),
+    "ik": (["ik", "panda", "--xyz", "0.4", "0.1", "0.5", "--rpy", "3.14159", "0", "0", "--json"], 0),
     "bad-robot": (["fk", "nosuch", "0"], 2),
     "paper": (["paper", "--help"], 0),
 }
@@ -457,3 +459,79 @@ def test_every_subcommand_as_a_process(tmp_path):
             json.loads(out)
         if expected == 2:
             assert err.startswith("error: ") and err.count("\n") == 1 and "Traceback" not in err
+
+
+# ---------------------------------------------------------------------------- ik
+def test_ik_full_pose_checked_by_fk(capsys):
+    robot = robots.load("panda")
+    q_ref = np.array([0.3, -0.5, 0.2, -2.0, 0.1, 1.8, 0.4])
+    T = robot.fk(q_ref)
+    from kinverse.transforms import matrix_to_rpy, so3_log
+
+    rpy = matrix_to_rpy(T[:3, :3])
+    code, data = run_json(capsys, "ik", "panda", "--xyz", *T[:3, 3], "--rpy", *rpy, "--seed", 3)
+    assert code == 0 and data["success"] and data["task"] == "pose" and data["reason"] == "converged"
+    reached = robot.fk(data["q"])
+    assert np.linalg.norm(reached[:3, 3] - T[:3, 3]) < 1e-5
+    assert np.linalg.norm(so3_log(T[:3, :3] @ reached[:3, :3].T)) < 1e-4
+    assert robot.within_limits(np.array(data["q"]))
+    # The same target as a matrix, and as a quaternion, give the same answer for the same seed.
+    _, by_matrix = run_json(capsys, "ik", "panda", "--matrix", *T.ravel(), "--seed", 3)
+    from kinverse.transforms import matrix_to_quaternion
+
+    _, by_quat = run_json(capsys, "ik", "panda", "--xyz", *T[:3, 3], "--quat", *matrix_to_quaternion(T[:3, :3]),
+                          "--seed", 3)
+    np.testing.assert_allclose(by_matrix["q"], data["q"], atol=1e-6)
+    np.testing.assert_allclose(by_quat["q"], data["q"], atol=1e-6)
+    # --deg for the rpy angles.
+    _, by_deg = run_json(capsys, "ik", "panda", "--xyz", *T[:3, 3], "--rpy", *np.degrees(rpy), "--deg",
+                         "--seed", 3)
+    np.testing.assert_allclose(by_deg["q"], data["q"], atol=1e-6)
+
+
+def test_ik_position_only_text_output(capsys):
+    robot = robots.load("puma560")
+    target = robot.fk([0.2, 0.4, -0.3, 0.1, 0.5, 0.0])[:3, 3]
+    code, out, _ = run(capsys, "ik", "puma560", "--xyz", *target)
+    assert code == 0 and out.startswith("solved")
+    assert "position error" in out and "orientation error" not in out and "iterations" in out
+    q = np.array(out.split("q as a line:")[1].split(), dtype=float)
+    np.testing.assert_allclose(robot.fk(q)[:3, 3], target, atol=1e-5)
+
+
+def test_ik_seed_is_deterministic_and_q0_is_used(capsys):
+    target = ["--xyz", 0.3, 0.2, 0.5]
+    _, a = run_json(capsys, "ik", "ur5", *target, "--seed", 11)
+    _, b = run_json(capsys, "ik", "ur5", *target, "--seed", 11)
+    assert a["q"] == b["q"]
+    code, _, err = run(capsys, "ik", "ur5", *target, "--q0", 0, 0)
+    assert_one_line_error(code, err, "needs 6 joint values")
+
+
+def test_ik_unreachable_exits_1_with_a_reason(capsys):
+    code, data = run_json(capsys, "ik", "panda", "--xyz", 3.0, 0.0, 0.5, "--max-restarts", 3)
+    assert code == 1 and data["success"] is False and data["reason"] != "converged"
+    assert data["position_error"] > 1.0
+    code, out, _ = run(capsys, "ik", "panda", "--xyz", 3.0, 0.0, 0.5, "--max-restarts", 3)
+    assert code == 1 and out.startswith("NOT solved")
+
+
+def test_ik_bad_input(capsys):
+    cases = [
+        (["--xyz", 0.3, 0.2, 0.5, "--method", "magic"], "magic"),
+        ([], "a target is needed"),
+        (["--xyz", 0.3, 0.2], "expected 3 arguments"),
+        (["--xyz", 0.3, 0.2, "nan"], "expected a finite number"),
+        (["--xyz", 0.3, 0.2, 0.5, "--quat", 1, 1, 0, 0], "unit norm"),
+        (["--xyz", 0.3, 0.2, 0.5, "--rpy", 0, 0, 0, "--quat", 1, 0, 0, 0], "not allowed with"),
+        (["--matrix", *([1.0] * 16)], "--matrix"),
+        (["--matrix", *np.eye(4).ravel(), "--xyz", 0, 0, 0], "not both"),
+        (["--xyz", 0.3, 0.2, 0.5, "--tolerance", 1e-3, 1e-3, 1e-3], "--tolerance takes"),
+        (["--xyz", 0.3, 0.2, 0.5, "--tolerance", -1], "expected a positive number"),
+        (["--xyz", 0.3, 0.2, 0.5, "--seed", -1], "non-negative whole number"),
+    ]
+    for extra, fragment in cases:
+        code, _, err = run(capsys, "ik", "panda", *extra)
+        assert_one_line_error(code, err, fragment)
+    code, _, err = run(capsys, "ik", "panda", "--xyz", 0.3, 0.2, 0.5, "--method", "magic")
+    assert "lm" in err  # the valid methods are listed
