@@ -10,9 +10,9 @@ import sys
 
 import numpy as np
 import pytest
+from helpers import numeric_jacobian
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from helpers import numeric_jacobian
 
 from kinverse import cli, robots
 from kinverse.exceptions import InputError, ModelError
