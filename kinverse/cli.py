@@ -28,7 +28,7 @@ import numpy as np
 
 from . import robots
 from ._io import prepare_folder, write_atomic
-from .exceptions import InputError, KinverseError
+from .exceptions import InputError, KinverseError, SolverError
 from .kinematics import column_norms, singularity_report
 from .model import Robot
 from .transforms import matrix_to_quaternion, matrix_to_rpy, quaternion_to_matrix, rpy_to_matrix
@@ -149,6 +149,16 @@ def _unit_quaternion(values: Sequence[float]) -> np.ndarray:
     return qv / norm
 
 
+def _check_rows(rows: Sequence[int] | None) -> None:
+    if rows is None:
+        return
+    if any(not 0 <= r < 6 for r in rows):
+        raise InputError(f"--rows are indices of [x y z rx ry rz] (Jacobian rows vx vy vz wx wy wz), 0..5, "
+                         f"got {list(rows)}")
+    if len(set(rows)) != len(rows):
+        raise InputError(f"--rows must not repeat a row, got {list(rows)}")
+
+
 # ---------------------------------------------------------------------------- robots, fk, jacobian
 def _cmd_robots(args: argparse.Namespace) -> int:
     if args.name is None:
@@ -212,10 +222,7 @@ def _cmd_fk(args: argparse.Namespace) -> int:
 def _cmd_jacobian(args: argparse.Namespace) -> int:
     robot = _robot(args)
     q = _q(args, robot)
-    if args.rows is not None and any(not 0 <= r < 6 for r in args.rows):
-        raise InputError(f"--rows are indices of [vx vy vz wx wy wz], 0..5, got {args.rows}")
-    if args.rows is not None and len(set(args.rows)) != len(args.rows):
-        raise InputError(f"--rows must not repeat a row, got {args.rows}")
+    _check_rows(args.rows)
     J = robot.jacobian(q)
     report = singularity_report(robot, q, rows=args.rows, tolerance=args.tolerance)
     data = {
@@ -274,8 +281,17 @@ def _cmd_ik(args: argparse.Namespace) -> int:
 
     robot = _robot(args)
     T, oriented = _target(args)
-    position_only = args.position_only or not oriented
-    task = Task.position() if position_only else Task.pose()
+    _check_rows(args.rows)
+    if args.rows is not None:
+        if args.position_only:
+            raise InputError("give either --rows or --position-only")
+        if any(r >= 3 for r in args.rows) and not oriented:
+            raise InputError(f"--rows {args.rows} include orientation rows: give --rpy, --quat or --matrix")
+        task = Task.select(args.rows)
+        position_only = all(r < 3 for r in args.rows)
+    else:
+        position_only = args.position_only or not oriented
+        task = Task.position() if position_only else Task.pose()
     options: dict[str, Any] = {"task": task, "method": args.method, "seed": args.seed}
     if args.tolerance is not None:
         if len(args.tolerance) > 2:
@@ -297,7 +313,8 @@ def _cmd_ik(args: argparse.Namespace) -> int:
         "reason": result.reason,
         "q": q.tolist(),
         "joint_names": list(robot.joint_names),
-        "task": "position" if position_only else "pose",
+        "task": task.name,
+        "rows": list(task.rows),
         "position_error": float(result.position_error),
         "orientation_error": None if position_only else float(result.orientation_error),
         "iterations": int(result.iterations),
@@ -312,7 +329,8 @@ def _cmd_ik(args: argparse.Namespace) -> int:
         _print_json(data)
     else:
         state = "solved" if result.success else "NOT solved"
-        print(f"{state} ({result.reason}) with {result.method} for a {data['task']} target on {robot.name}")
+        print(f"{state} ({result.reason}) with {result.method} for a {data['task']} target on {robot.name}"
+              f" (rows {list(task.rows)})")
         scale = np.where(robot.prismatic, 1.0, 180.0 / np.pi) if args.deg else np.ones(robot.dof)
         unit = "deg" if args.deg else "rad"
         width = max(len(name) for name in robot.joint_names)
@@ -601,8 +619,14 @@ def _cmd_track(args: argparse.Namespace) -> int:
         from .plotting import _matplotlib
 
         _matplotlib()  # fail before the run, not after it, when matplotlib is missing
+    _check_rows(args.rows)
+    task = Task.select(args.rows) if args.rows is not None else \
+        Task.position() if args.task == "position" else Task.pose()
+    try:
+        task.check_robot(robot)
+    except SolverError as exc:
+        raise SolverError(f"{exc} (at the command line: --rows, e.g. --rows 0 1)") from None
     folder = prepare_folder(args.out, _track_files(args), args.force)
-    task = Task.position() if args.task == "position" else Task.pose()
     controller = _controller(args)
     trajectory = _trajectory(args, robot, q0_given if q0_given is not None else robot.home, path)
     q0 = q0_given if q0_given is not None else _start_configuration(robot, trajectory.poses[0], task)
@@ -630,7 +654,8 @@ def _cmd_track(args: argparse.Namespace) -> int:
         "controller": args.controller,
         "gain": args.gain,
         "dt": args.dt,
-        "task": args.task,
+        "task": task.name,
+        "rows": list(task.rows),
         "steps": len(result.t),
         "status": str(result.status),
         "diverged_at": None if not diverged else int(result.diverged_at),
@@ -810,6 +835,8 @@ def build_parser() -> argparse.ArgumentParser:
                              help="the target pose as 16 numbers, a 4x4 matrix row by row (instead of --xyz)")
     p.add_argument("--position-only", action="store_true",
                    help="solve for the position only (the default when no orientation is given)")
+    p.add_argument("--rows", type=int, nargs="+", metavar="ROW",
+                   help="solve for these rows of [x y z rx ry rz] only, e.g. --rows 0 1 for a planar arm")
     p.add_argument("--q0", type=_finite, nargs="+", metavar="Q", help="initial guess (default: the solver's)")
     p.add_argument("--method", default="lm",
                    help="solver: lm (default), transpose, transpose-robust, pinv, dls")
@@ -853,6 +880,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="duration of the line or circle [s] (default 5)")
     p.add_argument("--task", choices=("position", "pose"), default="position",
                    help="what is tracked (default position, the paper's case)")
+    p.add_argument("--rows", type=int, nargs="+", metavar="ROW",
+                   help="track these rows of [x y z rx ry rz] instead, e.g. --rows 0 1 for a planar arm")
     p.add_argument("--tolerance", type=_positive, default=1e-3,
                    help="final error tolerance [m] (default 0.001)")
     p.add_argument("--q0", type=_finite, nargs="+", metavar="Q",

@@ -596,3 +596,19 @@ def test_json_path_files_are_read_or_refused(tmp_path_factory, document):
     except InputError:
         return
     assert np.all(np.diff(t) > 0) and np.all(np.isfinite(xyz))
+
+
+def test_planar_arm_with_rows(capsys, tmp_path):
+    # Planar 2R, a1 = a2 = 1, target (1, 1): solutions (0, pi/2) and (pi/2, -pi/2) (NOTES section 7).
+    code, data = run_json(capsys, "ik", "planar2r", "--xyz", 1, 1, 0, "--rows", 0, 1)
+    assert code == 0 and data["rows"] == [0, 1]
+    q = np.array(data["q"])
+    assert np.allclose(q, [0, np.pi / 2], atol=1e-6) or np.allclose(q, [np.pi / 2, -np.pi / 2], atol=1e-6)
+    code, _, err = run(capsys, "ik", "planar2r", "--xyz", 1, 1, 0, "--rows", 0, 5)
+    assert_one_line_error(code, err, "orientation rows")
+    code, _, err = run(capsys, "track", "planar2r", "--circle", 1, 0.5, 0, 0.2, "--out", tmp_path / "a")
+    assert_one_line_error(code, err, "cannot move", "--rows 0 1")
+    assert not (tmp_path / "a").exists()
+    code, summary = run_json(capsys, "track", "planar2r", "--circle", 1, 0.5, 0, 0.2, "--rows", 0, 1,
+                             "--controller", "pinv", "--out", tmp_path / "b", "--no-plots")
+    assert code == 0 and summary["rows"] == [0, 1] and summary["max_error"] < 1e-4
