@@ -66,6 +66,10 @@ def write_atomic(path: str | os.PathLike[str], write: Callable[[str], None]) -> 
     os.close(handle)
     try:
         write(temporary)
+        # mkstemp creates the file 0600; give the result the mode any new file would get.
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(temporary, 0o666 & ~umask)
         os.replace(temporary, final)
     except BaseException:
         try:

@@ -21,9 +21,12 @@ def test_write_atomic_leaves_no_partial_file_on_failure(tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
-def test_write_atomic_writes(tmp_path):
+def test_write_atomic_writes_with_the_usual_mode(tmp_path):
     target = write_atomic(tmp_path / "a.txt", lambda p: open(p, "w").write("done"))
     assert target.read_text() == "done"
+    plain = tmp_path / "plain.txt"
+    plain.write_text("x")
+    assert target.stat().st_mode & 0o777 == plain.stat().st_mode & 0o777
 
 
 def test_prepare_folder_refuses_to_overwrite(tmp_path):
