@@ -10,8 +10,8 @@ from __future__ import annotations
 import os
 import pathlib
 import sys
-import tempfile
 import time
+import uuid
 from collections.abc import Callable, Iterable, Iterator
 from typing import TextIO, TypeVar
 
@@ -62,14 +62,12 @@ def write_atomic(path: str | os.PathLike[str], write: Callable[[str], None]) -> 
         The final path.
     """
     final = pathlib.Path(path)
-    handle, temporary = tempfile.mkstemp(prefix=f".{final.name}.", suffix=".part", dir=final.parent)
-    os.close(handle)
+    # A unique name created exclusively, with the mode (0666 less the umask) any new file
+    # gets; mkstemp would leave the result readable by its owner only.
+    temporary = str(final.parent / f".{final.name}.{uuid.uuid4().hex}.part")
+    os.close(os.open(temporary, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o666))
     try:
         write(temporary)
-        # mkstemp creates the file 0600; give the result the mode any new file would get.
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(temporary, 0o666 & ~umask)
         os.replace(temporary, final)
     except BaseException:
         try:
