@@ -2,26 +2,34 @@
 
 Private: the public entry points are :func:`kinverse.solve` and
 :func:`kinverse.solve_batch`. One kernel, :func:`solve_chunk`, solves a run of targets
-one after another; a single solve is a run of length one, so ``solve`` and
-``solve_batch`` give bitwise identical results for the same target and seed, and a batch
-split over threads gives the same results whatever the chunk size.
+one after another (:func:`solve_single` is its N = 1 case with fewer arguments), so
+``solve`` and ``solve_batch`` give bitwise identical results for the same target and
+seed, and a batch split over threads gives the same results whatever the chunk size.
 
 The step is Sugihara's (2011) Levenberg-Marquardt step with error-dependent damping
 (NOTES section 5)::
 
-    dq = (J^T W_E J + W_N)^-1 J^T W_E e,   W_N = E I + W_bar,   E = 1/2 e^T W_E e
+    dq = (J^T W_E J + W_N)^-1 J^T W_E e,   W_N = lambda E I + W_bar,   E = 1/2 e^T W_E e
 
-with W_E = diag(w^2) from the task weights, followed by a projection of q + dq onto the
-joint limits. Every attempt ends when the task error meets both tolerances, when it
-stalls (no 10 % decrease of E in ``_PATIENCE`` iterations) or after the iteration cap
-per attempt; the next attempt starts from a configuration drawn uniformly within the
-limits by a counter-based generator keyed on (seed, attempt), so no generator state is
-shared between targets or threads.
+with W_E = diag(w^2) from the task weights (J^T W_E J + W_N is solved by Cholesky).
+Joint limits (``P_PROJECT``): either q + dq is projected onto the limits every step, or
+(default) steps are free, revolute joints are shifted by whole turns into their limits,
+and a converged q still outside them is tried once clipped onto the nearest limit, then
+rejected. An attempt ends when the task error meets both tolerances, when it stalls (E
+not cut by 10 % in ``_PATIENCE`` steps), when it nearly converges well outside the limits,
+or after its step cap; the next starts from a configuration drawn uniformly within the
+limits by a counter-based generator (SplitMix64) keyed on (seed, attempt), so no
+generator state is shared between targets or threads. When every attempt failed, a
+final projected LM descent with step acceptance (the classic Levenberg-Marquardt update
+of the damping) from the best point returns the closest configuration within the limits.
+
+Every loop is bounded by the iteration budget and checks a monotonic clock (libc
+``clock_gettime``, callable without the GIL) against the time budget every step.
 
 Argument packing (each array argument costs the dispatcher about 0.1 us):
 ``limits`` (2, n) = lower, upper (``+-inf`` when unlimited); ``task`` (7,) = the six row
-weights, then the axis index (0, 1, 2) of a position-and-axis task or -1; ``params`` (7,)
-see the ``P_*`` indices; ``stats`` (N, 6) see the ``S_*`` indices.
+weights, then the axis index (0, 1, 2) of a position-and-axis task or -1; ``params``
+(``N_PARAMS``,) see the ``P_*`` indices; ``stats`` (N, 6) see the ``S_*`` indices.
 """
 
 from __future__ import annotations

@@ -1,15 +1,19 @@
 """Positional inverse kinematics: which joint values put the tool at a target pose.
 
 :func:`solve` answers it for one target and :func:`solve_batch` for many, compiled and
-on several threads. The default method is Levenberg-Marquardt with error-dependent
-damping (Sugihara 2011; NOTES section 5)::
+on several threads: q such that f(q) = x_d (Eq. 1.1). The default method is
+Levenberg-Marquardt with error-dependent damping (Sugihara 2011; NOTES section 5)::
 
-    dq = (J^T W_E J + W_N)^-1 J^T W_E e,   W_N = E I + W_bar,   E = 1/2 e^T W_E e,
+    dq = (J^T W_E J + W_N)^-1 J^T W_E e,   W_N = lambda E I + W_bar,   E = 1/2 e^T W_E e,
 
-e the task error (Eq. 1.2 with the pose error of :mod:`kinverse.tasks`), W_E = diag(w^2)
-from the task weights and W_bar = ``damping_bias`` I. The CLIK schemes of the paper run
-off-line are the other methods: ``"transpose"`` (Eq. 2.1), ``"transpose-robust"`` (the
-singularity-robust gains of Eq. 2.3-2.4), ``"pinv"`` and ``"dls"``.
+e the task error (the pose error of :mod:`kinverse.tasks`), W_E = diag(w^2) from the
+task weights, lambda = 0.1 and W_bar = 1e-9 I (see ``_DAMPING_SCALE`` and
+``_DAMPING_BIAS`` for why not Sugihara's lambda = 1, W_bar = 1e-3 l^2). E is the
+Lyapunov function of Eq. (2.1). The CLIK schemes of the paper run off-line through
+:func:`kinverse.converge` (sampling time T = 1, limits clamped) are the other methods:
+``"transpose"`` (Fig. 2.1, q_dot = K J^T e, gains half the trace bound of NOTES
+section 2), ``"transpose-robust"`` (the gains k_i / max(|j_i|, eps) of Eq. 2.3-2.4),
+``"pinv"`` (a Newton step, T k = 1) and ``"dls"``; they share LM's restart policy.
 
 Joint limits: a configuration outside the limits is never a success. With
 ``joint_limits="reject"`` (default) LM steps are free, revolute joints are shifted by
@@ -36,6 +40,7 @@ import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from functools import cache, lru_cache
+from types import MappingProxyType
 from typing import Literal, get_args
 
 import numpy as np
@@ -58,7 +63,8 @@ METHODS: tuple[str, ...] = get_args(Method)
 _LIMIT_MODES: tuple[str, ...] = get_args(JointLimitMode)
 
 #: Default steps per attempt of each method (``attempt_iterations=None``).
-ATTEMPT_ITERATIONS = {"lm": 30, "pinv": 100, "dls": 100, "transpose": 2000, "transpose-robust": 2000}
+ATTEMPT_ITERATIONS = MappingProxyType(
+    {"lm": 30, "pinv": 100, "dls": 100, "transpose": 2000, "transpose-robust": 2000})
 
 #: Reason names, indexed by the codes of :attr:`BatchResult.reason`.
 REASONS = ("converged", "unreachable", "joint_limits", "iteration_budget", "time_budget")
@@ -94,8 +100,11 @@ class SolveResult:
         restarts: Random restarts used (0 when the first attempt succeeded).
         time: Wall-clock time of the call [s].
         reason: ``"converged"``, or why not: ``"unreachable"`` (every attempt stalled at
-            a non-zero error), ``"joint_limits"`` (the best attempt stalled against a
-            limit or converged outside them), ``"iteration_budget"`` or ``"time_budget"``.
+            a non-zero error: out of reach, or a local minimum every restart found),
+            ``"joint_limits"`` (the tolerances were met only outside the limits, or the
+            best attempt stalled against one), ``"iteration_budget"`` (``max_iterations``
+            spent, or every attempt hit its step cap while still improving) or
+            ``"time_budget"``.
         method: The method used.
         task: The task solved.
     """
@@ -628,8 +637,10 @@ def solve_batch(
             block = poses
         starts = Q0 if Q0.shape[0] == 1 else Q0[lo:hi]
         if method == "lm":
-            _lm.solve_chunk(robot._packed, block, starts, seed_array[lo:hi], limits,  # type: ignore[attr-defined]
-                            task_array, params, q_out[lo:hi], stats[lo:hi])
+            bad = _lm.solve_chunk(robot._packed, block, starts, seed_array[lo:hi], limits,  # type: ignore[attr-defined]
+                                  task_array, params, q_out[lo:hi], stats[lo:hi])
+            if bad >= 0:  # checked above already; never leave unsolved rows in the result
+                raise InputError(f"targets[{lo + bad}] or its q0 was rejected by the solver")
             return
         for k in range(hi - lo):
             r = solve(robot, block[k], starts[k if starts.shape[0] > 1 else 0], task=task, method=method,
