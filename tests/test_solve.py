@@ -408,3 +408,19 @@ def test_parameter_checks_are_not_fooled_by_equal_values():
     for kwargs in ({"max_restarts": True}, {"max_restarts": 1.0}, {"max_iterations": 1.0}):
         with pytest.raises(SolverError):
             solve(robot, T, **kwargs)
+
+
+def test_unlimited_joints():
+    robot = Robot.from_dh([DHRow(a=0.5), DHRow(a=0.4), DHRow(a=0.2)], name="free-3r")
+    assert np.all(np.isinf(robot.lower))
+    rng = np.random.default_rng(6)
+    task = Task.select(["x", "y", "rz"])
+    for q_true in rng.uniform(-10, 10, (5, 3)):
+        T_d = robot.fk(q_true)
+        result = solve(robot, T_d, np.zeros(3), task=task, seed=1)
+        assert result.success and np.all(np.isfinite(result.q))
+        T = robot.fk(result.q)
+        assert np.linalg.norm(T[:2, 3] - T_d[:2, 3]) < 1e-6
+    far = solve(robot, [2.0, 0.0, 0.0], task=Task.select(["x", "y"]), max_restarts=3)
+    assert not far.success and far.reason == "unreachable"
+    assert far.position_error == pytest.approx(2.0 - 1.1, abs=1e-6)
