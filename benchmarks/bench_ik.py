@@ -33,12 +33,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-import kinverse  # noqa: E402
-from kinverse import robots, solve, solve_batch  # noqa: E402
-from kinverse.tasks import Task  # noqa: E402
-from kinverse.transforms import so3_log  # noqa: E402
-from _machine import machine_lines  # noqa: E402
-from peers import (  # noqa: E402
+from _machine import machine_lines
+from peers import (
     RobotSpec,
     ikpy_peer,
     pinocchio_peer,
@@ -47,6 +43,11 @@ from peers import (  # noqa: E402
     rtb_peers,
     tracik_peer,
 )
+
+import kinverse
+from kinverse import robots, solve, solve_batch
+from kinverse.tasks import Task
+from kinverse.transforms import so3_log
 
 DATA = ROOT / "kinverse" / "robot_data"
 TESTS = ROOT / "tests" / "data"
@@ -137,7 +138,7 @@ def summary(res):
 def safe(factory):
     try:
         return factory(), None
-    except Exception as exc:  # a peer that will not load drops its rows, with the reason
+    except Exception as exc:  # noqa: BLE001  # a peer that will not load drops its rows, with the reason
         return None, f"{type(exc).__name__}: {exc}"
 
 
@@ -246,10 +247,11 @@ def main(argv=None):
                  ("kinverse", "solve (lm, no time budget: deterministic)",
                   kinverse_call(robot, reasons=unbudgeted, budget=None), None, True, 1)]
         notes = []
-        factories = [lambda: rtb_peers(spec, n, cap_slow), lambda: [tracik_peer(spec, n)]]
+        factories = [lambda spec=spec, n=n: rtb_peers(spec, n, cap_slow), lambda spec=spec, n=n: [tracik_peer(spec, n)]]
         if not args.quick:
-            factories += [lambda: [pinocchio_peer(spec, n, cap_slow)], lambda: [ikpy_peer(spec, n, cap)],
-                          lambda: [pybullet_peer(spec, n, cap_slow)]]
+            factories += [lambda spec=spec, n=n: [pinocchio_peer(spec, n, cap_slow)],
+                          lambda spec=spec, n=n: [ikpy_peer(spec, n, cap)],
+                          lambda spec=spec, n=n: [pybullet_peer(spec, n, cap_slow)]]
         for factory in factories:
             made, err = safe(factory)
             if err:
@@ -299,13 +301,13 @@ def main(argv=None):
             if rtb:
                 verdicts.append((f"{name} {seed}: median <= 1/2 of rtb ik_LM",
                                  kv[seed]["median"] <= 0.5 * rtb[seed]["median"],
-                                 f"{kv[seed]['median']:.3f} vs {rtb[seed]['median']:.3f} ms "
-                                 f"(ratio {kv[seed]['median'] / rtb[seed]['median']:.2f})"))
+                                 (f"{kv[seed]['median']:.3f} vs {rtb[seed]['median']:.3f} ms "
+                                  f"(ratio {kv[seed]['median'] / rtb[seed]['median']:.2f})")))
                 verdicts.append((f"{name} {seed}: p90 <= rtb ik_LM p90", kv[seed]["p90"] <= rtb[seed]["p90"],
                                  f"{kv[seed]['p90']:.3f} vs {rtb[seed]['p90']:.3f} ms"))
 
         # ------------------------------------------------------------ batch throughput
-        pk, err = safe(lambda: pytorch_kinematics_batch(spec, n, robot.lower, robot.upper))
+        pk, err = safe(lambda spec=spec, n=n, robot=robot: pytorch_kinematics_batch(spec, n, robot.lower, robot.upper))
         for seed in SEEDS:
             row = {"robot": name, "seed": seed}
             for workers in (1, os.cpu_count() or 1):
@@ -385,10 +387,12 @@ def main(argv=None):
     emit("## Position only (m = 3)")
     emit()
     emit("Same targets, position rows only (success: position error < 1e-5 m and within limits), random seeds. "
-         "kinverse methods with `task=Task.position()`; rtb ik_LM with mask [1, 1, 1, 0, 0, 0].")
+         "kinverse methods with `task=Task.position()` and the 5 ms budget (the transpose schemes, capped at 200 "
+         "targets, converge linearly: hundreds to thousands of steps, 2000 per attempt); rtb ik_LM with mask "
+         "[1, 1, 1, 0, 0, 0].")
     emit()
-    emit("| robot | method | N | success | median ms | p90 ms | mean iterations |")
-    emit("|---|---|---|---|---|---|---|")
+    emit("| robot | method | N | success | median ms | p90 ms | mean iterations | kinverse failures by reason |")
+    emit("|---|---|---|---|---|---|---|---|")
     for name in args.robots:
         robot = robots.load(name)
         rng = np.random.default_rng(42)
@@ -400,27 +404,28 @@ def main(argv=None):
             try:
                 solve(robot, targets[0][:3, 3], starts[0], method=method, task=Task.position(), max_iterations=5)
             except kinverse.SolverError as exc:
-                emit(f"| {name} | kinverse {method} | – | not available: {exc} | | | |")
+                emit(f"| {name} | kinverse {method} | – | not available: {exc} | | | | |")
                 continue
-            call = kinverse_call(robot, Task.position(), method)
+            why = {}
+            call = kinverse_call(robot, Task.position(), method, reasons=why)
             cap_m = None if method == "lm" else min(N, 200)
-            res = run_single(robot, targets, starts, lambda T, q0: call(T[:3, 3], q0), cap_m, True, warmup)
+            res = run_single(robot, targets, starts, lambda T, q0, call=call: call(T[:3, 3], q0), cap_m, True, warmup)
             s = summary(res)
             emit(f"| {name} | kinverse {method} | {s['n']} | {s['rate']:.1f}% | {s['median']:.3f} | {s['p90']:.3f} | "
-                 f"{s['iterations']:.1f} |")
-        made, err = safe(lambda: __import__("roboticstoolbox").Robot.URDF(SPECS[name].urdf).ets(
-            start=SPECS[name].base, end=SPECS[name].tip))
+                 f"{s['iterations']:.1f} | {why or '–'} |")
+        made, err = safe(lambda spec=SPECS[name]: __import__("roboticstoolbox").Robot.URDF(spec.urdf).ets(
+            start=spec.base, end=spec.tip))
         if made is not None:
             mask = np.array([1, 1, 1, 0, 0, 0], dtype=float)
 
-            def rtb_call(T, q0, ets=made):
+            def rtb_call(T, q0, ets=made, mask=mask):
                 s = ets.ik_LM(T, q0=q0, ilimit=30, slimit=100, tol=1e-12, mask=mask, joint_limits=True)
                 return (np.asarray(s.q) if s.success else None), s.iterations
 
             res = run_single(robot, targets, starts, rtb_call, None, True, warmup)
             s = summary(res)
             emit(f"| {name} | rtb ik_LM [C++] masked | {s['n']} | {s['rate']:.1f}% | {s['median']:.3f} | "
-                 f"{s['p90']:.3f} | {s['iterations']:.1f} |")
+                 f"{s['p90']:.3f} | {s['iterations']:.1f} | |")
     emit()
 
     emit("## Targets (issue 5)")

@@ -12,8 +12,9 @@ Every library is imported inside its adapter, so a missing one only drops its ro
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 

@@ -117,7 +117,8 @@ def _monotonic_ns(typingctx):  # type: ignore[no-untyped-def]
 
 
 @njit(**_OPTIONS)
-def monotonic_ns():  # noqa: D103
+def monotonic_ns():
+    """The kernels' monotonic clock [ns], for tests."""
     return _monotonic_ns()
 
 
@@ -152,7 +153,7 @@ def is_rigid(T, tolerance):
     for i in range(4):
         for j in range(4):
             v = T[i, j]
-            if not (v == v) or v == math.inf or v == -math.inf:
+            if not math.isfinite(v):
                 return False
     if abs(T[3, 0]) > 1e-12 or abs(T[3, 1]) > 1e-12 or abs(T[3, 2]) > 1e-12 or abs(T[3, 3] - 1.0) > 1e-12:
         return False

@@ -52,7 +52,7 @@ from .model import Robot
 from .tasks import Task
 from .transforms import ROTATION_TOLERANCE, as_pose
 
-__all__ = ["solve", "solve_batch", "SolveResult", "BatchResult", "METHODS", "REASONS", "ATTEMPT_ITERATIONS", "Method"]
+__all__ = ["ATTEMPT_ITERATIONS", "METHODS", "REASONS", "BatchResult", "Method", "SolveResult", "solve", "solve_batch"]
 
 FloatArray = NDArray[np.float64]
 Method = Literal["lm", "transpose", "transpose-robust", "pinv", "dls"]

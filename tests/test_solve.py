@@ -11,6 +11,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import ROBOT_NAMES
+from helpers import random_q
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -18,9 +20,6 @@ import kinverse
 from kinverse import DHRow, InputError, Robot, SolverError, robots, solve, solve_batch
 from kinverse.tasks import Task
 from kinverse.transforms import rot_z, so3_log
-
-from conftest import ROBOT_NAMES
-from helpers import random_q
 
 ROOT = Path(__file__).resolve().parents[1]
 LIMIT_MODES = ["reject", "project"]
