@@ -382,7 +382,8 @@ def solve(
             CLIK schemes).
         time_budget: Wall-clock budget [s], or None. When it binds, the result depends
             on the machine's speed (the one exception to determinism).
-        joint_limits: ``"reject"`` or ``"project"`` (see the module docstring).
+        joint_limits: ``"reject"`` or ``"project"`` for ``"lm"`` (see the module docstring);
+            the CLIK methods always clamp each step onto the limits.
         seed: Seed of the restart configurations, an integer in [0, 2**64).
 
     Returns:
