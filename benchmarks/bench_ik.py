@@ -46,6 +46,7 @@ from peers import (
 
 import kinverse
 from kinverse import robots, solve, solve_batch
+from kinverse.solve import REASONS
 from kinverse.tasks import Task
 from kinverse.transforms import so3_log
 
@@ -379,9 +380,11 @@ def main(argv=None):
         tracemalloc.stop()
         results_bytes = sum(getattr(b, f).nbytes for f in ("q", "success", "position_error", "orientation_error",
                                                             "iterations", "restarts", "reason", "time", "seeds"))
+        codes, counts = np.unique(b.reason[~b.success], return_counts=True)
+        why = ", ".join(f"{REASONS[c]} x{k}" for c, k in zip(codes, counts)) or "none"
         emit(f"Scale: panda, {big:,} targets from the home configuration, `solve_batch(..., time_budget=5e-3)`, "
              f"{workers} threads: {big / b.elapsed:,.0f} solves/s, solver-reported success "
-             f"{100 * b.success_rate:.3f} %, {b.elapsed:.1f} s. Peak memory allocated during the call "
+             f"{100 * b.success_rate:.3f} % (failures: {why}), {b.elapsed:.1f} s. Peak memory allocated during the call "
              f"{peak / 2**20:.0f} MB, of which the returned arrays are {results_bytes / 2**20:.0f} MB "
              f"(inputs: {Tb.nbytes / 2**20:.0f} MB of targets): the solver's own scratch is per thread.")
         emit()
