@@ -239,6 +239,8 @@ class Robot:
         packed[n] = self.base
         packed[n + 1] = self.tool
         set_(self, "_packed", packed)
+        limit_pairs = np.stack([lower, upper])  # (2, n), for the solver kernels; writable, never written
+        set_(self, "_limit_pairs", limit_pairs)
         set_(self, "_q_shape", (n,))
         set_(self, "_j_shape", (6, n))
         set_(self, "_origins", origins)

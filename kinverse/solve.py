@@ -227,15 +227,6 @@ def _task_for(task: Task | None, is_pose: bool) -> Task:
     return task
 
 
-@lru_cache(maxsize=64)
-def _task_array(task: Task) -> FloatArray:
-    """(7,) the six row weights and the axis (-1 for row tasks); cached per task, never written."""
-    out = np.empty(7)
-    out[:6] = task.weights
-    out[6] = -1.0 if task.axis is None else float(task.axis)
-    return out
-
-
 def _check_q0(robot: Robot, q0: ArrayLike | None, name: str = "q0") -> FloatArray:
     if q0 is None:
         return np.array(robot.home, dtype=float)
@@ -335,15 +326,6 @@ def _cached_params(key: tuple[tuple[type, object], ...]) -> FloatArray:
     return _checked_params(*(value for _, value in key))  # type: ignore[arg-type]
 
 
-@lru_cache(maxsize=64)
-def _limits(robot: Robot) -> FloatArray:
-    """(2, n) lower and upper limits; cached per robot (robots are immutable), never written."""
-    out = np.empty((2, robot.dof))
-    out[0] = robot.lower
-    out[1] = robot.upper
-    return out
-
-
 # ---------------------------------------------------------------------- solve
 def solve(
     robot: Robot,
@@ -422,7 +404,7 @@ def solve(
         return _solve_clik(robot, T_d, q_start, task, method, params, key, start)
     out = np.empty(robot.dof)
     stats = np.empty(_lm.N_STATS)
-    if _lm.solve_single(robot._packed, T_d, q_start, key, _limits(robot), _task_array(task),  # type: ignore[attr-defined]
+    if _lm.solve_single(robot._packed, T_d, q_start, key, robot._limit_pairs, task._kernel_array,  # type: ignore[attr-defined]
                         params, out, stats) >= 0:
         _target(target)
         _check_q0(robot, q0)
@@ -486,7 +468,7 @@ def _solve_clik(robot: Robot, T_d: FloatArray, q_start: FloatArray, task: Task, 
     budget = params[_lm.P_TIME_BUDGET]
     w = task.weights
     tolerance = min([tol_p * w[r] for r in task.rows if r < 3] + [tol_o * w[r] for r in task.rows if r >= 3])
-    limits = _limits(robot)
+    limits = robot._limit_pairs
     q = q_start.copy()
     best = (math.inf, q_start.copy(), *_errors(robot, T_d, q_start, task))
     best_status = "max_iterations"
@@ -623,8 +605,8 @@ def solve_batch(
 
     q_out = np.empty((N, n))
     stats = np.empty((N, _lm.N_STATS))
-    limits = _limits(robot)
-    task_array = _task_array(task)
+    limits = robot._limit_pairs
+    task_array = task._kernel_array
 
     def run(lo: int) -> None:
         hi = min(N, lo + chunk_size)

@@ -87,6 +87,11 @@ class Task:
         selected.setflags(write=False)
         object.__setattr__(self, "_selected", selected)
         object.__setattr__(self, "_index", np.array(self.rows))
+        # (7,) the weights and the axis (-1 for row tasks), as the solver kernels take them.
+        kernel = np.empty(7)
+        kernel[:6] = w
+        kernel[6] = -1.0 if self.axis is None else float(self.axis)
+        object.__setattr__(self, "_kernel_array", kernel)
 
     # -------------------------------------------------------------- constructors
     @classmethod
