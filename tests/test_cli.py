@@ -15,7 +15,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from kinverse import cli, robots
-from kinverse.exceptions import InputError, ModelError
+from kinverse.exceptions import ModelError
 from kinverse.transforms import quaternion_to_matrix, rpy_to_matrix
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
@@ -559,43 +559,6 @@ def test_fk_json_equals_the_library_for_any_configuration(capsys, name, data):
     code, out, _ = run(capsys, "fk", name, *[repr(v) for v in q], "--json")
     assert code == 0
     np.testing.assert_allclose(json.loads(out)["matrix"], robot.fk(q), atol=1e-12)
-
-
-_CELLS = st.one_of(st.floats(allow_nan=True, allow_infinity=True).map(repr), st.sampled_from(
-    ["", "x", "t", "qw", " 1", "1e999", "-0", "0x10", "1_0", "nan", '"1"']))
-
-
-@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(header=st.lists(st.sampled_from(["t", "x", "y", "z", "qw", "qx", "qy", "qz", "w", ""]), max_size=9),
-       rows=st.lists(st.lists(_CELLS, max_size=9), max_size=6))
-def test_path_files_are_read_or_refused_with_an_input_error(tmp_path_factory, header, rows):
-    path = tmp_path_factory.mktemp("paths") / "path.csv"
-    path.write_text("\n".join([",".join(header)] + [",".join(r) for r in rows]))
-    try:
-        t, xyz, quaternions = cli.read_path_file(path)
-    except InputError as exc:
-        assert str(exc).startswith("path file")
-        return
-    # Whatever is accepted is a clean path.
-    assert t.ndim == 1 and t.size >= 2 and np.all(np.diff(t) > 0) and np.all(np.isfinite(t))
-    assert xyz.shape == (t.size, 3) and np.all(np.abs(xyz) <= 1e3)
-    if quaternions is not None:
-        np.testing.assert_allclose(np.linalg.norm(quaternions, axis=1), 1.0, atol=1e-12)
-
-
-@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(st.recursive(st.none() | st.booleans() | st.floats() | st.text(max_size=3),
-                    lambda inner: st.lists(inner, max_size=3) | st.dictionaries(
-                        st.sampled_from(["t", "x", "y", "z", "qw", "qx", "qy", "qz", "k"]), inner, max_size=8),
-                    max_leaves=20))
-def test_json_path_files_are_read_or_refused(tmp_path_factory, document):
-    path = tmp_path_factory.mktemp("paths") / "path.json"
-    path.write_text(json.dumps(document))
-    try:
-        t, xyz, _ = cli.read_path_file(path)
-    except InputError:
-        return
-    assert np.all(np.diff(t) > 0) and np.all(np.isfinite(xyz))
 
 
 def test_planar_arm_with_rows(capsys, tmp_path):

@@ -7,7 +7,7 @@ from hypothesis import strategies as st
 
 from kinverse import SolverError, robots
 from kinverse.tasks import Task
-from kinverse.transforms import so3_exp, so3_log, transform
+from kinverse.transforms import so3_exp, transform
 
 from helpers import random_q
 
