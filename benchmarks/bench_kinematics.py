@@ -17,7 +17,6 @@ import time
 
 import numpy as np
 
-import kinverse
 from kinverse import robots
 
 sys.path.insert(0, str(pathlib.Path(__file__).parent))
