@@ -90,26 +90,33 @@ def _chain_walk(chain, q, T_out, J_out, frames_out, mode):
         else:
             c = math.cos(q[i])
             s = math.sin(q[i])
-            v = 1.0 - c
-            # Rodrigues: M = c I + s [u]x + (1 - c) u u^T
-            m00 = c + v * ux * ux
-            m01 = v * ux * uy - s * uz
-            m02 = v * ux * uz + s * uy
-            m10 = v * uy * ux + s * uz
-            m11 = c + v * uy * uy
-            m12 = v * uy * uz - s * ux
-            m20 = v * uz * ux - s * uy
-            m21 = v * uz * uy + s * ux
-            m22 = c + v * uz * uz
-            r00 = a00 * m00 + a01 * m10 + a02 * m20
-            r01 = a00 * m01 + a01 * m11 + a02 * m21
-            r02 = a00 * m02 + a01 * m12 + a02 * m22
-            r10 = a10 * m00 + a11 * m10 + a12 * m20
-            r11 = a10 * m01 + a11 * m11 + a12 * m21
-            r12 = a10 * m02 + a11 * m12 + a12 * m22
-            r20 = a20 * m00 + a21 * m10 + a22 * m20
-            r21 = a20 * m01 + a21 * m11 + a22 * m21
-            r22 = a20 * m02 + a21 * m12 + a22 * m22
+            if ux == 0.0 and uy == 0.0 and uz == 1.0:
+                # About z, the axis of every DH joint and of most URDF joints: A @ Rz(q)
+                # mixes two columns only.
+                r00, r01, r02 = a00 * c + a01 * s, a01 * c - a00 * s, a02
+                r10, r11, r12 = a10 * c + a11 * s, a11 * c - a10 * s, a12
+                r20, r21, r22 = a20 * c + a21 * s, a21 * c - a20 * s, a22
+            else:
+                v = 1.0 - c
+                # Rodrigues: M = c I + s [u]x + (1 - c) u u^T
+                m00 = c + v * ux * ux
+                m01 = v * ux * uy - s * uz
+                m02 = v * ux * uz + s * uy
+                m10 = v * uy * ux + s * uz
+                m11 = c + v * uy * uy
+                m12 = v * uy * uz - s * ux
+                m20 = v * uz * ux - s * uy
+                m21 = v * uz * uy + s * ux
+                m22 = c + v * uz * uz
+                r00 = a00 * m00 + a01 * m10 + a02 * m20
+                r01 = a00 * m01 + a01 * m11 + a02 * m21
+                r02 = a00 * m02 + a01 * m12 + a02 * m22
+                r10 = a10 * m00 + a11 * m10 + a12 * m20
+                r11 = a10 * m01 + a11 * m11 + a12 * m21
+                r12 = a10 * m02 + a11 * m12 + a12 * m22
+                r20 = a20 * m00 + a21 * m10 + a22 * m20
+                r21 = a20 * m01 + a21 * m11 + a22 * m21
+                r22 = a20 * m02 + a21 * m12 + a22 * m22
             px, py, pz = qx, qy, qz
         if mode == 2:
             f = frames_out[i]
