@@ -26,6 +26,7 @@ from .controllers import DampedLeastSquares, JacobianTranspose, PseudoInverse
 from .simulation import ClosedLoop, TrackResult, converge, track
 from . import stability, trajectories
 from .solve import BatchResult, SolveResult, solve, solve_batch
+from .reachability import ReachabilityMap, reachability
 
 __version__ = "0.1.0"
 
@@ -60,6 +61,9 @@ __all__ = [
     "solve_batch",
     "SolveResult",
     "BatchResult",
+    # workspace maps
+    "reachability",
+    "ReachabilityMap",
     # errors
     "KinverseError",
     "ModelError",

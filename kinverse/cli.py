@@ -561,6 +561,13 @@ def _register_paper(sub: Any) -> None:
     p.set_defaults(run=paper.run_cli)
 
 
+def _register_reach(sub: Any) -> None:
+    """Registration point of the ``reach`` subcommand (``kinverse/reachability.py``)."""
+    from .reachability import register
+
+    register(sub)
+
+
 def _paper_missing(args: argparse.Namespace) -> int:
     raise InputError("the paper subcommand is not in this build of kinverse (kinverse/paper.py is missing)")
 
@@ -739,6 +746,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(run=_cmd_track)
 
     _register_paper(sub)
+    _register_reach(sub)
 
     p = _subparser(sub, "bench", "run a benchmark script from a source checkout (exit 1 when it fails)",
                    "examples:\n  kinverse bench --list\n  kinverse bench ik\n  kinverse bench kinematics")
