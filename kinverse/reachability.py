@@ -485,7 +485,7 @@ def _chunks_distributed(job: _Job, missing: list[int], client: Any, token: str) 
     futures = [client.submit(_run_chunk, job, c, key=f"kinverse-reach-{token}-{c}", pure=False)
                for c in missing]
     try:
-        for future in distributed.as_completed(futures):
+        for future in distributed.as_completed(futures, loop=client.loop):
             yield future.result()
             future.release()
     finally:
@@ -691,6 +691,7 @@ def reachability(
                          force)
     kind, client, own_client, n_workers = _scheduler(scheduler, workers, connect_timeout)
     path = None if store is None else os.fspath(store)
+    where = kind if client is None else f"dask.distributed {client.scheduler.address}"
     try:
         sink = _Sink(job, path, meta, overwrite)
         missing = [int(c) for c in np.flatnonzero(~sink.done)]
@@ -723,7 +724,6 @@ def reachability(
     arrays = [a.copy() for a in arrays]
     for a in arrays:
         a.setflags(write=False)
-    where = kind if client is None else f"dask.distributed {client.scheduler.address}"
     return ReachabilityMap(robot.name, job.grid, job.mode, arrays[4], arrays[0], arrays[1], arrays[2], arrays[3],
                            len(missing), time.perf_counter() - start, where, path, meta)
 
