@@ -56,7 +56,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ._io import progress
-from .exceptions import InputError, SolverError, require
+from .exceptions import InputError, MissingDependencyError, SolverError, require
 from .kinematics import manipulability
 from .model import Robot
 from .tasks import Task
@@ -431,6 +431,34 @@ class ReachabilityMap:
             raise InputError(f"unknown map quantity {name!r}; valid quantities are {list(_QUANTITIES)}")
         return np.asarray(self.reached if name == "reached" else getattr(self, name), dtype=float)
 
+    @classmethod
+    def open(cls, store: str | os.PathLike[str]) -> ReachabilityMap:
+        """Read a finished map back from its Zarr store; no robot or settings needed.
+
+        Raises:
+            InputError: if ``store`` is not a kinverse reachability store, or some of its
+                chunks were never computed (run :func:`reachability` again with the same
+                settings to finish it).
+        """
+        zarr = require("zarr", "reach")
+        path = os.fspath(store)
+        attrs = _read_attrs(zarr, path)
+        if _FORMAT_KEY not in attrs:
+            raise InputError(f"{path!r} is not a kinverse reachability store")
+        meta = attrs[_FORMAT_KEY]
+        g = zarr.open_group(path, mode="r")
+        done = g["done"][:]
+        if not done.all():
+            raise InputError(f"the store {path!r} is incomplete: {int((~done).sum())} of {done.size} chunks "
+                             "missing; run reachability() again with the same settings to finish it")
+        grid = Grid(meta["grid"]["lower"], meta["grid"]["voxel"], tuple(meta["grid"]["shape"]))
+        arrays = [g["count"][:].reshape(grid.shape), g["manipulability"][:].reshape(grid.shape),
+                  g["joint_margin"][:].reshape(grid.shape), g["chunk_seconds"][:], g["rotations"][:]]
+        for a in arrays:
+            a.setflags(write=False)
+        return cls(meta["robot"]["name"], grid, meta["orientations"]["mode"], arrays[4], arrays[0], arrays[1],
+                   arrays[2], arrays[3], 0, 0.0, "store", path, meta)
+
     def summary(self) -> dict[str, Any]:
         """Headline numbers, JSON-safe."""
         reached = self.reached
@@ -486,7 +514,13 @@ def _chunks_distributed(job: _Job, missing: list[int], client: Any, token: str) 
                for c in missing]
     try:
         for future in distributed.as_completed(futures, loop=client.loop):
-            yield future.result()
+            try:
+                result = future.result()
+            except ImportError as exc:
+                raise MissingDependencyError(
+                    f"a Dask worker failed to import what a chunk needs ({exc}); install kinverse "
+                    "(the same version) on every worker of the cluster") from None
+            yield result
             future.release()
     finally:
         client.cancel([f for f in futures if not f.done()])
@@ -664,7 +698,8 @@ def reachability(
             problems per chunk when None.
         connect_timeout: How long to wait for a cluster's scheduler to answer [s].
         store: Path of a Zarr store to write chunks to as they complete and to resume from.
-        overwrite: Replace a store made for other settings instead of refusing it.
+        overwrite: Delete an existing store and start over, instead of resuming it (or
+            refusing it when it was made for other settings).
         force: Accept more than :data:`MAX_PROBLEMS` problems.
         show_progress: Draw a progress bar over chunks (default: when stderr is a terminal).
 

@@ -423,3 +423,24 @@ def test_public_api():
     assert kinverse.reachability is reachability
     assert "reachability" in kinverse.__all__ and "ReachabilityMap" in kinverse.__all__
     assert kinverse.ReachabilityMap is ReachabilityMap
+
+
+def test_progress_bar_over_chunks(panda, capsys):
+    reachability(panda, region=PANDA_BOX, voxel=0.2, orientations=6, chunk_voxels=5, scheduler="in-process",
+                 show_progress=True)
+    err = capsys.readouterr().err
+    assert "reach chunks" in err and "6/6" in err and err.endswith("\n")
+
+
+def test_open_a_finished_store(tmp_path, panda, panda_map):
+    path = str(tmp_path / "open.zarr")
+    with pytest.raises(InputError, match="not a kinverse"):
+        ReachabilityMap.open(path)
+    reachability(panda, region=PANDA_BOX, voxel=0.2, orientations=6, chunk_voxels=5, scheduler="in-process",
+                 store=path)
+    opened = ReachabilityMap.open(path)
+    _same(opened, panda_map)
+    assert opened.robot == "panda" and opened.mode == "pose" and opened.chunks == 6
+    zarr.open_group(path, mode="r+")["done"][2] = False
+    with pytest.raises(InputError, match="incomplete: 1 of 6 chunks missing"):
+        ReachabilityMap.open(path)
