@@ -19,7 +19,10 @@ Modes (``mode``):
   of Zacharias et al. (2007).
 - ``"position"``: the tool position only, one problem per voxel.
 
-Every problem starts at ``robot.home`` and has the seed ``seed + v K + k`` (voxel v in C
+Voxels farther from the first joint than the robot's total length (:func:`sure_reach`)
+cannot be reached and are answered without IK: in a bounding box these corners are some
+40 % of the voxels, and the dearest ones, since an unreachable problem spends its whole
+iteration budget. Every problem starts at ``robot.home`` and has the seed ``seed + v K + k`` (voxel v in C
 order, orientation k), so a voxel's result never depends on how the grid was split,
 where a chunk ran, or whether the run was resumed.
 
@@ -66,6 +69,7 @@ __all__ = [
     "ReachabilityMap",
     "Grid",
     "reach_region",
+    "sure_reach",
     "so3_grid",
     "sphere_grid",
     "plot_slice",
@@ -220,13 +224,25 @@ def reach_region(robot: Robot, samples: int = _REGION_SAMPLES, seed: int = 0) ->
     box = np.stack([p.min(axis=0), p.max(axis=0)])
     pad = _REGION_PADDING * (box[1] - box[0])
     box = box + np.stack([-pad, pad])
-    origin = (robot.base @ robot._origins[0])[:3, 3]  # type: ignore[attr-defined]
-    links = robot._origins[1:, :3, 3]  # type: ignore[attr-defined]
-    travel = np.where(robot.prismatic, np.maximum(np.abs(robot.lower), np.abs(robot.upper)), 0.0)
-    L = float(np.linalg.norm(links, axis=1).sum() + np.linalg.norm(robot.tool[:3, 3]) + travel.sum())
+    origin, L = sure_reach(robot)
     if math.isfinite(L):
         box = np.clip(box, origin - L, origin + L)
     return box
+
+
+def sure_reach(robot: Robot) -> tuple[FloatArray, float]:
+    """A sphere (centre (3,) [m], radius L [m]) that the tool position never leaves.
+
+    The centre is the first joint's origin; L sums the lengths of the later joint
+    offsets, of the tool offset and the largest travel of each prismatic joint: rotations
+    keep lengths, so |p_tool - centre| <= L for every configuration (inf for an unlimited
+    prismatic joint). A voxel farther than L + the position tolerance is unreachable, and
+    :func:`reachability` answers it without running IK.
+    """
+    origin = (robot.base @ robot._origins[0])[:3, 3]  # type: ignore[attr-defined]
+    links = robot._origins[1:, :3, 3]  # type: ignore[attr-defined]
+    travel = np.where(robot.prismatic, np.maximum(np.abs(robot.lower), np.abs(robot.upper)), 0.0)
+    return origin, float(np.linalg.norm(links, axis=1).sum() + np.linalg.norm(robot.tool[:3, 3]) + travel.sum())
 
 
 # ---------------------------------------------------------------------- orientations
@@ -291,6 +307,7 @@ class _Job:
     seed: int
     chunk_voxels: int
     rows: tuple[int, ...]  # Jacobian rows of the manipulability
+    bound: tuple[tuple[float, float, float], float]  # sure_reach sphere, radius grown by the tolerance
     threads: int = 1
 
     @property
@@ -312,16 +329,22 @@ class _Job:
         lo = chunk * self.chunk_voxels
         return lo, min(self.grid.size, lo + self.chunk_voxels)
 
-    def targets(self, chunk: int) -> tuple[FloatArray, NDArray[np.uint64]]:
-        """Targets (V K, 4, 4) or (V, 3) of a chunk and their seeds (V K,)."""
+    def within_bound(self, chunk: int) -> NDArray[np.bool_]:
+        """Which voxels (V,) of a chunk are inside the sure-reach sphere (the rest cannot be reached)."""
         lo, hi = self.span(chunk)
-        p = self.grid.centers(lo, hi)
+        centre, radius = self.bound
+        return np.linalg.norm(self.grid.centers(lo, hi) - np.array(centre), axis=1) <= radius
+
+    def targets(self, chunk: int, voxels: NDArray[np.bool_]) -> tuple[FloatArray, NDArray[np.uint64]]:
+        """Targets (V' K, 4, 4) or (V', 3) of the chunk's selected ``voxels`` and their seeds (V' K,)."""
+        lo, hi = self.span(chunk)
+        p = self.grid.centers(lo, hi)[voxels]
         K = self.orientations
-        index = np.arange(lo * K, hi * K, dtype=np.uint64)
-        seeds = index + np.uint64(self.seed)
+        v = lo + np.flatnonzero(voxels).astype(np.uint64)
+        seeds = (v[:, None] * np.uint64(K) + np.arange(K, dtype=np.uint64)).ravel() + np.uint64(self.seed)
         if self.mode == "position":
             return p, seeds
-        T = np.zeros((hi - lo, K, 4, 4))
+        T = np.zeros((p.shape[0], K, 4, 4))
         T[:, :, :3, :3] = self.rotations
         T[:, :, :3, 3] = p[:, None, :]
         T[:, :, 3, 3] = 1.0
@@ -346,21 +369,29 @@ def _run_chunk(job: _Job, chunk: int) -> tuple[int, NDArray[np.int32], FloatArra
     from .solve import solve_batch
 
     start = time.perf_counter()
-    targets, seeds = job.targets(chunk)
-    result = solve_batch(job.robot, targets, task=job.task(), seeds=seeds, workers=job.threads, **dict(job.solver))
     lo, hi = job.span(chunk)
     V, K = hi - lo, job.orientations
-    success = np.asarray(result.success).reshape(V, K)
-    w = np.zeros(V * K)
-    margin = np.zeros(V * K)
-    hit = np.flatnonzero(success.ravel())
-    if hit.size:
-        q = np.asarray(result.q)[hit]
-        w[hit] = manipulability(job.robot.jacobian(q), job.rows)
-        margin[hit] = _joint_margin(job.robot, q)
+    near = job.within_bound(chunk)
+    success = np.zeros((V, K), dtype=bool)
+    w = np.zeros((V, K))
+    margin = np.zeros((V, K))
+    if near.any():
+        targets, seeds = job.targets(chunk, near)
+        result = solve_batch(job.robot, targets, task=job.task(), seeds=seeds, workers=job.threads,
+                             **dict(job.solver))
+        ok = np.asarray(result.success).reshape(-1, K)
+        success[near] = ok
+        hit = np.flatnonzero(ok.ravel())
+        if hit.size:
+            q = np.asarray(result.q)[hit]
+            wn = np.zeros(ok.size)
+            mn = np.zeros(ok.size)
+            wn[hit] = manipulability(job.robot.jacobian(q), job.rows)
+            mn[hit] = _joint_margin(job.robot, q)
+            w[near] = wn.reshape(-1, K)
+            margin[near] = mn.reshape(-1, K)
     count = success.sum(axis=1).astype(np.int32)
-    return (chunk, count, w.reshape(V, K).max(axis=1), margin.reshape(V, K).max(axis=1),
-            time.perf_counter() - start)
+    return chunk, count, w.max(axis=1), margin.max(axis=1), time.perf_counter() - start
 
 
 # ---------------------------------------------------------------------- the result
@@ -462,6 +493,11 @@ class ReachabilityMap:
     def summary(self) -> dict[str, Any]:
         """Headline numbers, JSON-safe."""
         reached = self.reached
+        bound = self.settings.get("reach_bound", {})
+        outside = 0
+        if bound.get("radius") is not None:
+            d = np.linalg.norm(self.grid.centers() - np.array(bound["centre"]), axis=1)
+            outside = int((d > bound["radius"]).sum())
         return {
             "robot": self.robot, "mode": self.mode, "voxels": self.grid.size, "shape": list(self.grid.shape),
             "voxel": self.grid.voxel, "lower": self.grid.lower.tolist(), "upper": self.grid.upper.tolist(),
@@ -469,6 +505,7 @@ class ReachabilityMap:
             "reached_problems": int(self.count.sum()),
             "voxels_reached": int((self.count > 0).sum()),
             "voxels_fully_reached": int((self.count == self.orientations).sum()),
+            "voxels_outside_sure_reach": outside,
             "mean_reached_fraction": float(reached.mean()),
             "best_manipulability": float(self.manipulability.max()),
             "chunks": self.chunks, "chunks_computed": self.chunks_computed,
@@ -548,11 +585,14 @@ def _metadata(job: _Job) -> dict[str, Any]:
         "solver": {**dict(job.solver), "seed": job.seed},
         "chunk_voxels": job.chunk_voxels,
         "manipulability_rows": list(job.rows),
+        "reach_bound": {"centre": list(job.bound[0]),
+                        "radius": job.bound[1] if math.isfinite(job.bound[1]) else None},
         "kinverse_version": __version__,
     }
 
 
-_IDENTITY_KEYS = ("format", "robot", "grid", "orientations", "solver", "chunk_voxels", "manipulability_rows")
+_IDENTITY_KEYS = ("format", "robot", "grid", "orientations", "solver", "chunk_voxels", "manipulability_rows",
+                 "reach_bound")
 
 
 class _Sink:
@@ -874,8 +914,13 @@ def _prepare(robot: Robot, region: ArrayLike | None, voxel: float | None, mode: 
         raise SolverError(f"seed must be an integer in [0, 2**63), got {seed!r}")
     rotations.setflags(write=False)
     rows = _moved_rows(robot, (0, 1, 2) if mode == "position" else (0, 1, 2, 3, 4, 5))
+    centre, radius = sure_reach(robot)
+    # Grown by the position tolerance (a success may sit that far from a reachable point)
+    # and by a rounding margin, so no voxel the solver could reach is ever skipped.
+    radius += _positive_float(position_tolerance, "position_tolerance", "m") + 1e-9 * (1.0 + radius)
+    bound = (tuple(float(x) for x in centre), float(radius))
     job = _Job(robot, grid, mode, axis_index, rotations, solver, int(seed), int(min(chunk_voxels, grid.size)),
-               rows)
+               rows, bound)  # type: ignore[arg-type]
     _check_solver(job)
     return job, _metadata(job)
 

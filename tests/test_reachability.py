@@ -33,6 +33,7 @@ from kinverse.reachability import (
     plot_slice,
     reach_region,
     reachability,
+    sure_reach,
     so3_grid,
     sphere_grid,
 )
@@ -157,6 +158,28 @@ def test_reach_region_contains_fresh_samples(robot, rng):
     p = robot.fk(random_q(robot, rng, 3000))[:, :3, 3]
     inside = np.all((p >= box[0] - 1e-9) & (p <= box[1] + 1e-9), axis=1)
     assert inside.mean() == 1.0
+
+
+def test_sure_reach_holds(robot, rng):
+    centre, L = sure_reach(robot)
+    p = robot.fk(random_q(robot, rng, 3000))[:, :3, 3]
+    assert np.linalg.norm(p - centre, axis=1).max() <= L + 1e-12
+
+
+def test_voxels_beyond_sure_reach_are_unreachable_by_the_solver(panda):
+    """The skipped voxels are exactly those the solver cannot reach either."""
+    m = reachability(panda, region=[[0.5, -0.2, 0.3], [1.3, 0.2, 0.7]], voxel=0.2, orientations=3,
+                     scheduler="in-process")
+    centre, L = sure_reach(panda)
+    far = np.linalg.norm(m.grid.centers() - centre, axis=1) > L
+    assert 0 < far.sum() < far.size and m.summary()["voxels_outside_sure_reach"] == far.sum()
+    assert np.all(m.count.ravel()[far] == 0)
+    T = np.tile(np.eye(4), (3 * int(far.sum()), 1, 1))
+    T[:, :3, :3] = np.tile(m.rotations, (int(far.sum()), 1, 1))
+    T[:, :3, 3] = np.repeat(m.grid.centers()[far], 3, axis=0)
+    # the position alone is out of reach, whatever the orientation
+    assert not solve_batch(panda, T[:, :3, 3], max_restarts=10, max_iterations=1000).success.any()
+    assert not solve_batch(panda, T, max_restarts=3, max_iterations=300).success.any()
 
 
 def test_reach_region_planar_is_flat():
@@ -312,7 +335,8 @@ INTERRUPTED = textwrap.dedent("""
 def test_interrupted_run_resumes_only_missing_chunks(tmp_path, panda):
     """A run killed (SIGKILL) in the middle keeps what it stored; the rerun computes only the rest."""
     path = str(tmp_path / "killed.zarr")
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([os.getcwd(), os.environ.get("PYTHONPATH", "")])}
+    root = os.path.dirname(os.path.dirname(kinverse.__file__))
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([root, os.environ.get("PYTHONPATH", "")])}
     proc = subprocess.Popen([sys.executable, "-c", INTERRUPTED.format(box=PANDA_BOX, path=path)], env=env)
     try:
         deadline = time.monotonic() + 60

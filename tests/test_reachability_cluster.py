@@ -20,10 +20,11 @@ from kinverse.reachability import reachability
 BOX = [[0.2, -0.3, 0.2], [0.7, 0.3, 0.7]]
 # 27 voxels x 6 orientations in 6 chunks: small, but each chunk is real work.
 SMALL = dict(region=BOX, voxel=0.2, orientations=6, chunk_voxels=5)
-# Longer chunks (~0.3-0.5 s: a box mostly out of reach, where every problem spends its
-# whole budget) so that a worker can be caught in the middle of one.
-LONG = dict(region=[[0.6, -0.3, 0.2], [1.1, 0.3, 0.7]], voxel=0.1, orientations=16, chunk_voxels=40,
-            max_restarts=40)
+# Longer chunks (~0.3-0.5 s: a box at the edge of the workspace, inside the sure-reach
+# sphere but mostly out of reach, where problems spend their whole budget) so that a
+# worker can be caught in the middle of one.
+LONG = dict(region=[[0.7, -0.25, 0.15], [0.95, 0.25, 0.55]], voxel=0.05, orientations=8, chunk_voxels=100,
+            max_restarts=30)
 
 
 def _same(a, b) -> None:
