@@ -536,13 +536,24 @@ def _chunks_dask_local(job: _Job, missing: list[int], scheduler: str, workers: i
 
 
 def _connect(address: str, timeout: float) -> Any:
+    import socket
+
     distributed = require("distributed", "reach")
+    hint = "start one with 'dask scheduler', or pass scheduler=None for a local run"
+    if address.startswith(("tcp://", "tls://")):
+        # A plain TCP probe first: a closed port or a silent host fails here, within the
+        # timeout, without a half-built Client left to complain when it is collected.
+        host, _, port = address.split("://", 1)[1].rpartition(":")
+        try:
+            socket.create_connection((host.strip("[]"), int(port)), timeout=timeout).close()
+        except (OSError, ValueError) as exc:
+            raise InputError(f"no Dask scheduler answers at {address!r} within {timeout:g} s "
+                             f"({type(exc).__name__}: {exc}); {hint}") from None
     try:
         return distributed.Client(address, timeout=timeout, set_as_default=False)
-    except (OSError, TimeoutError, ValueError, TypeError) as exc:
+    except Exception as exc:  # whatever answered, it is not a working scheduler (OSError, MemoryError, ...)
         raise InputError(f"no Dask scheduler answers at {address!r} within {timeout:g} s "
-                         f"({type(exc).__name__}: {exc}); start one with 'dask scheduler' or "
-                         f"pass scheduler=None for a local run") from None
+                         f"({type(exc).__name__}: {str(exc)[:200]}); {hint}") from None
 
 
 def _chunks_distributed(job: _Job, missing: list[int], client: Any, token: str) -> Iterator[tuple]:

@@ -401,6 +401,36 @@ def test_scheduler_that_does_not_answer(panda):
     assert time.perf_counter() - start < 10
 
 
+def test_something_that_is_not_a_scheduler(panda):
+    """A port that accepts the connection and says nothing a scheduler would."""
+    import socket
+    import threading
+
+    server = socket.socket()
+    server.bind(("127.0.0.1", 0))
+    server.listen()
+    port = server.getsockname()[1]
+
+    def answer() -> None:
+        for _ in range(10):
+            try:
+                conn, _ = server.accept()
+            except OSError:
+                return
+            conn.sendall(b"HTTP/1.0 200 OK\r\n\r\nhello")
+            conn.close()
+
+    threading.Thread(target=answer, daemon=True).start()
+    start = time.perf_counter()
+    try:
+        with pytest.raises(InputError, match=f"no Dask scheduler answers at 'tcp://127.0.0.1:{port}'"):
+            reachability(panda, region=PANDA_BOX, voxel=0.3, scheduler=f"tcp://127.0.0.1:{port}",
+                         connect_timeout=1.0)
+    finally:
+        server.close()
+    assert time.perf_counter() - start < 10
+
+
 def test_unknown_quantity(panda_map):
     with pytest.raises(InputError, match="valid quantities"):
         panda_map.quantity("speed")
