@@ -119,6 +119,8 @@ def main(argv=None) -> int:
                     and np.array_equal(reference.manipulability, m.manipulability)
                     and np.array_equal(reference.joint_margin, m.joint_margin) for m in maps.values())
     problems = reference.grid.size * reference.orientations
+    solver = reference.settings["solver"]
+    outside = reference.summary()["voxels_outside_sure_reach"]
     chunks = reference.chunks
     per_chunk = float(np.mean(reference.chunk_seconds))  # compute only, one core
     per_problem = float(reference.chunk_seconds.sum()) / problems  # core-seconds
@@ -137,10 +139,12 @@ def main(argv=None) -> int:
         f"Map: Panda, pose mode, default region {np.round(reference.grid.lower, 3).tolist()} .. "
         f"{np.round(reference.grid.upper, 3).tolist()} m, voxel {voxel} m, grid {reference.grid.shape} = "
         f"{reference.grid.size} voxels x {reference.orientations} orientations = {problems} problems in "
-        f"{chunks} chunks of {reference.settings['chunk_voxels']} voxels; solver LM, max_restarts 10, "
-        f"max_iterations 1000. Reached: {int(reference.count.sum())} problems "
-        f"({reference.count.sum() / problems:.1%}); unreachable problems spend their whole budget "
-        "and dominate the cost.",
+        f"{chunks} chunks of {reference.settings['chunk_voxels']} voxels; solver LM, max_restarts "
+        f"{solver['max_restarts']}, max_iterations {solver['max_iterations']}. "
+        f"Reached: {int(reference.count.sum())} problems "
+        f"({reference.count.sum() / problems:.1%}); {outside} voxels ({outside / reference.grid.size:.0%}) lie "
+        "beyond the sure-reach sphere and are answered without IK (they count in problems / s); the "
+        "other unreachable problems spend their whole budget and dominate the cost.",
         f"Wall-clock time of the reachability() call, best of {args.repeats}; clusters started, a client "
         f"connected (last connect {connect:.2f} s, not counted) and the workers warmed up before timing. "
         "Load average (1, 5, 15 min) before "

@@ -217,8 +217,7 @@ def test_voxel_equals_solver_on_its_targets(panda, panda_map):
         T = np.tile(np.eye(4), (K, 1, 1))
         T[:, :3, :3] = R
         T[:, :3, 3] = c
-        res = solve_batch(panda, T, task=Task.pose(), seeds=np.arange(v * K, (v + 1) * K), max_restarts=10,
-                          max_iterations=1000)
+        res = solve_batch(panda, T, task=Task.pose(), seeds=np.arange(v * K, (v + 1) * K), max_restarts=30)
         assert flat[v] == res.success.sum()
         if res.success.any():
             q = res.q[res.success]
@@ -269,7 +268,7 @@ def test_axis_mode_fixed_and_sphere(panda):
     T[:, :3, :3] = sphere.rotations
     T[:, :3, 3] = sphere.grid.centers(v, v + 1)[0]
     res = solve_batch(panda, T, task=Task.position_and_axis("z"), seeds=np.arange(5 * v, 5 * v + 5),
-                      max_restarts=10, max_iterations=1000)
+                      max_restarts=30)
     assert sphere.count.ravel()[v] == res.success.sum()
 
 
@@ -302,7 +301,7 @@ def test_store_resume_and_refusals(tmp_path, panda, panda_map):
     _same(resumed, panda_map)
     meta = dict(zarr.open_group(path, mode="r").attrs)["kinverse_reach"]
     assert meta["robot"]["name"] == "panda" and meta["grid"]["shape"] == [3, 3, 3]
-    assert meta["solver"]["max_restarts"] == 10
+    assert meta["solver"]["max_restarts"] == 30
     for change, key in ((dict(voxel=0.25), "grid"), (dict(orientations=7), "orientations"),
                         (dict(max_restarts=3), "solver"), (dict(chunk_voxels=4), "chunk_voxels"),
                         (dict(seed=1), "solver")):
