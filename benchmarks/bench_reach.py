@@ -26,7 +26,7 @@ from kinverse import robots
 from kinverse.reachability import reachability
 
 sys.path.insert(0, str(pathlib.Path(__file__).parent))
-from _machine import machine_lines  # noqa: E402
+from _machine import machine_lines
 
 HERE = pathlib.Path(__file__).parent
 
@@ -84,7 +84,7 @@ def main(argv=None) -> int:
 
     robot = robots.load("panda")
     voxel = 0.25 if args.quick else 0.125
-    settings = dict(mode="pose", voxel=voxel, orientations=16)
+    settings = {"mode": "pose", "voxel": voxel, "orientations": 16}
 
     _warm()  # compile / load the kernels
     results = {}

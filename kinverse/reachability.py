@@ -551,7 +551,7 @@ def _connect(address: str, timeout: float) -> Any:
                              f"({type(exc).__name__}: {exc}); {hint}") from None
     try:
         return distributed.Client(address, timeout=timeout, set_as_default=False)
-    except Exception as exc:  # whatever answered, it is not a working scheduler (OSError, MemoryError, ...)
+    except Exception as exc:  # noqa: BLE001  # whatever answered is no working scheduler (OSError, MemoryError...)
         raise InputError(f"no Dask scheduler answers at {address!r} within {timeout:g} s "
                          f"({type(exc).__name__}: {str(exc)[:200]}); {hint}") from None
 
@@ -692,7 +692,7 @@ class _Sink:
 def _read_attrs(zarr: Any, path: str) -> dict[str, Any]:
     try:
         return dict(zarr.open_group(path, mode="r").attrs)
-    except Exception:  # not a Zarr group at all (zarr raises several types)
+    except Exception:  # noqa: BLE001  # not a Zarr group at all (zarr raises several types)
         return {}
 
 

@@ -17,6 +17,7 @@ import time
 import numpy as np
 import pytest
 import zarr
+from helpers import random_q
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -33,14 +34,12 @@ from kinverse.reachability import (
     plot_slice,
     reach_region,
     reachability,
-    sure_reach,
     so3_grid,
     sphere_grid,
+    sure_reach,
 )
 from kinverse.solve import solve_batch
 from kinverse.tasks import Task
-
-from helpers import random_q
 
 
 def _same(a: ReachabilityMap, b: ReachabilityMap) -> None:
@@ -226,7 +225,7 @@ def test_voxel_equals_solver_on_its_targets(panda, panda_map):
 
 
 def test_maps_are_independent_of_chunking_and_engine(panda, panda_map):
-    kwargs = dict(region=PANDA_BOX, voxel=0.2, orientations=6)
+    kwargs = {"region": PANDA_BOX, "voxel": 0.2, "orientations": 6}
     assert panda_map.chunks == 6  # 27 voxels in chunks of 5
     _same(panda_map, reachability(panda, **kwargs, scheduler="in-process", chunk_voxels=27, workers=1))
     _same(panda_map, reachability(panda, **kwargs, scheduler="threads", workers=2, chunk_voxels=5))
@@ -284,7 +283,7 @@ def test_without_dask_runs_in_process(monkeypatch, panda, panda_map):
 # ---------------------------------------------------------------------- store and resume
 def test_store_resume_and_refusals(tmp_path, panda, panda_map):
     path = str(tmp_path / "panda.zarr")
-    kwargs = dict(region=PANDA_BOX, voxel=0.2, orientations=6, chunk_voxels=5, scheduler="in-process")
+    kwargs = {"region": PANDA_BOX, "voxel": 0.2, "orientations": 6, "chunk_voxels": 5, "scheduler": "in-process"}
     first = reachability(panda, **kwargs, store=path)
     assert first.chunks_computed == 6
     _same(first, panda_map)
@@ -302,9 +301,9 @@ def test_store_resume_and_refusals(tmp_path, panda, panda_map):
     meta = dict(zarr.open_group(path, mode="r").attrs)["kinverse_reach"]
     assert meta["robot"]["name"] == "panda" and meta["grid"]["shape"] == [3, 3, 3]
     assert meta["solver"]["max_restarts"] == 30
-    for change, key in ((dict(voxel=0.25), "grid"), (dict(orientations=7), "orientations"),
-                        (dict(max_restarts=3), "solver"), (dict(chunk_voxels=4), "chunk_voxels"),
-                        (dict(seed=1), "solver")):
+    for change, key in (({"voxel": 0.25}, "grid"), ({"orientations": 7}, "orientations"),
+                        ({"max_restarts": 3}, "solver"), ({"chunk_voxels": 4}, "chunk_voxels"),
+                        ({"seed": 1}, "solver")):
         with pytest.raises(InputError, match=f"another {key}"):
             reachability(panda, **{**kwargs, **change}, store=path)
     with pytest.raises(InputError, match="another robot"):
@@ -344,7 +343,7 @@ def test_interrupted_run_resumes_only_missing_chunks(tmp_path, panda):
             time.sleep(0.05)
             try:
                 done = int(zarr.open_group(path, mode="r")["done"][:].sum())
-            except Exception:
+            except Exception:  # noqa: BLE001  # the store is still being created
                 done = 0
         assert proc.poll() is None, "the run ended before it could be interrupted"
         proc.send_signal(signal.SIGKILL)
@@ -353,7 +352,7 @@ def test_interrupted_run_resumes_only_missing_chunks(tmp_path, panda):
         if proc.poll() is None:
             proc.kill()
     stored = int(zarr.open_group(path, mode="r")["done"][:].sum())
-    kwargs = dict(region=PANDA_BOX, voxel=0.1, orientations=4, chunk_voxels=6, scheduler="in-process")
+    kwargs = {"region": PANDA_BOX, "voxel": 0.1, "orientations": 4, "chunk_voxels": 6, "scheduler": "in-process"}
     resumed = reachability(panda, **kwargs, store=path)
     assert 3 <= stored < resumed.chunks
     assert resumed.chunks_computed == resumed.chunks - stored
@@ -369,23 +368,23 @@ def test_too_many_problems_refused_before_work(panda):
 
 
 @pytest.mark.parametrize("kwargs, error, match", [
-    (dict(mode="wrist"), SolverError, r"valid modes are \['pose', 'axis', 'position'\]"),
-    (dict(scheduler="gpu"), SolverError, "valid schedulers are"),
-    (dict(scheduler=3), SolverError, "scheduler must be"),
-    (dict(axis="w", mode="axis"), SolverError, "axis must be one of"),
-    (dict(method="newton"), SolverError, "valid methods"),
-    (dict(max_restarts=-1), SolverError, "max_restarts"),
-    (dict(position_tolerance=0.0), SolverError, "position_tolerance"),
-    (dict(workers=0), SolverError, "workers"),
-    (dict(chunk_voxels=0), SolverError, "chunk_voxels"),
-    (dict(seed=-2), SolverError, "seed"),
-    (dict(orientations=0), InputError, "positive integer"),
-    (dict(mode="position", orientations=4), InputError, "one problem per voxel"),
-    (dict(approach=(0, 0, 1)), InputError, "axis"),
-    (dict(mode="axis", approach=(0, 0, 0)), InputError, "non-zero"),
-    (dict(mode="axis", approach=(0, 0, 1), orientations=3), InputError, "not both"),
-    (dict(region=[[0, 0, 0], [0, 0, 0]], voxel=None), InputError, "zero extent"),
-    (dict(scheduler="tcp://127.0.0.1:1", workers=2), SolverError, "local schedulers only"),
+    ({"mode": "wrist"}, SolverError, r"valid modes are \['pose', 'axis', 'position'\]"),
+    ({"scheduler": "gpu"}, SolverError, "valid schedulers are"),
+    ({"scheduler": 3}, SolverError, "scheduler must be"),
+    ({"axis": "w", "mode": "axis"}, SolverError, "axis must be one of"),
+    ({"method": "newton"}, SolverError, "valid methods"),
+    ({"max_restarts": -1}, SolverError, "max_restarts"),
+    ({"position_tolerance": 0.0}, SolverError, "position_tolerance"),
+    ({"workers": 0}, SolverError, "workers"),
+    ({"chunk_voxels": 0}, SolverError, "chunk_voxels"),
+    ({"seed": -2}, SolverError, "seed"),
+    ({"orientations": 0}, InputError, "positive integer"),
+    ({"mode": "position", "orientations": 4}, InputError, "one problem per voxel"),
+    ({"approach": (0, 0, 1)}, InputError, "axis"),
+    ({"mode": "axis", "approach": (0, 0, 0)}, InputError, "non-zero"),
+    ({"mode": "axis", "approach": (0, 0, 1), "orientations": 3}, InputError, "not both"),
+    ({"region": [[0, 0, 0], [0, 0, 0]], "voxel": None}, InputError, "zero extent"),
+    ({"scheduler": "tcp://127.0.0.1:1", "workers": 2}, SolverError, "local schedulers only"),
 ])
 def test_bad_options(panda, kwargs, error, match):
     kwargs = {"region": PANDA_BOX, "voxel": 0.3, **kwargs}

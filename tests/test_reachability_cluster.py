@@ -19,12 +19,12 @@ from kinverse.reachability import reachability
 
 BOX = [[0.2, -0.3, 0.2], [0.7, 0.3, 0.7]]
 # 27 voxels x 6 orientations in 6 chunks: small, but each chunk is real work.
-SMALL = dict(region=BOX, voxel=0.2, orientations=6, chunk_voxels=5)
+SMALL = {"region": BOX, "voxel": 0.2, "orientations": 6, "chunk_voxels": 5}
 # Longer chunks (~0.3-0.5 s: a box at the edge of the workspace, inside the sure-reach
 # sphere but mostly out of reach, where problems spend their whole budget) so that a
 # worker can be caught in the middle of one.
-LONG = dict(region=[[0.7, -0.25, 0.15], [0.95, 0.25, 0.55]], voxel=0.05, orientations=8, chunk_voxels=100,
-            max_restarts=30)
+LONG = {"region": [[0.7, -0.25, 0.15], [0.95, 0.25, 0.55]], "voxel": 0.05, "orientations": 8, "chunk_voxels": 100,
+            "max_restarts": 30}
 
 
 def _same(a, b) -> None:
@@ -87,7 +87,7 @@ def test_worker_killed_mid_run(panda, reference, cluster):
                 busy = {w: keys for w, keys in client.processing().items()
                         if any("kinverse-reach" in str(k) for k in keys)}
                 if busy:
-                    worker = sorted(busy)[0]
+                    worker = min(busy)
                     pid = client.run(os.getpid, workers=[worker])[worker]
                     time.sleep(0.1)  # inside the chunk, not at its start
                     os.kill(pid, signal.SIGKILL)
