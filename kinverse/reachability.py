@@ -926,7 +926,9 @@ def _prepare(robot: Robot, region: ArrayLike | None, voxel: float | None, mode: 
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed < 2**63:
         raise SolverError(f"seed must be an integer in [0, 2**63), got {seed!r}")
     rotations.setflags(write=False)
-    rows = _moved_rows(robot, (0, 1, 2) if mode == "position" else (0, 1, 2, 3, 4, 5))
+    # Rows the robot cannot move (a planar arm's z) would make every manipulability 0.
+    moving = robot.moving_rows
+    rows = tuple(r for r in ((0, 1, 2) if mode == "position" else range(6)) if moving[r])
     centre, radius = sure_reach(robot)
     # Grown by the position tolerance (a success may sit that far from a reachable point)
     # and by a rounding margin, so no voxel the solver could reach is ever skipped.
@@ -936,17 +938,6 @@ def _prepare(robot: Robot, region: ArrayLike | None, voxel: float | None, mode: 
                rows, bound)  # type: ignore[arg-type]
     _check_solver(job)
     return job, _metadata(job)
-
-
-def _moved_rows(robot: Robot, rows: tuple[int, ...]) -> tuple[int, ...]:
-    """The rows among ``rows`` that the robot moves: a planar arm's z row is identically zero
-    and would make every manipulability 0."""
-    rng = np.random.default_rng(0)
-    lower = np.where(np.isfinite(robot.lower), robot.lower, -math.pi)
-    upper = np.where(np.isfinite(robot.upper), robot.upper, math.pi)
-    q = np.vstack([robot.home, lower + (upper - lower) * rng.random((8, robot.dof))])
-    J = robot.jacobian(q)
-    return tuple(r for r in rows if np.abs(J[:, r, :]).max() > 1e-9)
 
 
 def _check_solver(job: _Job) -> None:
