@@ -122,14 +122,18 @@ def main(argv=None) -> int:
     solver = reference.settings["solver"]
     outside = reference.summary()["voxels_outside_sure_reach"]
     chunks = reference.chunks
-    per_chunk = float(np.mean(reference.chunk_seconds))  # compute only, one core
-    per_problem = float(reference.chunk_seconds.sum()) / problems  # core-seconds
     t1 = results["LocalCluster, 1 worker process"][0]
     t2 = results["LocalCluster, 2 worker processes"][0]
     speedup = t1 / t2
+    cpu0 = results["in-process, 1 thread"][1]
     cpu1 = results["LocalCluster, 1 worker process"][1]
     cpu2 = results["LocalCluster, 2 worker processes"][1]
-    overhead = max(0.0, t1 - float(reference.chunk_seconds.sum())) / chunks  # Dask per chunk, 1 worker
+    # CPU, not wall time, for the cost model: wall time on this shared machine includes
+    # waiting for a core, which a cluster's own cores would not.
+    per_problem = cpu0 / problems  # core-seconds per problem, solving and reducing
+    per_chunk = cpu0 / chunks
+    overhead = max(0.0, cpu1 - cpu0) / chunks  # a worker's extra CPU per chunk (Dask, transfers)
+    wall_per_chunk = float(np.mean(maps["in-process, 1 thread"].chunk_seconds))
 
     lines = ["# Reachability maps: throughput on local Dask workers", ""]
     lines += machine_lines(["dask", "distributed", "zarr"])
@@ -171,14 +175,15 @@ def main(argv=None) -> int:
         "",
         "## Cost model and a 10-million-problem estimate",
         "",
-        f"Measured: {per_problem * 1e6:.0f} us of one core per problem for this mix "
-        f"({per_chunk:.3f} s per chunk of {problems // chunks} problems), plus {overhead * 1e3:.1f} ms of "
-        "Dask overhead per chunk (1-worker wall time less the chunks' compute time, per chunk). "
-        "A map of P problems on W single-threaded workers takes about "
-        "P x c / (W x e) + startup, c the per-problem cost and e the parallel efficiency "
-        f"(measured {speedup / 2:.2f} for W = 2 here; chunks are independent, so e stays near 1 until the "
-        "scheduler's ~1 ms per task or the client's writes bind: a chunk every "
-        f"{per_chunk:.2f} s per worker is ~{1 / per_chunk:.0f} chunks/s per worker).",
+        f"Measured: {per_problem * 1e6:.0f} us of CPU per problem for this mix ({per_chunk:.3f} s of CPU per "
+        f"chunk of {problems // chunks} problems; {wall_per_chunk:.3f} s of wall time per chunk here, "
+        f"including waits for a core), plus {overhead * 1e3:.1f} ms of worker CPU per chunk for Dask "
+        "(1-worker cluster CPU less in-process CPU, per chunk). A map of P problems on W "
+        "single-threaded workers takes about P x (c + o / B) / (W x e) + startup: c the CPU per "
+        "problem, o the overhead per chunk of B problems, e the parallel efficiency (measured "
+        f"{speedup / 2:.2f} for W = 2 here, limited by the free cores; chunks are independent and small "
+        "results go back to the client, so e should stay near 1 until the scheduler's ~1 ms per task "
+        f"binds, i.e. for W up to a few hundred at {per_chunk:.2f} s per chunk).",
         "",
         "| cluster | estimated time for 10,000,000 problems | core-hours |",
         "|---|---|---|",
@@ -196,7 +201,7 @@ def main(argv=None) -> int:
         "reachable; a region mostly inside the workspace is cheaper, mostly outside dearer), cores like "
         "this machine's, e = 0.95 beyond 2 workers (an assumption, not measured here), and the "
         f"{P // (problems // chunks):,} chunks' results ({P // reference.orientations * 20 / 1e6:.0f} MB "
-        "for K = 16) written by the one client. Chunks of ~2,000 problems keep Dask's overhead below "
+        "for K = 16) written by the one client. Chunks of ~2,000 problems keep Dask's overhead at "
         f"{overhead / per_chunk:.1%} of the work.",
     ]
     text = "\n".join(lines) + "\n"
