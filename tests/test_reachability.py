@@ -325,17 +325,19 @@ def test_store_refuses_foreign_paths(tmp_path, panda):
 
 INTERRUPTED = textwrap.dedent("""
     from kinverse import robots, reachability
-    reachability(robots.load("panda"), region={box}, voxel=0.1, orientations=4, chunk_voxels=6,
-                 scheduler="in-process", workers=1, store={path!r})
+    reachability(robots.load("panda"), region={box}, voxel=0.1, orientations=8, chunk_voxels=6,
+                 scheduler={scheduler!r}, workers={workers}, store={path!r})
 """)
 
 
-def test_interrupted_run_resumes_only_missing_chunks(tmp_path, panda):
+@pytest.mark.parametrize("scheduler, workers", [("in-process", 1), ("threads", 2)])
+def test_interrupted_run_resumes_only_missing_chunks(tmp_path, panda, scheduler, workers):
     """A run killed (SIGKILL) in the middle keeps what it stored; the rerun computes only the rest."""
     path = str(tmp_path / "killed.zarr")
     root = os.path.dirname(os.path.dirname(kinverse.__file__))
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([root, os.environ.get("PYTHONPATH", "")])}
-    proc = subprocess.Popen([sys.executable, "-c", INTERRUPTED.format(box=PANDA_BOX, path=path)], env=env)
+    proc = subprocess.Popen([sys.executable, "-c", INTERRUPTED.format(box=PANDA_BOX, path=path, scheduler=scheduler,
+                                                                           workers=workers)], env=env)
     try:
         deadline = time.monotonic() + 60
         done = 0
@@ -352,7 +354,7 @@ def test_interrupted_run_resumes_only_missing_chunks(tmp_path, panda):
         if proc.poll() is None:
             proc.kill()
     stored = int(zarr.open_group(path, mode="r")["done"][:].sum())
-    kwargs = {"region": PANDA_BOX, "voxel": 0.1, "orientations": 4, "chunk_voxels": 6, "scheduler": "in-process"}
+    kwargs = {"region": PANDA_BOX, "voxel": 0.1, "orientations": 8, "chunk_voxels": 6, "scheduler": "in-process"}
     resumed = reachability(panda, **kwargs, store=path)
     assert 3 <= stored < resumed.chunks
     assert resumed.chunks_computed == resumed.chunks - stored
