@@ -49,9 +49,8 @@ import hashlib
 import json
 import math
 import os
-import sys
 import time
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, Literal, get_args
 
@@ -59,10 +58,22 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ._io import progress
-from .exceptions import InputError, MissingDependencyError, SolverError, require
-from .kinematics import manipulability
+from ._reach_engine import (
+    FORMAT_KEY,
+    SCHEDULERS,
+    Job,
+    Sink,
+    chunks_dask_local,
+    chunks_distributed,
+    chunks_in_process,
+    metadata,
+    positive_float,
+    read_attrs,
+    resolve_scheduler,
+    with_threads,
+)
+from .exceptions import InputError, SolverError, require
 from .model import Robot
-from .tasks import Task
 
 __all__ = [
     "reachability",
@@ -81,23 +92,17 @@ __all__ = [
 
 FloatArray = NDArray[np.float64]
 Mode = Literal["pose", "axis", "position"]
-Scheduler = Literal["threads", "processes", "in-process"]
 Quantity = Literal["reached", "manipulability", "joint_margin"]
 
 #: Valid ``mode`` names.
 MODES: tuple[str, ...] = get_args(Mode)
-#: Named local schedulers; anything else must be a ``dask.distributed`` address.
-SCHEDULERS: tuple[str, ...] = get_args(Scheduler)
 _QUANTITIES: tuple[str, ...] = get_args(Quantity)
-_ADDRESS_PREFIXES = ("tcp://", "tls://", "ucx://", "inproc://", "ws://", "wss://")
 
 #: Largest number of (voxel, orientation) problems accepted without ``force=True``: at
 #: the measured ~5-20 k problems per second per core (benchmarks/results/reach.md) it is
 #: hours of one machine, and the per-voxel arrays stay under 1 GB.
 MAX_PROBLEMS = 20_000_000
 
-_STORE_FORMAT = 1
-_FORMAT_KEY = "kinverse_reach"
 # Target problems per chunk: ~0.1-1 s of work, large against Dask's ~1 ms per task.
 _CHUNK_PROBLEMS = 2048
 # Joint-space samples of the default region; the bounding box of their tool positions
@@ -293,107 +298,6 @@ def _positive_count(value: object, name: str) -> int:
     return int(value)
 
 
-# ---------------------------------------------------------------------- the job
-@dataclass(frozen=True, eq=False)
-class _Job:
-    """Everything a worker needs to compute chunks; small and picklable."""
-
-    robot: Robot
-    grid: Grid
-    mode: str
-    axis: int | None
-    rotations: FloatArray  # (K, 3, 3)
-    solver: tuple[tuple[str, Any], ...]
-    seed: int
-    chunk_voxels: int
-    rows: tuple[int, ...]  # Jacobian rows of the manipulability
-    bound: tuple[tuple[float, float, float], float]  # sure_reach sphere, radius grown by the tolerance
-    threads: int = 1
-
-    @property
-    def orientations(self) -> int:
-        return int(self.rotations.shape[0])
-
-    @property
-    def chunks(self) -> int:
-        return -(-self.grid.size // self.chunk_voxels)
-
-    def task(self) -> Task:
-        if self.mode == "position":
-            return Task.position()
-        if self.mode == "axis":
-            return Task.position_and_axis("xyz"[self.axis or 0])
-        return Task.pose()
-
-    def span(self, chunk: int) -> tuple[int, int]:
-        lo = chunk * self.chunk_voxels
-        return lo, min(self.grid.size, lo + self.chunk_voxels)
-
-    def within_bound(self, chunk: int) -> NDArray[np.bool_]:
-        """Which voxels (V,) of a chunk are inside the sure-reach sphere (the rest cannot be reached)."""
-        lo, hi = self.span(chunk)
-        centre, radius = self.bound
-        return np.linalg.norm(self.grid.centers(lo, hi) - np.array(centre), axis=1) <= radius
-
-    def targets(self, chunk: int, voxels: NDArray[np.bool_]) -> tuple[FloatArray, NDArray[np.uint64]]:
-        """Targets (V' K, 4, 4) or (V', 3) of the chunk's selected ``voxels`` and their seeds (V' K,)."""
-        lo, hi = self.span(chunk)
-        p = self.grid.centers(lo, hi)[voxels]
-        K = self.orientations
-        v = lo + np.flatnonzero(voxels).astype(np.uint64)
-        seeds = (v[:, None] * np.uint64(K) + np.arange(K, dtype=np.uint64)).ravel() + np.uint64(self.seed)
-        if self.mode == "position":
-            return p, seeds
-        T = np.zeros((p.shape[0], K, 4, 4))
-        T[:, :, :3, :3] = self.rotations
-        T[:, :, :3, 3] = p[:, None, :]
-        T[:, :, 3, 3] = 1.0
-        return T.reshape(-1, 4, 4), seeds
-
-
-def _joint_margin(robot: Robot, q: FloatArray) -> FloatArray:
-    """min over joints of min(q - lower, upper - q) / (upper - lower), (M,) in [0, 1/2]; joints
-    without finite limits do not count (1/2 when none has them)."""
-    finite = np.isfinite(robot.lower) & np.isfinite(robot.upper)
-    if not finite.any():
-        return np.full(q.shape[0], 0.5)
-    lo = robot.lower[finite]
-    hi = robot.upper[finite]
-    qf = q[:, finite]
-    margin = np.minimum(qf - lo, hi - qf) / (hi - lo)
-    return np.clip(margin.min(axis=1), 0.0, 0.5)
-
-
-def _run_chunk(job: _Job, chunk: int) -> tuple[int, NDArray[np.int32], FloatArray, FloatArray, float]:
-    """Solve one chunk: (chunk, reached count (V,), best manipulability (V,), best joint margin (V,), seconds)."""
-    from .solve import solve_batch
-
-    start = time.perf_counter()
-    lo, hi = job.span(chunk)
-    V, K = hi - lo, job.orientations
-    near = job.within_bound(chunk)
-    success = np.zeros((V, K), dtype=bool)
-    w = np.zeros((V, K))
-    margin = np.zeros((V, K))
-    if near.any():
-        targets, seeds = job.targets(chunk, near)
-        result = solve_batch(job.robot, targets, task=job.task(), seeds=seeds, workers=job.threads,
-                             **dict(job.solver))
-        ok = np.asarray(result.success).reshape(-1, K)
-        success[near] = ok
-        hit = np.flatnonzero(ok.ravel())
-        if hit.size:
-            q = np.asarray(result.q)[hit]
-            wn = np.zeros(ok.size)
-            mn = np.zeros(ok.size)
-            wn[hit] = manipulability(job.robot.jacobian(q), job.rows)
-            mn[hit] = _joint_margin(job.robot, q)
-            w[near] = wn.reshape(-1, K)
-            margin[near] = mn.reshape(-1, K)
-    count = success.sum(axis=1).astype(np.int32)
-    return chunk, count, w.max(axis=1), margin.max(axis=1), time.perf_counter() - start
-
-
 # ---------------------------------------------------------------------- the result
 @dataclass(frozen=True, eq=False)
 class ReachabilityMap:
@@ -473,10 +377,10 @@ class ReachabilityMap:
         """
         zarr = require("zarr", "reach")
         path = os.fspath(store)
-        attrs = _read_attrs(zarr, path)
-        if _FORMAT_KEY not in attrs:
+        attrs = read_attrs(zarr, path)
+        if FORMAT_KEY not in attrs:
             raise InputError(f"{path!r} is not a kinverse reachability store")
-        meta = attrs[_FORMAT_KEY]
+        meta = attrs[FORMAT_KEY]
         g = zarr.open_group(path, mode="r")
         done = g["done"][:]
         if not done.all():
@@ -511,189 +415,6 @@ class ReachabilityMap:
             "chunks": self.chunks, "chunks_computed": self.chunks_computed,
             "elapsed": self.elapsed, "scheduler": self.scheduler, "store": self.store,
         }
-
-
-# ---------------------------------------------------------------------- engine
-def _chunks_in_process(job: _Job, missing: list[int]) -> Iterator[tuple]:
-    for chunk in missing:
-        yield _run_chunk(job, chunk)
-
-
-def _chunks_dask_local(job: _Job, missing: list[int], scheduler: str, workers: int,
-                       on_result: Callable[[tuple], None]) -> None:
-    dask = require("dask", "reach")
-    from dask.callbacks import Callback
-
-    def posttask(key: object, result: object, dsk: object, state: object, worker_id: object) -> None:
-        # Runs in the thread that called compute, as each chunk finishes: the store grows as they do.
-        if isinstance(result, tuple) and len(result) == 5:
-            on_result(result)
-
-    run = dask.delayed(_run_chunk, pure=False)
-    tasks = [run(job, c, dask_key_name=f"kinverse-reach-chunk-{c}") for c in missing]
-    with Callback(posttask=posttask):
-        dask.compute(*tasks, scheduler=scheduler, num_workers=workers)
-
-
-def _connect(address: str, timeout: float) -> Any:
-    import socket
-
-    distributed = require("distributed", "reach")
-    hint = "start one with 'dask scheduler', or pass scheduler=None for a local run"
-    if address.startswith(("tcp://", "tls://")):
-        # A plain TCP probe first: a closed port or a silent host fails here, within the
-        # timeout, without a half-built Client left to complain when it is collected.
-        host, _, port = address.split("://", 1)[1].rpartition(":")
-        try:
-            socket.create_connection((host.strip("[]"), int(port)), timeout=timeout).close()
-        except (OSError, ValueError) as exc:
-            raise InputError(f"no Dask scheduler answers at {address!r} within {timeout:g} s "
-                             f"({type(exc).__name__}: {exc}); {hint}") from None
-    try:
-        return distributed.Client(address, timeout=timeout, set_as_default=False)
-    except Exception as exc:  # noqa: BLE001  # whatever answered is no working scheduler (OSError, MemoryError...)
-        raise InputError(f"no Dask scheduler answers at {address!r} within {timeout:g} s "
-                         f"({type(exc).__name__}: {str(exc)[:200]}); {hint}") from None
-
-
-def _chunks_distributed(job: _Job, missing: list[int], client: Any, token: str) -> Iterator[tuple]:
-    distributed = require("distributed", "reach")
-    futures = [client.submit(_run_chunk, job, c, key=f"kinverse-reach-{token}-{c}", pure=False)
-               for c in missing]
-    try:
-        for future in distributed.as_completed(futures, loop=client.loop):
-            try:
-                result = future.result()
-            except ImportError as exc:
-                raise MissingDependencyError(
-                    f"a Dask worker failed to import what a chunk needs ({exc}); install kinverse "
-                    "(the same version) on every worker of the cluster") from None
-            yield result
-            future.release()
-    finally:
-        client.cancel([f for f in futures if not f.done()])
-
-
-# ---------------------------------------------------------------------- store
-def _fingerprint(robot: Robot) -> str:
-    h = hashlib.sha256()
-    for arr in (robot._packed, robot.lower, robot.upper, robot.home):  # type: ignore[attr-defined]
-        h.update(np.ascontiguousarray(arr, dtype=float).tobytes())
-    h.update(",".join(robot.joint_names).encode())
-    return h.hexdigest()[:32]
-
-
-def _metadata(job: _Job) -> dict[str, Any]:
-    from . import __version__
-
-    return {
-        "format": _STORE_FORMAT,
-        "robot": {"name": job.robot.name, "dof": job.robot.dof, "joints": list(job.robot.joint_names),
-                  "fingerprint": _fingerprint(job.robot)},
-        "grid": job.grid.describe(),
-        "orientations": {"mode": job.mode, "axis": job.axis, "count": job.orientations,
-                         "digest": hashlib.sha256(np.ascontiguousarray(job.rotations).tobytes()).hexdigest()[:32]},
-        "solver": {**dict(job.solver), "seed": job.seed},
-        "chunk_voxels": job.chunk_voxels,
-        "manipulability_rows": list(job.rows),
-        "reach_bound": {"centre": list(job.bound[0]),
-                        "radius": job.bound[1] if math.isfinite(job.bound[1]) else None},
-        "kinverse_version": __version__,
-    }
-
-
-_IDENTITY_KEYS = ("format", "robot", "grid", "orientations", "solver", "chunk_voxels", "manipulability_rows",
-                 "reach_bound")
-
-
-class _Sink:
-    """The map's arrays in memory, mirrored chunk by chunk into an optional Zarr store."""
-
-    def __init__(self, job: _Job, path: str | None, meta: dict[str, Any], overwrite: bool) -> None:
-        n_vox, n_chunks = job.grid.size, job.chunks
-        self.job = job
-        self.count = np.zeros(n_vox, dtype=np.int32)
-        self.manip = np.zeros(n_vox)
-        self.margin = np.zeros(n_vox)
-        self.seconds = np.zeros(n_chunks)
-        self.done = np.zeros(n_chunks, dtype=bool)
-        self.group: Any = None
-        if path is None:
-            return
-        zarr = require("zarr", "reach")
-        exists = os.path.exists(path)
-        if exists and not overwrite:
-            self.group = self._open_existing(zarr, path, meta)
-            d = self.group
-            self.done[:] = d["done"][:]
-            self.count[:] = d["count"][:]
-            self.manip[:] = d["manipulability"][:]
-            self.margin[:] = d["joint_margin"][:]
-            self.seconds[:] = d["chunk_seconds"][:]
-            return
-        if exists:
-            import shutil
-
-            if not (os.path.isdir(path) and os.path.isfile(os.path.join(path, "zarr.json"))):
-                raise InputError(f"{path!r} exists and is not a Zarr store; refusing to delete it "
-                                 "(choose another path)")
-            shutil.rmtree(path)
-        try:
-            g = zarr.open_group(path, mode="w")
-        except OSError as exc:
-            raise InputError(f"cannot create the store {path!r}: {exc}") from None
-        c = job.chunk_voxels
-        g.create_array("count", shape=(n_vox,), chunks=(c,), dtype="int32", fill_value=0)
-        g.create_array("manipulability", shape=(n_vox,), chunks=(c,), dtype="float64", fill_value=0.0)
-        g.create_array("joint_margin", shape=(n_vox,), chunks=(c,), dtype="float64", fill_value=0.0)
-        g.create_array("chunk_seconds", shape=(n_chunks,), chunks=(1,), dtype="float64", fill_value=0.0)
-        g.create_array("done", shape=(n_chunks,), chunks=(1,), dtype="bool", fill_value=False)
-        rot = g.create_array("rotations", shape=job.rotations.shape, dtype="float64", fill_value=0.0)
-        rot[...] = job.rotations
-        # The identity is written last: a store without it was never properly started.
-        g.attrs.update({_FORMAT_KEY: meta})
-        self.group = g
-
-    @staticmethod
-    def _open_existing(zarr: Any, path: str, meta: dict[str, Any]) -> Any:
-        attrs = _read_attrs(zarr, path)
-        if _FORMAT_KEY not in attrs:
-            raise InputError(f"{path!r} exists and is not a kinverse reachability store; "
-                             "choose another path (or overwrite=True / --overwrite for a half-created one)")
-        stored = attrs[_FORMAT_KEY]
-        differ = [k for k in _IDENTITY_KEYS if json.dumps(stored.get(k), sort_keys=True)
-                  != json.dumps(meta[k], sort_keys=True)]
-        if differ:
-            details = "; ".join(f"{k}: store has {json.dumps(stored.get(k), sort_keys=True)[:200]}, "
-                                f"this run has {json.dumps(meta[k], sort_keys=True)[:200]}" for k in differ)
-            raise InputError(f"the store {path!r} was written for another {', '.join(differ)} and cannot be "
-                             f"resumed by this run ({details}); use another path or overwrite=True "
-                             "(--overwrite) to start over")
-        return zarr.open_group(path, mode="r+")
-
-    def write(self, result: tuple) -> None:
-        chunk, count, manip, margin, seconds = result
-        lo, hi = self.job.span(chunk)
-        self.count[lo:hi] = count
-        self.manip[lo:hi] = manip
-        self.margin[lo:hi] = margin
-        self.seconds[chunk] = seconds
-        self.done[chunk] = True
-        if self.group is not None:
-            g = self.group
-            g["count"][lo:hi] = count
-            g["manipulability"][lo:hi] = manip
-            g["joint_margin"][lo:hi] = margin
-            g["chunk_seconds"][chunk] = seconds
-            # Marked done only once its data is on disk: an interruption in between recomputes it.
-            g["done"][chunk] = True
-
-
-def _read_attrs(zarr: Any, path: str) -> dict[str, Any]:
-    try:
-        return dict(zarr.open_group(path, mode="r").attrs)
-    except Exception:  # noqa: BLE001  # not a Zarr group at all (zarr raises several types)
-        return {}
 
 
 # ---------------------------------------------------------------------- the map
@@ -777,11 +498,11 @@ def reachability(
     job, meta = _prepare(robot, region, voxel, mode, orientations, approach, axis, method, position_tolerance,
                          orientation_tolerance, max_iterations, max_restarts, joint_limits, seed, chunk_voxels,
                          force)
-    kind, client, own_client, n_workers = _scheduler(scheduler, workers, connect_timeout)
+    kind, client, own_client, n_workers = resolve_scheduler(scheduler, workers, connect_timeout)
     path = None if store is None else os.fspath(store)
     where = kind if client is None else f"dask.distributed {client.scheduler.address}"
     try:
-        sink = _Sink(job, path, meta, overwrite)
+        sink = Sink(job, path, meta, overwrite)
         missing = [int(c) for c in np.flatnonzero(~sink.done)]
         ticks = progress(range(len(missing)), len(missing), "reach chunks", enabled=show_progress)
         next(ticks, None)
@@ -792,14 +513,14 @@ def reachability(
 
         if missing:
             if kind == "in-process":
-                local = _replace_threads(job, n_workers)
-                for result in _chunks_in_process(local, missing):
+                local = with_threads(job, n_workers)
+                for result in chunks_in_process(local, missing):
                     take(result)
             elif kind in ("threads", "processes"):
-                _chunks_dask_local(job, missing, kind, n_workers, take)
+                chunks_dask_local(job, missing, kind, n_workers, take)
             else:
                 token = hashlib.sha256(json.dumps(meta, sort_keys=True).encode()).hexdigest()[:16]
-                for result in _chunks_distributed(job, missing, client, token):
+                for result in chunks_distributed(job, missing, client, token):
                     take(result)
         for _ in ticks:  # close the bar when nothing was missing
             pass
@@ -816,59 +537,10 @@ def reachability(
                            len(missing), time.perf_counter() - start, where, path, meta)
 
 
-def _replace_threads(job: _Job, threads: int) -> _Job:
-    from dataclasses import replace
-
-    return replace(job, threads=threads)
-
-
-def _scheduler(scheduler: object, workers: int | None, timeout: float) -> tuple[str, Any, bool, int]:
-    """(kind, client or None, whether we own the client, local worker count)."""
-    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, (int, np.integer))
-                                or workers < 1):
-        raise SolverError(f"workers must be a positive integer, got {workers!r}")
-    n = int(workers) if workers is not None else (os.cpu_count() or 1)
-    if scheduler is None:
-        try:
-            import dask  # noqa: F401
-        except ImportError:
-            return "in-process", None, False, n
-        return "threads", None, False, n
-    if isinstance(scheduler, str):
-        if scheduler in SCHEDULERS:
-            if scheduler != "in-process":
-                require("dask", "reach")
-            return scheduler, None, False, n
-        if not scheduler.startswith(_ADDRESS_PREFIXES):
-            raise SolverError(f"unknown scheduler {scheduler!r}; valid schedulers are {list(SCHEDULERS)} "
-                              f"or a dask.distributed address starting with one of {list(_ADDRESS_PREFIXES)}")
-        if workers is not None:
-            raise SolverError("workers applies to local schedulers only; a cluster's size is its own")
-        _positive_float(timeout, "connect_timeout", "s")
-        return "distributed", _connect(scheduler, float(timeout)), True, n
-    distributed = sys.modules.get("distributed")
-    if distributed is not None and isinstance(scheduler, distributed.Client):
-        if workers is not None:
-            raise SolverError("workers applies to local schedulers only; a cluster's size is its own")
-        return "distributed", scheduler, False, n
-    raise SolverError(f"scheduler must be None, one of {list(SCHEDULERS)}, a dask.distributed address "
-                      f"or a distributed.Client, got {type(scheduler).__name__}")
-
-
-def _positive_float(value: object, name: str, unit: str) -> float:
-    try:
-        v = float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        raise SolverError(f"{name} must be a positive number [{unit}], got {value!r}") from None
-    if not 0.0 < v < math.inf:
-        raise SolverError(f"{name} must be a positive finite number [{unit}], got {value!r}")
-    return v
-
-
 def _prepare(robot: Robot, region: ArrayLike | None, voxel: float | None, mode: str, orientations: int | None,
              approach: ArrayLike | None, axis: str, method: str, position_tolerance: float,
              orientation_tolerance: float, max_iterations: int, max_restarts: int, joint_limits: str,
-             seed: int, chunk_voxels: int | None, force: bool) -> tuple[_Job, dict[str, Any]]:
+             seed: int, chunk_voxels: int | None, force: bool) -> tuple[Job, dict[str, Any]]:
     if not isinstance(robot, Robot):
         raise InputError(f"robot must be a kinverse.Robot, got {type(robot).__name__}")
     if mode not in MODES:
@@ -932,15 +604,15 @@ def _prepare(robot: Robot, region: ArrayLike | None, voxel: float | None, mode: 
     centre, radius = sure_reach(robot)
     # Grown by the position tolerance (a success may sit that far from a reachable point)
     # and by a rounding margin, so no voxel the solver could reach is ever skipped.
-    radius += _positive_float(position_tolerance, "position_tolerance", "m") + 1e-9 * (1.0 + radius)
+    radius += positive_float(position_tolerance, "position_tolerance", "m") + 1e-9 * (1.0 + radius)
     bound = (tuple(float(x) for x in centre), float(radius))
-    job = _Job(robot, grid, mode, axis_index, rotations, solver, int(seed), int(min(chunk_voxels, grid.size)),
+    job = Job(robot, grid, mode, axis_index, rotations, solver, int(seed), int(min(chunk_voxels, grid.size)),
                rows, bound)  # type: ignore[arg-type]
     _check_solver(job)
-    return job, _metadata(job)
+    return job, metadata(job)
 
 
-def _check_solver(job: _Job) -> None:
+def _check_solver(job: Job) -> None:
     """Validate the solver settings here, before any chunk is sent anywhere."""
     from .solve import solve_batch
 
@@ -1039,7 +711,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--chunk-voxels", type=int, help="voxels per chunk (default ~2048 problems per chunk)")
     p.add_argument("--timeout", type=float, default=10.0, help="seconds to wait for a cluster (default 10)")
     p.add_argument("--store", help="Zarr store to write as chunks complete and to resume from")
-    p.add_argument("--overwrite", action="store_true", help="replace a store made for other settings")
+    p.add_argument("--overwrite", action="store_true", help="delete an existing store and start over")
     p.add_argument("--force", action="store_true", help=f"allow more than {MAX_PROBLEMS} problems")
     p.add_argument("--seed", type=int, default=0, help="base seed (default 0)")
     p.add_argument("--max-restarts", type=int, default=30, help="IK restarts per problem (default 30)")

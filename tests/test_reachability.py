@@ -23,12 +23,12 @@ from hypothesis import strategies as st
 
 import kinverse
 from kinverse import cli, robots
+from kinverse._reach_engine import joint_margin
 from kinverse.exceptions import InputError, MissingDependencyError, SolverError
 from kinverse.reachability import (
     MAX_PROBLEMS,
     Grid,
     ReachabilityMap,
-    _joint_margin,
     _rotation_with_axis,
     plot_points,
     plot_slice,
@@ -236,9 +236,9 @@ def test_joint_margin_by_definition(panda, rng):
     q = random_q(panda, rng, 50)
     expected = [min(min(qi - lo, hi - qi) / (hi - lo) for qi, lo, hi in zip(row, panda.lower, panda.upper))
                 for row in q]
-    assert np.allclose(_joint_margin(panda, q), expected)
+    assert np.allclose(joint_margin(panda, q), expected)
     ur5 = robots.load("ur5")
-    assert np.all(_joint_margin(ur5, random_q(ur5, rng, 5)) <= 0.5)
+    assert np.all(joint_margin(ur5, random_q(ur5, rng, 5)) <= 0.5)
 
 
 def test_map_values_in_range(panda_map):
