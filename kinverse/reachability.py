@@ -99,8 +99,9 @@ MODES: tuple[str, ...] = get_args(Mode)
 _QUANTITIES: tuple[str, ...] = get_args(Quantity)
 
 #: Largest number of (voxel, orientation) problems accepted without ``force=True``: at
-#: the measured ~5-20 k problems per second per core (benchmarks/results/reach.md) it is
-#: hours of one machine, and the per-voxel arrays stay under 1 GB.
+#: the ~5 k problems per second per core measured on a bounding-box Panda map
+#: (benchmarks/results/reach.md) about an hour of one core; the per-voxel arrays stay
+#: well under 1 GB. Larger maps are for a cluster, and ``force``.
 MAX_PROBLEMS = 20_000_000
 
 # Target problems per chunk: ~0.1-1 s of work, large against Dask's ~1 ms per task.
