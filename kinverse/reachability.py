@@ -20,10 +20,12 @@ Modes (``mode``):
 - ``"position"``: the tool position only, one problem per voxel.
 
 Voxels farther from the first joint than the robot's total length (:func:`sure_reach`)
-cannot be reached and are answered without IK: in a bounding box these corners are some
-40 % of the voxels, and the dearest ones, since an unreachable problem spends its whole
-iteration budget. Every problem starts at ``robot.home`` and has the seed ``seed + v K + k`` (voxel v in C
-order, orientation k), so a voxel's result never depends on how the grid was split,
+cannot be reached and are answered without IK: in the Panda's default box these corners
+are 47 % of the voxels, and the dearest ones, since an unreachable problem spends its
+whole iteration budget.
+
+Every problem starts at ``robot.home`` and has the seed ``seed + v K + k`` (voxel v in
+C order, orientation k), so a voxel's result never depends on how the grid was split,
 where a chunk ran, or whether the run was resumed.
 
 The engine: the voxels (in C order) are split into chunks of ``chunk_voxels``; chunks are
