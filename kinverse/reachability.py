@@ -694,8 +694,12 @@ def plot_points(rmap: ReachabilityMap, ax: Any = None, quantity: Quantity = "rea
 # ---------------------------------------------------------------------- command line
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     """Add ``kinverse reach`` to the CLI's subcommands."""
-    p = sub.add_parser("reach", help="workspace and reachability map (local, or on a Dask cluster)",
-                       epilog="example: kinverse reach panda --mode axis --voxel 0.1 --store panda.zarr")
+    text = "workspace and reachability map, locally or on a Dask cluster"
+    p = sub.add_parser("reach", help=text, description=text[0].upper() + text[1:] + ".",
+                       formatter_class=argparse.RawDescriptionHelpFormatter,
+                       epilog="examples:\n  kinverse reach panda --voxel 0.1 --store panda.zarr --plot pictures\n"
+                              "  kinverse reach panda --mode axis --approach 0 0 -1 --scheduler tcp://head:8786\n"
+                              "  kinverse reach planar2r --mode position --voxel 0.05 --json")
     p.add_argument("robot", help="a built-in robot name (see 'kinverse robots') or a URDF path")
     p.add_argument("--base-link", help="URDF base link (default: the root)")
     p.add_argument("--tip-link", help="URDF tip link (default: the single leaf)")
@@ -720,7 +724,9 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--max-restarts", type=int, default=30, help="IK restarts per problem (default 30)")
     p.add_argument("--max-iterations", type=int, default=5000, help="IK iterations per problem (default 5000)")
     p.add_argument("--plot", metavar="FOLDER", help="write reach_slice.png and reach_points.png there")
-    p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    p.add_argument("--json", action="store_true", help="machine-readable output (JSON on stdout)")
+    # SUPPRESS keeps the top-level value when the flag is not repeated after the subcommand.
+    p.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help="show the traceback of an error")
     p.set_defaults(run=run_cli)
 
 

@@ -473,6 +473,13 @@ def test_cli_reach(tmp_path, capsys):
     assert "unrecognized arguments" in capsys.readouterr().err
 
 
+def test_cli_help_follows_the_conventions(capsys):
+    assert cli.main(["reach", "--help"]) == 0
+    out = capsys.readouterr().out
+    assert "example" in out and "kinverse reach" in out and "--json" in out and "--debug" in out
+    assert "reach" in cli.build_parser().format_help()
+
+
 def test_public_api():
     assert kinverse.reachability is reachability
     assert "reachability" in kinverse.__all__ and "ReachabilityMap" in kinverse.__all__
