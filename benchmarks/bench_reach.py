@@ -14,6 +14,7 @@ Run:  python benchmarks/bench_reach.py [--quick]
 from __future__ import annotations
 
 import argparse
+import contextlib
 import logging
 import os
 import pathlib
@@ -87,31 +88,32 @@ def main(argv=None) -> int:
     settings = {"mode": "pose", "voxel": voxel, "orientations": 16}
 
     _warm()  # compile / load the kernels
-    results = {}
+    names = ["in-process, 1 thread", "LocalCluster, 1 worker process", "LocalCluster, 2 worker processes"]
+    results: dict = {}
     maps = {}
     load_before = os.getloadavg()
-    calibration = [free_cores()]
-    best = None
-    for _ in range(args.repeats):
-        m, t, cpu = run_map(robot, settings, "in-process", workers=1)
-        best = (t, cpu, 1) if best is None or t < best[0] else best
-    maps["in-process, 1 thread"] = m
-    results["in-process, 1 thread"] = best
-    for n in (1, 2):
-        with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
-                          silence_logs=logging.ERROR) as cluster:
+    calibration = []
+    with contextlib.ExitStack() as stack:
+        clients = {}
+        for n in (1, 2):
+            cluster = stack.enter_context(LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                                                       dashboard_address=None, silence_logs=logging.ERROR))
             start = time.perf_counter()
-            with Client(cluster.scheduler_address) as client:
-                connect = time.perf_counter() - start
-                client.run(_warm)  # every worker loads the compiled kernels before the clock starts
-                best = None
-                for _ in range(args.repeats):
-                    m, t, cpu = run_map(robot, settings, client, client=client)
-                    best = (t, cpu, n) if best is None or t < best[0] else best
-            name = f"LocalCluster, {n} worker process{'es' if n > 1 else ''}"
-            maps[name] = m
-            results[name] = best
-    calibration.append(free_cores())
+            clients[n] = stack.enter_context(Client(cluster.scheduler_address))
+            connect = time.perf_counter() - start
+            clients[n].run(_warm)  # every worker loads the compiled kernels before the clock starts
+        # Interleaved repeats, so that the three engines see the same share of the shared machine.
+        for _ in range(args.repeats):
+            calibration.append(free_cores())
+            for name, n in zip(names, (0, 1, 2)):
+                if n == 0:
+                    m, t, cpu = run_map(robot, settings, "in-process", workers=1)
+                else:
+                    m, t, cpu = run_map(robot, settings, clients[n], client=clients[n])
+                if name not in results or t < results[name][0]:
+                    results[name] = (t, cpu, max(n, 1))
+                maps[name] = m
+        calibration.append(free_cores())
     load_after = os.getloadavg()
 
     reference = maps["in-process, 1 thread"]
@@ -154,8 +156,8 @@ def main(argv=None) -> int:
         "Load average (1, 5, 15 min) before "
         f"{tuple(round(x, 2) for x in load_before)}, after {tuple(round(x, 2) for x in load_after)} "
         "(the machine is shared with other jobs). Cores actually free: a pure-Python loop in 2 processes "
-        f"ran {calibration[0]:.2f}x (before) and {calibration[1]:.2f}x (after) as fast as in 1 "
-        "(2.00 on two idle cores).",
+        f"ran {', '.join(f'{c:.2f}x' for c in calibration)} as fast as in 1 (before each repeat and at the "
+        "end; 2.00 on two idle cores). Repeats interleave the three engines.",
         "",
         "CPU = user + system time of the processes that ran the chunks (the workers, or this process); "
         "occupancy = CPU / (wall x workers), the share of the time each worker actually had a core.",
