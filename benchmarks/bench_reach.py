@@ -68,7 +68,9 @@ def free_cores(n: int = 3_000_000) -> float:
 
 def run_map(robot, settings, scheduler, client=None, **extra):
     """(map, wall seconds, CPU seconds of the processes doing the work)."""
-    cpu = (lambda: sum(client.run(_process_cpu).values())) if client is not None else time.process_time
+    # In process with one thread the chunks run in this thread (the clusters' schedulers
+    # run on other threads of this process); on a cluster, the workers' whole processes.
+    cpu = (lambda: sum(client.run(_process_cpu).values())) if client is not None else time.thread_time
     c0 = cpu()
     start = time.perf_counter()
     m = reachability(robot, **settings, scheduler=scheduler, **extra)
@@ -159,8 +161,9 @@ def main(argv=None) -> int:
         f"ran {', '.join(f'{c:.2f}x' for c in calibration)} as fast as in 1 (before each repeat and at the "
         "end; 2.00 on two idle cores). Repeats interleave the three engines.",
         "",
-        "CPU = user + system time of the processes that ran the chunks (the workers, or this process); "
-        "occupancy = CPU / (wall x workers), the share of the time each worker actually had a core.",
+        "CPU = user + system time of what ran the chunks: the worker processes (with their event loop "
+        "and profiler threads, so a little above the chunks' own), or this thread in process; "
+        "occupancy = CPU / (wall x workers), about the share of the time each worker had a core.",
         "",
         "| engine | wall [s] | problems / s | speed-up vs 1 worker | CPU [s] | occupancy |",
         "|---|---|---|---|---|---|",
@@ -179,7 +182,7 @@ def main(argv=None) -> int:
         "",
         f"Measured: {per_problem * 1e6:.0f} us of CPU per problem for this mix ({per_chunk:.3f} s of CPU per "
         f"chunk of {problems // chunks} problems; {wall_per_chunk:.3f} s of wall time per chunk here, "
-        f"including waits for a core), plus {overhead * 1e3:.1f} ms of worker CPU per chunk for Dask "
+        f"including waits for a core), plus o = {overhead * 1e3:.1f} ms of worker CPU per chunk for Dask "
         "(1-worker cluster CPU less in-process CPU, per chunk). A map of P problems on W "
         "single-threaded workers takes about P x (c + o / B) / (W x e) + startup: c the CPU per "
         "problem, o the overhead per chunk of B problems, e the parallel efficiency (measured "
@@ -203,7 +206,7 @@ def main(argv=None) -> int:
         "reachable; a region mostly inside the workspace is cheaper, mostly outside dearer), cores like "
         "this machine's, e = 0.95 beyond 2 workers (an assumption, not measured here), and the "
         f"{P // (problems // chunks):,} chunks' results ({P // reference.orientations * 20 / 1e6:.0f} MB "
-        "for K = 16) written by the one client. Chunks of ~2,000 problems keep Dask's overhead at "
+        "for K = 16) written by the one client. Chunks of ~1,000 problems keep Dask's overhead at "
         f"{overhead / per_chunk:.1%} of the work.",
     ]
     text = "\n".join(lines) + "\n"

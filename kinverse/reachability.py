@@ -106,8 +106,9 @@ _QUANTITIES: tuple[str, ...] = get_args(Quantity)
 #: well under 1 GB. Larger maps are for a cluster, and ``force``.
 MAX_PROBLEMS = 20_000_000
 
-# Target problems per chunk: ~0.1-1 s of work, large against Dask's ~1 ms per task.
-_CHUNK_PROBLEMS = 2048
+# Target problems per chunk: ~0.1-0.2 s of work, large against Dask's ~1 ms per task, small
+# enough that two workers finish a small map together.
+_CHUNK_PROBLEMS = 1024
 # Joint-space samples of the default region; the bounding box of their tool positions
 # is grown by this fraction of its size per side, as sampling misses the extremes.
 _REGION_SAMPLES = 4096
@@ -471,7 +472,7 @@ def reachability(
             :data:`SCHEDULERS`, a ``dask.distributed`` address, or a ``distributed.Client``.
         workers: Local threads or processes (``os.cpu_count()`` when None); not allowed
             with a cluster, whose size is its own.
-        chunk_voxels: Voxels per chunk (the unit of work and of the store); about 2048
+        chunk_voxels: Voxels per chunk (the unit of work and of the store); about 1024
             problems per chunk when None.
         connect_timeout: How long to wait for a cluster's scheduler to answer [s].
         store: Path of a Zarr store to write chunks to as they complete and to resume from.
@@ -715,7 +716,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--scheduler", help=f"one of {list(SCHEDULERS)} or a dask.distributed address "
                                        "(default: Dask threads, or in-process without Dask)")
     p.add_argument("--workers", type=int, help="local threads or processes (default: all cores)")
-    p.add_argument("--chunk-voxels", type=int, help="voxels per chunk (default ~2048 problems per chunk)")
+    p.add_argument("--chunk-voxels", type=int, help="voxels per chunk (default ~1024 problems per chunk)")
     p.add_argument("--timeout", type=float, default=10.0, help="seconds to wait for a cluster (default 10)")
     p.add_argument("--store", help="Zarr store to write as chunks complete and to resume from")
     p.add_argument("--overwrite", action="store_true", help="delete an existing store and start over")
