@@ -105,8 +105,10 @@ def main(argv=None) -> int:
             connect = time.perf_counter() - start
             clients[n].run(_warm)  # every worker loads the compiled kernels before the clock starts
         # Interleaved repeats, so that the three engines see the same share of the shared machine.
+        per_repeat = []
         for _ in range(args.repeats):
             calibration.append(free_cores())
+            walls = []
             for name, n in zip(names, (0, 1, 2)):
                 if n == 0:
                     m, t, cpu = run_map(robot, settings, "in-process", workers=1)
@@ -115,6 +117,8 @@ def main(argv=None) -> int:
                 if name not in results or t < results[name][0]:
                     results[name] = (t, cpu, max(n, 1))
                 maps[name] = m
+                walls.append(t)
+            per_repeat.append((calibration[-1], *walls))
         calibration.append(free_cores())
     load_after = os.getloadavg()
 
@@ -177,6 +181,13 @@ def main(argv=None) -> int:
         f"Scaling with 2 workers: **{speedup:.2f}x** (target >= 1.7x; efficiency {speedup / 2:.0%}).",
         f"CPU spent with 2 workers vs 1: {cpu2 / cpu1:.2f}x (1.00 = splitting adds no work; a wall-clock "
         "speed-up short of 2x with this near 1 means the two workers did not get two free cores).",
+        "",
+        "Each repeat (free cores measured just before it):",
+        "",
+        "| repeat | free cores | in-process [s] | 1 worker [s] | 2 workers [s] | speed-up |",
+        "|---|---|---|---|---|---|",
+        *[f"| {i + 1} | {c:.2f}x | {a:.2f} | {b:.2f} | {d:.2f} | {b / d:.2f}x |"
+          for i, (c, a, b, d) in enumerate(per_repeat)],
         "",
         "## Cost model and a 10-million-problem estimate",
         "",
