@@ -451,6 +451,23 @@ def _errors(robot: Robot, T_d: FloatArray, q: FloatArray, task: Task) -> tuple[f
     return float(np.linalg.norm(dp)), float(np.linalg.norm(w))
 
 
+def _movable_task(robot: Robot, task: Task) -> Task | None:
+    """The task without the rows the robot can never move (:attr:`Robot.moving_rows`).
+
+    The closed loop refuses such rows (:meth:`Task.check_robot`), but as a solve target
+    they are legitimate, as with ``"lm"``: their error cannot change, so it still counts
+    in the success check (:func:`_errors` uses the full task). None when no row moves.
+    """
+    if task.axis is not None:
+        return task  # the loop judges the axis rows jointly; left to it
+    weights = np.where(robot.moving_rows, task.weights, 0.0)
+    if np.array_equal(weights, task.weights):
+        return task
+    if not np.any(weights > 0):
+        return None
+    return Task(weights, name=task.name)
+
+
 def _solve_clik(robot: Robot, T_d: FloatArray, q_start: FloatArray, task: Task, method: str,
                 params: FloatArray, key: np.uint64, start: float) -> SolveResult:
     """A CLIK scheme run off-line (:func:`kinverse.converge`, T = 1, limits clamped) with restarts.
@@ -462,12 +479,21 @@ def _solve_clik(robot: Robot, T_d: FloatArray, q_start: FloatArray, task: Task, 
     from .simulation import converge
 
     tol_p, tol_o = params[_lm.P_TOL_POSITION], params[_lm.P_TOL_ORIENTATION]
+    loop_task = _movable_task(robot, task)
+    if loop_task is None:  # nothing the joints can move: q_start is as good as any q
+        p_err, o_err = _errors(robot, T_d, q_start, task)
+        q_out = q_start.copy()
+        q_out.setflags(write=False)
+        ok = p_err <= tol_p and o_err <= tol_o
+        return SolveResult(q_out, ok, p_err, o_err, 0, 0, time.perf_counter() - start,
+                           "converged" if ok else "unreachable", method, task)
     max_iterations = int(params[_lm.P_MAX_ITERATIONS])
     max_restarts = int(params[_lm.P_MAX_RESTARTS])
     attempt_cap = max(1, int(params[_lm.P_ATTEMPT_ITERATIONS]))
     budget = params[_lm.P_TIME_BUDGET]
-    w = task.weights
-    tolerance = min([tol_p * w[r] for r in task.rows if r < 3] + [tol_o * w[r] for r in task.rows if r >= 3])
+    w = loop_task.weights
+    tolerance = min([tol_p * w[r] for r in loop_task.rows if r < 3]
+                    + [tol_o * w[r] for r in loop_task.rows if r >= 3])
     limits = robot._limit_pairs
     q = q_start.copy()
     best = (math.inf, q_start.copy(), *_errors(robot, T_d, q_start, task))
@@ -482,7 +508,7 @@ def _solve_clik(robot: Robot, T_d: FloatArray, q_start: FloatArray, task: Task, 
         if steps < 1:
             reason = "iteration_budget"
             break
-        run = converge(robot, T_d, q, _clik_controller(robot, task, method, q), dt=1.0, task=task,
+        run = converge(robot, T_d, q, _clik_controller(robot, loop_task, method, q), dt=1.0, task=loop_task,
                        tolerance=tolerance, max_iterations=steps,
                        time_budget=None if math.isinf(remaining) else remaining, limits="clamp")
         iterations += max(len(run.q) - 1, 0)
