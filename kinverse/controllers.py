@@ -34,6 +34,7 @@ from . import _laws
 from .exceptions import InputError, SolverError
 from .model import Robot
 from .tasks import Task
+from .transforms import real_array
 
 __all__ = [
     "Controller",
@@ -61,10 +62,7 @@ class Controller(Protocol):
 
 
 def _gains(value: ArrayLike, what: str) -> FloatArray:
-    try:
-        g = np.array(value, dtype=float)
-    except (TypeError, ValueError):
-        raise SolverError(f"{what} must be a positive number or a 1-D array of them, got {value!r}") from None
+    g = np.array(real_array(value, what, error=SolverError, finite=False))
     if g.ndim > 1 or g.size == 0 or not np.all(np.isfinite(g)) or np.any(g <= 0):
         raise SolverError(f"{what} must be a positive number or a 1-D array of positive numbers, got {value!r}")
     g.setflags(write=False)
@@ -381,7 +379,7 @@ class DampedLeastSquares:
         object.__setattr__(self, "gains", _gains(self.gains, "DampedLeastSquares gains"))
         object.__setattr__(self, "damping", _positive(self.damping, "DampedLeastSquares damping", strict=False))
         object.__setattr__(self, "threshold", _positive(self.threshold, "DampedLeastSquares threshold"))
-        if self.rule not in _RULES:
+        if not isinstance(self.rule, str) or self.rule not in _RULES:
             raise SolverError(f"unknown damping rule {self.rule!r}; valid rules are {list(_RULES)}")
 
     def __repr__(self) -> str:

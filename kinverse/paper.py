@@ -61,6 +61,11 @@ _OUTPUTS = ("fig3_2.png", "fig3_2.svg", "fig3_3.png", "fig3_3.svg", "sweep.png",
             "context.png", "context.svg", "table.csv", "sweep.csv", "summary.json")
 
 
+def _is_number(value: object) -> bool:
+    """A real number (numpy's too), not a bool: True would pass as 1 m."""
+    return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, (bool, np.bool_))
+
+
 @dataclass(frozen=True)
 class Settings:
     """Parameters of the experiments (defaults mimic Section 3; all in SI units).
@@ -94,16 +99,18 @@ class Settings:
     def __post_init__(self) -> None:
         for name in ("dt", "gain", "threshold", "speed", "distance", "half_length"):
             value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+            if not (_is_number(value) and math.isfinite(value) and value > 0):
                 raise InputError(f"{name} must be a positive finite number, got {value!r}")
-        if not math.isfinite(self.height):
-            raise InputError(f"height must be finite, got {self.height!r}")
+        if not (_is_number(self.height) and math.isfinite(self.height)):
+            raise InputError(f"height must be a finite number, got {self.height!r}")
         if self.dt > 0.05:
             raise InputError(f"dt = {self.dt} s is too coarse for these experiments (at most 0.05 s)")
         for name in ("sweep_distances", "sweep_gains"):
             values = getattr(self, name)
-            if self.sweep and (not values or any(not (math.isfinite(v) and v > 0) for v in values)):
-                raise InputError(f"{name} must be positive finite numbers, got {values!r}")
+            ok = isinstance(values, (tuple, list)) and values and all(
+                _is_number(v) and math.isfinite(v) and v > 0 for v in values)
+            if self.sweep and not ok:
+                raise InputError(f"{name} must be a tuple of positive finite numbers, got {values!r}"[:200])
         for d in (self.distance, *(self.sweep_distances if self.sweep else ())):
             _check_reachable(_set1_points(d, self.height, self.half_length), f"set 1 line at {d} m")
         _check_reachable(_set2_points(self.height), "set 2 line")

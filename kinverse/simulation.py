@@ -47,7 +47,7 @@ from .exceptions import InputError, SolverError
 from .model import Robot
 from .tasks import Task
 from .trajectories import Trajectory
-from .transforms import as_pose
+from .transforms import as_pose, real_array
 
 __all__ = ["track", "converge", "ClosedLoop", "TrackResult", "Event", "LIMIT_POLICIES"]
 
@@ -243,7 +243,7 @@ class ClosedLoop:
     def __post_init__(self) -> None:
         set_ = object.__setattr__
         set_(self, "dt", _positive(self.dt, "sampling time dt [s]"))
-        if self.limits not in LIMIT_POLICIES:
+        if not isinstance(self.limits, str) or self.limits not in LIMIT_POLICIES:
             raise SolverError(f"unknown limits policy {self.limits!r}; valid policies are {list(LIMIT_POLICIES)}")
         if not hasattr(self.controller, "joint_velocity"):
             raise SolverError(f"controller must have a joint_velocity(q, J, e, xdot_d) method, got {self.controller!r}")
@@ -346,16 +346,16 @@ class ClosedLoop:
             InputError: for wrong shapes or non-finite values.
         """
         if type(q) is not np.ndarray or q.dtype != np.float64:
-            q = np.asarray(q, dtype=float)
+            q = real_array(q, "q", finite=False)
         if type(T_d) is not np.ndarray or T_d.dtype != np.float64:
-            T_d = np.asarray(T_d, dtype=float)
+            T_d = real_array(T_d, "T_d", finite=False)
         n = self.robot.dof
         if q.shape != (n,) or T_d.shape != (4, 4):
             raise InputError(f"step needs q of shape ({n},) and T_d of shape (4, 4), got {q.shape} and {T_d.shape}")
         if twist_d is None:
             twist = self._zero_twist if self._compiled else None  # type: ignore[attr-defined]
         else:
-            twist = np.asarray(twist_d, dtype=float)
+            twist = real_array(twist_d, "twist_d", finite=False)
             if twist.shape != (6,):
                 raise InputError(f"twist_d must have shape (6,), got {twist.shape}")
         if self._compiled:  # type: ignore[attr-defined]

@@ -50,7 +50,7 @@ from . import _lm
 from .exceptions import InputError, SolverError
 from .model import Robot
 from .tasks import Task
-from .transforms import ROTATION_TOLERANCE, as_pose
+from .transforms import ROTATION_TOLERANCE, as_pose, real_array
 
 __all__ = ["ATTEMPT_ITERATIONS", "METHODS", "REASONS", "BatchResult", "Method", "SolveResult", "solve", "solve_batch"]
 
@@ -178,8 +178,13 @@ class BatchResult:
 
 
 # ---------------------------------------------------------------------- checks
+def _check_robot(robot: Robot) -> None:
+    if not isinstance(robot, Robot):
+        raise InputError(f"robot must be a kinverse Robot, got {type(robot).__name__}")
+
+
 def _check_method(method: str) -> str:
-    if method not in METHODS:
+    if not isinstance(method, str) or method not in METHODS:
         raise SolverError(f"unknown IK method {method!r}; valid methods are {list(METHODS)}")
     return method
 
@@ -253,10 +258,9 @@ def _q0_array(robot: Robot, q0: ArrayLike | None) -> FloatArray:
     """q0 as a new (n,) float array, shape checked only (values are checked by the kernel)."""
     if q0 is None:
         return np.array(robot.home, dtype=float)
-    try:
-        q = np.array(q0, dtype=float)
-    except (TypeError, ValueError):
-        return _check_q0(robot, q0)
+    if not (isinstance(q0, np.ndarray) and q0.dtype == np.float64):
+        return _check_q0(robot, q0)  # lists, complex, text...: the full checks name the problem
+    q = np.array(q0)
     return q if q.shape == (robot.dof,) else _check_q0(robot, q0)
 
 
@@ -265,10 +269,7 @@ def _target(target: ArrayLike, check: bool = True) -> tuple[FloatArray, bool]:
 
     With ``check=False`` only the shape is checked (the kernel checks the values).
     """
-    try:
-        arr = np.asarray(target, dtype=float)
-    except (TypeError, ValueError):
-        raise InputError(f"target must be a (4, 4) pose or a (3,) position, got {type(target).__name__}") from None
+    arr = real_array(target, "target (a (4, 4) pose or a (3,) position)", finite=False)
     if arr.shape == (3,):
         if check and not np.all(np.isfinite(arr)):
             raise InputError("target position contains NaN or infinite values")
@@ -303,7 +304,7 @@ def _params(position_tolerance: float, orientation_tolerance: float, max_iterati
 def _checked_params(position_tolerance: float, orientation_tolerance: float, max_iterations: int,
                     max_restarts: int, attempt_iterations: int, time_budget: float | None,
                     joint_limits: str) -> FloatArray:
-    if joint_limits not in _LIMIT_MODES:
+    if not isinstance(joint_limits, str) or joint_limits not in _LIMIT_MODES:
         raise SolverError(f"unknown joint_limits mode {joint_limits!r}; valid modes are {list(_LIMIT_MODES)}")
     # One array from a list: this runs on every solve, and each numpy call costs ~0.5 us.
     return np.array([
@@ -386,6 +387,7 @@ def solve(
         (True, 'converged')
     """
     start = time.perf_counter()
+    _check_robot(robot)
     _check_method(method)
     if method != "lm":
         T_d, is_pose = _target(target)
@@ -590,11 +592,9 @@ def solve_batch(
         SolverError: as :func:`solve`, and for bad seeds, workers or chunk size.
     """
     start = time.perf_counter()
+    _check_robot(robot)
     _check_method(method)
-    try:
-        arr = np.asarray(targets, dtype=float)
-    except (TypeError, ValueError):
-        raise InputError(f"targets must be an (N, 4, 4) or (N, 3) array, got {type(targets).__name__}") from None
+    arr = real_array(targets, "targets (an (N, 4, 4) or (N, 3) array)", finite=False)
     if arr.ndim == 3 and arr.shape[1:] == (4, 4):
         is_pose = True
         arr = np.ascontiguousarray(arr)
@@ -708,7 +708,10 @@ def _batch_seeds(seeds: ArrayLike | None, seed: int, N: int) -> NDArray[np.uint6
         if base + N > 2**64:
             raise SolverError(f"seed + N must stay below 2**64, got seed {seed} and N {N}")
         return np.arange(N, dtype=np.uint64) + np.uint64(base)
-    arr = np.asarray(seeds)
+    try:
+        arr = np.asarray(seeds)
+    except (TypeError, ValueError):
+        raise SolverError(f"seeds must be N = {N} non-negative integers, got {type(seeds).__name__}") from None
     if arr.shape != (N,) or not (np.issubdtype(arr.dtype, np.integer) or arr.dtype == object):
         raise SolverError(f"seeds must be N = {N} integers, got shape {arr.shape} and dtype {arr.dtype}")
     if np.issubdtype(arr.dtype, np.signedinteger) and (arr < 0).any():

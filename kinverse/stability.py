@@ -39,7 +39,11 @@ FloatArray = NDArray[np.float64]
 
 
 def _task_jacobian(robot: Robot, q: ArrayLike, task: Task | None) -> FloatArray:
+    if not isinstance(robot, Robot):
+        raise SolverError(f"robot must be a kinverse Robot, got {type(robot).__name__}")
     task = Task.position() if task is None else task
+    if not isinstance(task, Task):
+        raise SolverError(f"task must be a kinverse Task or None, got {type(task).__name__}")
     T, J = robot.fk_jacobian(robot.check_q(q))
     if np.ndim(T) != 2:
         raise SolverError("the gain bound takes one configuration q (n,); use bounds_along for a path")
@@ -64,8 +68,8 @@ def loop_matrix(J: ArrayLike, controller: object) -> FloatArray:
         k = controller.applied_gains(J)
         A = J @ J.T
         return A @ np.linalg.solve(A + controller.damping_at(J) * np.eye(m), np.diag(k))  # type: ignore[no-any-return]
-    raise SolverError("gain bounds are defined for JacobianTranspose, PseudoInverse and DampedLeastSquares, "
-                      f"got {type(controller).__name__}")
+    raise SolverError("controller must be a JacobianTranspose, PseudoInverse or DampedLeastSquares "
+                      f"(gain bounds are defined for these), got {type(controller).__name__}")
 
 
 def _dt(dt: float) -> float:
@@ -120,8 +124,8 @@ def trace_bound(robot: Robot, q: ArrayLike, dt: float, controller: object, task:
     elif isinstance(controller, (PseudoInverse, DampedLeastSquares)):
         tr = float(np.max(controller.applied_gains(J)))
     else:
-        raise SolverError("gain bounds are defined for JacobianTranspose, PseudoInverse and DampedLeastSquares, "
-                          f"got {type(controller).__name__}")
+        raise SolverError("controller must be a JacobianTranspose, PseudoInverse or DampedLeastSquares "
+                          f"(gain bounds are defined for these), got {type(controller).__name__}")
     return float("inf") if tr <= 0 else 2.0 / (T * tr)
 
 

@@ -29,7 +29,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .exceptions import InputError
 from .model import Robot
-from .transforms import so3_exp, so3_log
+from .transforms import real_array, real_scalar, so3_exp, so3_log
 
 __all__ = [
     "Trajectory",
@@ -123,12 +123,9 @@ class Trajectory:
     twists: FloatArray
 
     def __post_init__(self) -> None:
-        try:
-            t = np.array(self.t, dtype=float)
-            poses = np.array(self.poses, dtype=float)
-            twists = np.array(self.twists, dtype=float)
-        except (TypeError, ValueError):
-            raise InputError("trajectory t, poses and twists must be numeric arrays") from None
+        t = np.array(real_array(self.t, "trajectory times t", finite=False))
+        poses = np.array(real_array(self.poses, "trajectory poses", finite=False))
+        twists = np.array(real_array(self.twists, "trajectory twists", finite=False))
         if t.ndim != 1 or t.size == 0:
             raise InputError(f"trajectory times must have shape (N,) with N >= 1, got {t.shape}")
         N = t.size
@@ -175,7 +172,7 @@ class Trajectory:
 
 # ---------------------------------------------------------------------- constructors
 def _times(duration: float, dt: float) -> FloatArray:
-    duration, dt = float(duration), float(dt)
+    duration, dt = real_scalar(duration, "duration [s]"), real_scalar(dt, "dt [s]")
     if not (math.isfinite(duration) and duration > 0):
         raise InputError(f"duration must be positive and finite [s], got {duration}")
     if not (math.isfinite(dt) and dt > 0):
@@ -187,7 +184,7 @@ def _times(duration: float, dt: float) -> FloatArray:
 
 
 def _scaling(profile: str, t: FloatArray, duration: float) -> tuple[FloatArray, FloatArray]:
-    if profile not in PROFILES:
+    if not isinstance(profile, str) or profile not in PROFILES:
         raise InputError(f"unknown profile {profile!r}; valid profiles are {list(PROFILES)}")
     s, ds = PROFILES[profile](t / duration)
     sdot = np.where(t <= duration, ds / duration, 0.0)
@@ -195,17 +192,14 @@ def _scaling(profile: str, t: FloatArray, duration: float) -> tuple[FloatArray, 
 
 
 def _vector(value: ArrayLike, shape: tuple[int, ...], what: str) -> FloatArray:
-    try:
-        arr = np.array(value, dtype=float)
-    except (TypeError, ValueError):
-        raise InputError(f"{what} must be numeric with shape {shape}") from None
+    arr = np.array(real_array(value, what, finite=False))
     if arr.shape != shape or not np.all(np.isfinite(arr)):
         raise InputError(f"{what} must be finite with shape {shape}, got shape {arr.shape}")
     return arr
 
 
 def _endpoint(value: ArrayLike, what: str) -> tuple[FloatArray, FloatArray | None]:
-    arr = np.asarray(value, dtype=float)
+    arr = real_array(value, what, finite=False)
     if arr.shape == (4, 4):
         pose = _vector(arr, (4, 4), what)
         _rigid_batch(pose[None], what)
@@ -287,7 +281,7 @@ def arc(center: ArrayLike, start: ArrayLike, angle: float, normal: ArrayLike, du
     radius = float(np.linalg.norm(r0))
     if radius < 1e-12:
         raise InputError("arc start lies on the axis: the radius would be zero")
-    angle = float(angle)
+    angle = real_scalar(angle, "arc angle [rad]", finite=False)
     if not math.isfinite(angle) or angle == 0.0:
         raise InputError(f"arc angle must be finite and non-zero [rad], got {angle}")
     u = r0 / radius
@@ -309,7 +303,7 @@ def circle(center: ArrayLike, radius: float, normal: ArrayLike, duration: float,
     closest to world x (world y if the normal is along x). See :func:`arc`.
     """
     n = _vector(normal, (3,), "circle normal")
-    radius = float(radius)
+    radius = real_scalar(radius, "circle radius [m]", finite=False)
     if not (math.isfinite(radius) and radius > 0):
         raise InputError(f"circle radius must be positive [m], got {radius}")
     if np.linalg.norm(n) < 1e-12:
@@ -319,7 +313,8 @@ def circle(center: ArrayLike, radius: float, normal: ArrayLike, duration: float,
     u = ref - n * (n @ ref)
     u /= np.linalg.norm(u)
     c = _vector(center, (3,), "circle center")
-    return arc(c, c + radius * u, 2 * math.pi * float(turns), n, duration, dt, profile, orientation)
+    turns = real_scalar(turns, "circle turns")
+    return arc(c, c + radius * u, 2 * math.pi * turns, n, duration, dt, profile, orientation)
 
 
 def _rotation_rates(t: FloatArray, R: FloatArray) -> FloatArray:
@@ -345,8 +340,8 @@ def sampled(t: ArrayLike, poses_or_positions: ArrayLike) -> Trajectory:
     Raises:
         InputError: for mismatched shapes, NaN, non-monotonic times, non-rigid poses.
     """
-    t = np.array(t, dtype=float)
-    x = np.array(poses_or_positions, dtype=float)
+    t = np.array(real_array(t, "sampled trajectory times t", finite=False))
+    x = np.array(real_array(poses_or_positions, "sampled trajectory samples", finite=False))
     if t.ndim != 1 or t.size < 2:
         raise InputError(f"sampled trajectories need times of shape (N,) with N >= 2, got {t.shape}")
     if not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):
@@ -376,7 +371,9 @@ def joint_path(robot: Robot, t: ArrayLike, q: ArrayLike) -> Trajectory:
         t: Times (N,) [s], strictly increasing, N >= 2.
         q: Joint values (N, n); q̇ by finite differences (numpy.gradient).
     """
-    t = np.array(t, dtype=float)
+    if not isinstance(robot, Robot):
+        raise InputError(f"robot must be a kinverse Robot, got {type(robot).__name__}")
+    t = np.array(real_array(t, "joint path times t", finite=False))
     if t.ndim != 1 or t.size < 2 or not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):
         raise InputError("joint path times must be finite, strictly increasing, of shape (N,), N >= 2")
     Q = robot.check_q(q, "joint path q")

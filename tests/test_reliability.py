@@ -21,20 +21,30 @@ import numpy as np
 import pytest
 
 from kinverse import (
+    ClosedLoop,
+    DampedLeastSquares,
     DHRow,
+    JacobianTranspose,
     Joint,
     KinverseError,
+    PseudoInverse,
     Robot,
-
+    cli,
     column_norms,
     condition_number,
+    converge,
     manipulability,
+    paper,
     robots,
     singular_values,
     singularity_report,
+    solve,
+    solve_batch,
+    stability,
+    track,
     transforms,
 )
-from kinverse import cli
+from kinverse import trajectories as tr
 from kinverse.tasks import Task
 
 PUMA = robots.load("puma560")
@@ -47,6 +57,12 @@ URDF_TEXT = ('<robot name="r"><link name="l0"/><link name="l1"/><joint name="j" 
              '<parent link="l0"/><child link="l1"/><limit lower="-1" upper="1"/></joint></robot>')
 POSE = Task.pose()
 AXIS = Task.position_and_axis("z")
+P0 = T0[:3, 3]
+TARGETS = np.stack([T0, T0])
+LINE = tr.line(P0, P0 + [0.01, 0.0, 0.0], 0.01, 1e-3)
+JT = JacobianTranspose(1.0)
+LOOP = ClosedLoop(PUMA, JT)
+SHORT = {"max_iterations": 20, "max_restarts": 1}
 
 
 class _Weird:
@@ -164,6 +180,108 @@ ENTRY_POINTS = [
     ("Task.linearize.axis.J", r"\bJ\b|Jacobian", lambda v: AXIS.linearize(T0, T0, v)),
     ("Task.linearize.axis.twist_d", r"twist_d", lambda v: AXIS.linearize(T0, T0, J0, twist_d=v)),
     ("Task.check_robot.robot", r"robot", lambda v: POSE.check_robot(v)),
+    # solvers (issue 7, second part)
+    ("solve.target", r"target", lambda v: solve(PUMA, v, **SHORT)),
+    ("solve.target.pinv", r"target", lambda v: solve(PUMA, v, method="pinv", **SHORT)),
+    ("solve.q0", r"\bq0\b", lambda v: solve(PUMA, T0, v, **SHORT)),
+    ("solve.q0.dls", r"\bq0\b", lambda v: solve(PUMA, T0, v, method="dls", **SHORT)),
+    ("solve.task", r"task", lambda v: solve(PUMA, T0, task=v, **SHORT)),
+    ("solve.method", r"method", lambda v: solve(PUMA, T0, method=v, **SHORT)),
+    ("solve.position_tolerance", r"position_tolerance", lambda v: solve(PUMA, T0, position_tolerance=v)),
+    ("solve.orientation_tolerance", r"orientation_tolerance",
+     lambda v: solve(PUMA, T0, orientation_tolerance=v)),
+    ("solve.max_iterations", r"max_iterations", lambda v: solve(PUMA, T0, max_iterations=v)),
+    ("solve.max_restarts", r"max_restarts", lambda v: solve(PUMA, T0, max_restarts=v)),
+    ("solve.attempt_iterations", r"attempt_iterations", lambda v: solve(PUMA, T0, attempt_iterations=v)),
+    ("solve.time_budget", r"time_budget", lambda v: solve(PUMA, T0, time_budget=v)),
+    ("solve.joint_limits", r"joint_limits", lambda v: solve(PUMA, T0, joint_limits=v)),
+    ("solve.seed", r"seed", lambda v: solve(PUMA, T0, seed=v)),
+    ("solve.robot", r"robot", lambda v: solve(v, T0)),
+    ("solve_batch.targets", r"targets", lambda v: solve_batch(PUMA, v, **SHORT)),
+    ("solve_batch.targets.pinv", r"targets", lambda v: solve_batch(PUMA, v, method="pinv", **SHORT)),
+    ("solve_batch.q0", r"\bq0\b", lambda v: solve_batch(PUMA, TARGETS, v, **SHORT)),
+    ("solve_batch.seeds", r"seeds", lambda v: solve_batch(PUMA, TARGETS, seeds=v, **SHORT)),
+    ("solve_batch.seed", r"seed", lambda v: solve_batch(PUMA, TARGETS, seed=v, **SHORT)),
+    ("solve_batch.workers", r"workers", lambda v: solve_batch(PUMA, TARGETS, workers=v, **SHORT)),
+    ("solve_batch.chunk_size", r"chunk_size", lambda v: solve_batch(PUMA, TARGETS, chunk_size=v, **SHORT)),
+    ("solve_batch.method", r"method", lambda v: solve_batch(PUMA, TARGETS, method=v, **SHORT)),
+    ("solve_batch.time_budget", r"time_budget", lambda v: solve_batch(PUMA, TARGETS, time_budget=v)),
+    ("solve_batch.robot", r"robot", lambda v: solve_batch(v, TARGETS)),
+    # loops
+    ("track.robot", r"robot", lambda v: track(v, LINE, Q0, JT)),
+    ("track.trajectory", r"trajectory", lambda v: track(PUMA, v, Q0, JT)),
+    ("track.q0", r"\bq0\b", lambda v: track(PUMA, LINE, v, JT)),
+    ("track.controller", r"controller", lambda v: track(PUMA, LINE, Q0, v)),
+    ("track.dt", r"\bdt\b|sampling time", lambda v: track(PUMA, LINE, Q0, JT, dt=v)),
+    ("track.task", r"task", lambda v: track(PUMA, LINE, Q0, JT, task=v)),
+    ("track.limits", r"limits", lambda v: track(PUMA, LINE, Q0, JT, limits=v)),
+    ("track.divergence", r"divergence", lambda v: track(PUMA, LINE, Q0, JT, divergence=v)),
+    ("converge.target_pose", r"target_pose", lambda v: converge(PUMA, v, Q0, JT, max_iterations=5)),
+    ("converge.q0", r"\bq0\b", lambda v: converge(PUMA, T0, v, JT, max_iterations=5)),
+    ("converge.controller", r"controller", lambda v: converge(PUMA, T0, Q0, v, max_iterations=5)),
+    ("converge.dt", r"\bdt\b|sampling time", lambda v: converge(PUMA, T0, Q0, JT, dt=v, max_iterations=5)),
+    ("converge.tolerance", r"tolerance", lambda v: converge(PUMA, T0, Q0, JT, tolerance=v)),
+    ("converge.max_iterations", r"max_iterations", lambda v: converge(PUMA, T0, Q0, JT, max_iterations=v)),
+    ("converge.time_budget", r"time_budget", lambda v: converge(PUMA, T0, Q0, JT, time_budget=v)),
+    ("converge.limits", r"limits", lambda v: converge(PUMA, T0, Q0, JT, limits=v, max_iterations=5)),
+    ("ClosedLoop.controller", r"controller", lambda v: ClosedLoop(PUMA, v)),
+    ("ClosedLoop.dt", r"\bdt\b|sampling time", lambda v: ClosedLoop(PUMA, JT, dt=v)),
+    ("ClosedLoop.task", r"task", lambda v: ClosedLoop(PUMA, JT, task=v)),
+    ("ClosedLoop.limits", r"limits", lambda v: ClosedLoop(PUMA, JT, limits=v)),
+    ("ClosedLoop.limit_gain", r"limit_gain", lambda v: ClosedLoop(PUMA, PseudoInverse(), limits="null_space",
+                                                                   limit_gain=v)),
+    ("ClosedLoop.step.q", r"\bq\b", lambda v: LOOP.step(v, T0)),
+    ("ClosedLoop.step.T_d", r"T_d", lambda v: LOOP.step(Q0, v)),
+    ("ClosedLoop.step.twist_d", r"twist_d", lambda v: LOOP.step(Q0, T0, v)),
+    # controllers
+    ("JacobianTranspose.gains", r"gains", lambda v: JacobianTranspose(v)),
+    ("JacobianTranspose.threshold", r"threshold", lambda v: JacobianTranspose(1.0, threshold=v)),
+    ("PseudoInverse.gains", r"gains", lambda v: PseudoInverse(v)),
+    ("PseudoInverse.null_space", r"null_space", lambda v: PseudoInverse(1.0, null_space=v)),
+    ("PseudoInverse.damping_floor", r"damping_floor", lambda v: PseudoInverse(1.0, damping_floor=v)),
+    ("DampedLeastSquares.gains", r"gains", lambda v: DampedLeastSquares(v)),
+    ("DampedLeastSquares.damping", r"damping", lambda v: DampedLeastSquares(1.0, damping=v)),
+    ("DampedLeastSquares.rule", r"rule", lambda v: DampedLeastSquares(1.0, rule=v)),
+    ("DampedLeastSquares.threshold", r"threshold", lambda v: DampedLeastSquares(1.0, threshold=v)),
+    # trajectories
+    ("line.start", r"start", lambda v: tr.line(v, P0, 0.01, 1e-3)),
+    ("line.end", r"end", lambda v: tr.line(P0, v, 0.01, 1e-3)),
+    ("line.duration", r"duration", lambda v: tr.line(P0, P0, v, 1e-3)),
+    ("line.dt", r"\bdt\b", lambda v: tr.line(P0, P0, 0.01, v)),
+    ("line.profile", r"profile", lambda v: tr.line(P0, P0, 0.01, 1e-3, profile=v)),
+    ("line.orientation", r"orientation", lambda v: tr.line(P0, P0, 0.01, 1e-3, orientation=v)),
+    ("circle.center", r"center", lambda v: tr.circle(v, 0.1, [0, 0, 1], 0.01, 1e-3)),
+    ("circle.radius", r"radius", lambda v: tr.circle(P0, v, [0, 0, 1], 0.01, 1e-3)),
+    ("circle.normal", r"normal", lambda v: tr.circle(P0, 0.1, v, 0.01, 1e-3)),
+    ("circle.turns", r"turns|angle", lambda v: tr.circle(P0, 0.1, [0, 0, 1], 0.01, 1e-3, turns=v)),
+    ("circle.orientation", r"orientation", lambda v: tr.circle(P0, 0.1, [0, 0, 1], 0.01, 1e-3, orientation=v)),
+    ("arc.center", r"center", lambda v: tr.arc(v, P0 + [0.1, 0, 0], 1.0, [0, 0, 1], 0.01, 1e-3)),
+    ("arc.start", r"start", lambda v: tr.arc(P0, v, 1.0, [0, 0, 1], 0.01, 1e-3)),
+    ("arc.angle", r"angle", lambda v: tr.arc(P0, P0 + [0.1, 0, 0], v, [0, 0, 1], 0.01, 1e-3)),
+    ("arc.normal", r"normal", lambda v: tr.arc(P0, P0 + [0.1, 0, 0], 1.0, v, 0.01, 1e-3)),
+    ("arc.duration", r"duration", lambda v: tr.arc(P0, P0 + [0.1, 0, 0], 1.0, [0, 0, 1], v, 1e-3)),
+    ("sampled.t", r"\bt\b|times", lambda v: tr.sampled(v, [P0, P0])),
+    ("sampled.samples", r"samples|poses|positions", lambda v: tr.sampled([0.0, 1.0], v)),
+    ("joint_path.robot", r"robot", lambda v: tr.joint_path(v, [0.0, 1.0], [Q0, Q0])),
+    ("joint_path.t", r"\bt\b|times", lambda v: tr.joint_path(PUMA, v, [Q0, Q0])),
+    ("joint_path.q", r"\bq\b", lambda v: tr.joint_path(PUMA, [0.0, 1.0], v)),
+    ("Trajectory.t", r"\bt\b|times", lambda v: tr.Trajectory(v, LINE.poses[:2], LINE.twists[:2])),
+    ("Trajectory.poses", r"poses", lambda v: tr.Trajectory(LINE.t[:2], v, LINE.twists[:2])),
+    # stability
+    ("gain_bound.robot", r"robot", lambda v: stability.gain_bound(v, Q0, 1e-3, JT)),
+    ("gain_bound.q", r"\bq\b", lambda v: stability.gain_bound(PUMA, v, 1e-3, JT)),
+    ("gain_bound.dt", r"\bdt\b|sampling time", lambda v: stability.gain_bound(PUMA, Q0, v, JT)),
+    ("gain_bound.controller", r"controller", lambda v: stability.gain_bound(PUMA, Q0, 1e-3, v)),
+    ("gain_bound.task", r"task", lambda v: stability.gain_bound(PUMA, Q0, 1e-3, JT, task=v)),
+    ("trace_bound.controller", r"controller", lambda v: stability.trace_bound(PUMA, Q0, 1e-3, v)),
+    ("JacobianTranspose.at_fraction.fraction", r"fraction",
+     lambda v: JacobianTranspose.at_fraction(PUMA, Q0, 1e-3, v)),
+    # paper
+    ("paper.Settings.dt", r"\bdt\b", lambda v: paper.Settings(dt=v, sweep=False)),
+    ("paper.Settings.gain", r"gain", lambda v: paper.Settings(gain=v, sweep=False)),
+    ("paper.Settings.distance", r"distance", lambda v: paper.Settings(distance=v, sweep=False)),
+    ("paper.Settings.height", r"height|set [12] line", lambda v: paper.Settings(height=v, sweep=False)),
+    ("paper.Settings.sweep_gains", r"sweep_gains", lambda v: paper.Settings(sweep_gains=v)),
 ]
 
 FORBIDDEN_INSIDE = (IndexError, KeyError, AttributeError, np.linalg.LinAlgError)

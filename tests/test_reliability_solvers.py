@@ -25,6 +25,7 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from strategies import RandomDH, dh_robots, joint_values
 
 from kinverse import (
     DampedLeastSquares,
@@ -44,10 +45,8 @@ from kinverse import trajectories as tr
 from kinverse.solve import METHODS, REASONS
 from kinverse.transforms import rot_x, rot_y, so3_log
 
-from strategies import RandomDH, dh_robots, joint_values
-
 ROOT = Path(__file__).resolve().parents[1]
-SETTINGS = settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+SETTINGS = settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 # Small budgets: the point is the flag and the values, not the solve rate.
 SMALL = {"max_iterations": 150, "max_restarts": 2, "time_budget": 0.5}
 PUMA = robots.load("puma560")
@@ -285,9 +284,9 @@ def test_small_and_odd_robots(method):
     """A 1-joint robot, a prismatic-only robot and a 30-joint chain: reachable targets solved."""
     one = Robot.from_dh([DHRow(a=0.5, lower=-2.0, upper=2.0)], name="one")
     cartesian = Robot.from_dh([
-        dict(kind="prismatic", alpha=-math.pi / 2, lower=-1, upper=1),
-        dict(kind="prismatic", alpha=-math.pi / 2, theta=-math.pi / 2, lower=-1, upper=1),
-        dict(kind="prismatic", lower=-1, upper=1)], name="cartesian")
+        {"kind": "prismatic", "alpha": -math.pi / 2, "lower": -1, "upper": 1},
+        {"kind": "prismatic", "alpha": -math.pi / 2, "theta": -math.pi / 2, "lower": -1, "upper": 1},
+        {"kind": "prismatic", "lower": -1, "upper": 1}], name="cartesian")
     chain = Robot.from_dh([DHRow(a=0.05, alpha=(math.pi / 2 if i % 2 else 0.0), lower=-2.0, upper=2.0)
                            for i in range(30)], name="thirty")
     budget = {"max_iterations": 3000, "max_restarts": 5, "time_budget": 5.0}
@@ -447,44 +446,41 @@ def test_threads_give_the_bits_of_serial_calls():
             for i, bits in chunk:
                 assert bits == serial[i], f"job {i} ({jobs[i][2]}) differs under threads"
     # And the batch equals solve row by row.
-    robot, targets, method = jobs[0]
+    robot, targets, _ = jobs[0]
     batch = solve_batch(robot, targets, method="pinv", seed=3, max_iterations=300, max_restarts=3)
     for i in range(len(targets)):
         single = solve(robot, targets[i], method="pinv", seed=3 + i, max_iterations=300, max_restarts=3)
         assert single.q.tobytes() == batch.q[i].tobytes()
 
 
-_DIGEST = """
-import hashlib, numpy as np
-from kinverse import robots, solve_batch, track, JacobianTranspose, DampedLeastSquares
-from kinverse import trajectories as tr
-h = hashlib.sha256()
-for name in ("ur5", "panda"):
-    r = robots.load(name)
-    rng = np.random.default_rng(11)
-    T = r.fk(rng.uniform(np.maximum(r.lower, -3), np.minimum(r.upper, 3), (8, r.dof)))
-    for m in ("lm", "dls", "transpose-robust"):
-        b = solve_batch(r, T, method=m, seed=7, workers=2, max_iterations=300, max_restarts=3)
-        h.update(b.q.tobytes()); h.update(b.iterations.tobytes()); h.update(b.position_error.tobytes())
-    p = r.fk(r.home)[:3, 3]
-    line = tr.line(p, p + [0.1, -0.1, 0.05], 0.3, 1e-3)
-    for law in (JacobianTranspose(20.0, robust=True), DampedLeastSquares(30.0, rule="singular_value")):
-        run = track(r, line, r.home, law)
-        h.update(run.q.tobytes()); h.update(run.error.tobytes())
-print(h.hexdigest())
-"""
+def digest() -> str:
+    """SHA-256 of batch results (three methods, two robots) and of two track records."""
+    h = hashlib.sha256()
+    for name in ("ur5", "panda"):
+        robot = robots.load(name)
+        rng = np.random.default_rng(11)
+        T = robot.fk(rng.uniform(np.maximum(robot.lower, -3), np.minimum(robot.upper, 3), (8, robot.dof)))
+        for method in ("lm", "dls", "transpose-robust"):
+            b = solve_batch(robot, T, method=method, seed=7, workers=2, max_iterations=300, max_restarts=3)
+            for a in (b.q, b.iterations, b.position_error):
+                h.update(a.tobytes())
+        p = robot.fk(robot.home)[:3, 3]
+        line = tr.line(p, p + [0.1, -0.1, 0.05], 0.3, 1e-3)
+        for law in (JacobianTranspose(20.0, robust=True), DampedLeastSquares(30.0, rule="singular_value")):
+            run = track(robot, line, robot.home, law)
+            h.update(run.q.tobytes())
+            h.update(run.error.tobytes())
+    return h.hexdigest()
 
 
 def test_same_bits_across_processes_and_hash_seeds():
-    digests = set()
+    code = "import sys; sys.path[:0] = ['tests']; from test_reliability_solvers import digest; print(digest())"
+    digests = {digest()}
     for hash_seed in ("0", "12345"):
-        out = subprocess.run([sys.executable, "-c", _DIGEST], cwd=ROOT, capture_output=True, text=True,
-                             check=True, env={"PYTHONPATH": str(ROOT), "PATH": os.environ.get("PATH", "/usr/bin"),
-                                              "PYTHONHASHSEED": hash_seed, "HOME": os.environ.get("HOME", "/tmp")})
-        digests.add(out.stdout.strip())
-    here = {}
-    exec(compile(_DIGEST.replace("print(h.hexdigest())", "digest = h.hexdigest()"), "digest", "exec"), here)
-    digests.add(here["digest"])
+        out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, check=True,
+                             env={"PYTHONPATH": str(ROOT), "PATH": os.environ.get("PATH", "/usr/bin"),
+                                  "PYTHONHASHSEED": hash_seed, "HOME": os.environ.get("HOME", "/tmp")})
+        digests.add(out.stdout.strip().splitlines()[-1])
     assert len(digests) == 1, digests
 
 
