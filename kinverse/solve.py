@@ -486,7 +486,7 @@ def _solve_clik(robot: Robot, T_d: FloatArray, q_start: FloatArray, task: Task, 
         p_err, o_err = _errors(robot, T_d, q_start, task)
         q_out = q_start.copy()
         q_out.setflags(write=False)
-        ok = p_err <= tol_p and o_err <= tol_o
+        ok = bool(p_err <= tol_p and o_err <= tol_o)
         return SolveResult(q_out, ok, p_err, o_err, 0, 0, time.perf_counter() - start,
                            "converged" if ok else "unreachable", method, task)
     max_iterations = int(params[_lm.P_MAX_ITERATIONS])

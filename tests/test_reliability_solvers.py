@@ -70,6 +70,7 @@ def assert_sound(robot, target, result, task=None, slack=1.0 + 1e-9):
     assert np.all(np.isfinite(result.q)) and result.q.shape == (robot.dof,)
     assert math.isfinite(result.position_error) and math.isfinite(result.orientation_error)
     assert inside(robot, result.q), "a result outside the joint limits"
+    assert type(result.success) is bool and type(result.iterations) is int
     assert result.reason in REASONS and (result.reason == "converged") == result.success
     T_d = target if np.shape(target) == (4, 4) else np.block([[np.eye(3), np.reshape(target, (3, 1))],
                                                                [np.zeros((1, 3)), np.ones((1, 1))]])
@@ -612,3 +613,22 @@ def test_track_accepts_a_bom_and_crlf_path_file(capsys, tmp_path):
                            "--controller", "pinv")
     assert code in (0, 1), err
     assert "Traceback" not in err
+
+
+@pytest.mark.parametrize("method", ["transpose", "transpose-robust", "pinv", "dls"])
+def test_clik_methods_count_the_rows_the_robot_cannot_move(method):
+    """A 1-joint arm in the x-y plane: its pose target off the plane is unreachable (not an
+    error), and an orientation-only target of a prismatic robot is judged at q0."""
+    one = Robot.from_dh([DHRow(a=0.5, lower=-2.0, upper=2.0)], name="one")
+    T = one.fk([0.7])
+    T[2, 3] += 0.1
+    result = solve(one, T, method=method, max_iterations=300, max_restarts=2)
+    assert not result.success and result.reason == "unreachable"
+    assert result.position_error == pytest.approx(0.1, abs=1e-6)
+    assert_sound(one, T, result)
+    slide = Robot.from_dh([{"kind": "prismatic", "lower": -1, "upper": 1}], name="slide")
+    turned = rotated(slide.fk([0.2]), "x", 0.5)
+    for target, success in ((slide.fk([0.2]), True), (turned, False)):
+        result = solve(slide, target, [0.4], task=Task.orientation(), method=method)
+        assert result.success is success and result.iterations == 0
+        assert result.orientation_error == pytest.approx(0.0 if success else 0.5, abs=1e-12)
