@@ -8,6 +8,12 @@ origin with its last row replaced by (axis x, axis y, axis z, 1.0 if prismatic e
 ``nogil`` so batches can run on several threads, and with ``cache`` so that a new process
 loads the machine code instead of compiling it again.
 
+The kernels other kernels call (``fk``, ``fk_jacobian``, ``pose_error``, ``rotation_log``,
+``all_finite``) are inlined into their callers: numba links a call to another compiled
+function to whichever copy of it the process loaded first, and two separately compiled
+copies may differ in the last bit (a sin/cos pair, for one), which made solver results
+depend on what had run before in the process.
+
 The state of the chain is kept in scalars (a rotation r00..r22 and a position px..pz)
 rather than small arrays: numba then keeps it in registers, with no allocation per joint.
 """
@@ -22,7 +28,7 @@ from numba import njit
 _OPTIONS = {"cache": True, "nogil": True, "fastmath": False, "error_model": "numpy"}
 
 
-@njit(**_OPTIONS)
+@njit(inline="always", **_OPTIONS)
 def all_finite(q):  # noqa: D103
     for i in range(q.shape[0]):
         v = q[i]
@@ -157,7 +163,7 @@ def _chain_walk(chain, q, T_out, J_out, frames_out, mode):
                 J_out[2, i] = zx * dy - zy * dx
 
 
-@njit(**_OPTIONS)
+@njit(inline="always", **_OPTIONS)
 def fk(chain, q, T_out):
     """Tool pose into T_out (4, 4); False when q has the wrong length or NaN or infinity."""
     if q.shape[0] != chain.shape[0] - 2 or not all_finite(q):
@@ -166,7 +172,7 @@ def fk(chain, q, T_out):
     return True
 
 
-@njit(**_OPTIONS)
+@njit(inline="always", **_OPTIONS)
 def fk_jacobian(chain, q, T_out, J_out):
     """Tool pose into T_out (4, 4) and Jacobian into J_out (6, n); False on a bad q."""
     if q.shape[0] != chain.shape[0] - 2 or J_out.shape[1] != q.shape[0] or not all_finite(q):
@@ -206,7 +212,7 @@ def fk_jacobian_batch(chain, Q, T_out, J_out):
     return -1
 
 
-@njit(**_OPTIONS)
+@njit(inline="always", **_OPTIONS)
 def rotation_log(R, out):
     """Rotation vector (3,) of a rotation matrix R (3, 3) into out; angle in [0, pi].
 
@@ -245,7 +251,7 @@ def rotation_log(R, out):
         out[0], out[1], out[2] = theta * ax, theta * ay, theta * az
 
 
-@njit(**_OPTIONS)
+@njit(inline="always", **_OPTIONS)
 def pose_error(T_d, T, out):
     """The 6-D pose error [p_d - p; log(R_d R^T)] into out (6,), world frame."""
     out[0] = T_d[0, 3] - T[0, 3]

@@ -41,6 +41,7 @@ from kinverse import (
     solve_batch,
     track,
 )
+import kinverse
 from kinverse import trajectories as tr
 from kinverse.solve import METHODS, REASONS
 from kinverse.transforms import rot_x, rot_y, so3_log
@@ -632,3 +633,33 @@ def test_clik_methods_count_the_rows_the_robot_cannot_move(method):
         result = solve(slide, target, [0.4], task=Task.orientation(), method=method)
         assert result.success is success and result.iterations == 0
         assert result.orientation_error == pytest.approx(0.0 if success else 0.5, abs=1e-12)
+
+
+_ORDER_SCRIPT = """
+import hashlib, sys
+import numpy as np
+import kinverse
+from kinverse import robots
+robot = robots.load("panda")
+Q = np.random.default_rng(3).uniform(robot.lower, robot.upper, (60, 7))
+T = robot.fk(Q)
+if sys.argv[1] == "jacobian-first":
+    robot.jacobian(Q[0])  # loads the stand-alone FK + Jacobian kernel before the solver's
+q = np.array([kinverse.solve(robot, T[i], seed=i).q for i in range(60)])
+line = kinverse.trajectories.line(T[0][:3, 3], T[0][:3, 3] + 0.1, duration=0.5, dt=1e-3)
+run = kinverse.track(robot, line, Q[0], kinverse.JacobianTranspose(20.0, robust=True))
+print(hashlib.sha256(q.tobytes() + run.q.tobytes()).hexdigest())
+"""
+
+
+def test_results_do_not_depend_on_which_kernels_ran_before():
+    """numba resolves a kernel called by another kernel to whichever compiled copy the process
+    loaded first; the shared kernels are inlined so that copies cannot differ in the last bit."""
+    root = os.path.dirname(os.path.dirname(kinverse.__file__))
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([root, os.environ.get("PYTHONPATH", "")])}
+    digests = {
+        order: subprocess.run([sys.executable, "-c", _ORDER_SCRIPT, order], env=env, capture_output=True,
+                              text=True, check=True, timeout=300).stdout.strip()
+        for order in ("solver-first", "jacobian-first")
+    }
+    assert digests["solver-first"] == digests["jacobian-first"]
