@@ -378,7 +378,10 @@ def _trajectory(args: argparse.Namespace, robot: Robot, q0: np.ndarray,
             poses[:, :3, :3] = [quaternion_to_matrix(qv) for qv in quaternions]
         else:
             poses[:, :3, :3] = rotation
-        return trajectories.sampled(*resample(t, poses, args.dt))
+        try:
+            return trajectories.sampled(*resample(t, poses, args.dt))
+        except InputError as exc:
+            raise InputError(f"path file {str(args.path)!r} with --dt {args.dt:g} s: {exc}") from None
     if args.line is not None:
         return trajectories.line(args.line[:3], args.line[3:], duration=args.duration, dt=args.dt,
                                  orientation=rotation)
@@ -468,10 +471,11 @@ def _cmd_track(args: argparse.Namespace) -> int:
         task.check_robot(robot)
     except SolverError as exc:
         raise SolverError(f"{exc} (at the command line: --rows, e.g. --rows 0 1)") from None
-    folder = prepare_folder(args.out, _track_files(args), args.force)
     controller = _controller(args)
     trajectory = _trajectory(args, robot, q0_given if q0_given is not None else robot.home, path)
     q0 = q0_given if q0_given is not None else _start_configuration(robot, trajectory.poses[0], task)
+    # Only now, with every input known good, is the output folder made.
+    folder = prepare_folder(args.out, _track_files(args), args.force)
     result = kinverse.track(robot, trajectory, q0, controller, dt=args.dt, task=task, limits=args.limits)
     error = np.asarray(result.error_norm, dtype=float)
     if error.size == 0:

@@ -58,7 +58,7 @@ def read_path_file(path: str | os.PathLike[str]) -> tuple[np.ndarray, np.ndarray
         if size > MAX_PATH_BYTES:
             raise InputError(f"path file {str(p)!r} is {size / 2**20:.0f} MiB; the limit is "
                              f"{MAX_PATH_BYTES // 2**20} MiB")
-        text = p.read_text(encoding="utf-8")
+        text = p.read_text(encoding="utf-8-sig")  # a byte-order mark, as spreadsheets write, is dropped
     except OSError as exc:
         raise InputError(f"cannot read path file {str(p)!r}: {exc.strerror or exc}") from None
     except UnicodeDecodeError:
@@ -173,6 +173,8 @@ def resample(t: np.ndarray, poses: np.ndarray, dt: float) -> tuple[np.ndarray, n
     """
 
     span = float(t[-1] - t[0])
+    if not span >= dt:
+        raise InputError(f"the path lasts {span:g} s, shorter than one step of {dt:g} s")
     count = math.floor(span / dt + 1e-9) + 1
     if count > 2_000_000:
         raise InputError(f"the path lasts {span:g} s: at --dt {dt:g} s that is {count} steps, over the "

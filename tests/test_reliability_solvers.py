@@ -560,12 +560,9 @@ PATHS = {
 }
 
 
-# cli.py is not this campaign's to edit: its bugs are kept visible as strict xfails, so a
-# fix shows up as a failure until the mark is removed (docs/reliability.md, known limits).
-CLI_GAPS = {
-    "far.csv": "the --out folder is created (empty) before the start configuration is searched",
-    "huge-span.csv": "the --out folder is created (empty) before the step count is checked",
-}
+# CLI defects found here are kept visible as strict xfails, so a fix shows up as a failure
+# until the entry is removed (docs/reliability.md).
+CLI_GAPS: dict[str, str] = {}  # fixed: the --out folder was created before the path was checked
 
 
 def _path_cases():
@@ -587,8 +584,6 @@ def test_track_refuses_bad_path_files_in_one_line(capsys, tmp_path, name):
     assert not out.exists(), "bad input, yet the output folder was created"
 
 
-@pytest.mark.xfail(strict=True, reason="the message names the library's resampled trajectory, not the "
-                   "path file's 1e-300 s span or --dt")
 def test_track_path_shorter_than_one_step_names_the_file_and_dt(capsys, tmp_path):
     (tmp_path / "tiny.csv").write_text("t,x,y,z\n0,0.3,0.1,0.4\n1e-300,0.3,0.1,0.4\n")
     code, _, err = run_cli(capsys, "track", "panda", "--path", tmp_path / "tiny.csv", "--out", tmp_path / "o",
@@ -605,8 +600,6 @@ def test_track_accepts_a_crlf_path_file(capsys, tmp_path):
     assert code in (0, 1) and "Traceback" not in err, err
 
 
-@pytest.mark.xfail(strict=True, reason="a UTF-8 byte-order mark (as Excel writes) becomes part of the "
-                   "first column name: 'columns must be t,x,y,z ...; got \\ufefft,x,y,z'")
 def test_track_accepts_a_bom_and_crlf_path_file(capsys, tmp_path):
     path = tmp_path / "path.csv"
     path.write_bytes("\ufefft,x,y,z\r\n0,0.3,0.1,0.4\r\n0.2,0.32,0.1,0.4\r\n".encode("utf-8"))
