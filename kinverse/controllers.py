@@ -34,7 +34,7 @@ from . import _laws
 from .exceptions import InputError, SolverError
 from .model import Robot
 from .tasks import Task
-from .transforms import real_array
+from .transforms import positive_scalar, real_array
 
 __all__ = [
     "Controller",
@@ -82,16 +82,6 @@ def _fmt(g: FloatArray) -> str:
     return repr(g.tolist())
 
 
-def _positive(value: float, what: str, strict: bool = True) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise SolverError(f"{what} must be a number, got {value!r}") from None
-    if not np.isfinite(v) or (v <= 0 if strict else v < 0):
-        raise SolverError(f"{what} must be {'positive' if strict else 'non-negative'} and finite, got {value!r}")
-    return v
-
-
 # ---------------------------------------------------------------------- transpose family
 @dataclass(frozen=True, eq=False)
 class JacobianTranspose:
@@ -126,7 +116,7 @@ class JacobianTranspose:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "gains", _gains(self.gains, "JacobianTranspose gains"))
-        object.__setattr__(self, "threshold", _positive(self.threshold, "JacobianTranspose threshold"))
+        object.__setattr__(self, "threshold", positive_scalar(self.threshold, "JacobianTranspose threshold", error=SolverError))
         object.__setattr__(self, "robust", bool(self.robust))
         object.__setattr__(self, "feedforward", bool(self.feedforward))
 
@@ -168,7 +158,7 @@ class JacobianTranspose:
         """
         from .stability import gain_bound
 
-        frac = _positive(fraction, "fraction")
+        frac = positive_scalar(fraction, "fraction", error=SolverError)
         shape = 1.0 if weights is None else _gains(weights, "relative gains")
         unit = cls(shape, robust=robust, threshold=threshold, feedforward=feedforward)
         bound = gain_bound(robot, q, dt, unit, task)
@@ -189,7 +179,7 @@ class JointLimitAvoidance:
     gain: float = 1.0
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "gain", _positive(self.gain, "JointLimitAvoidance gain"))
+        object.__setattr__(self, "gain", positive_scalar(self.gain, "JointLimitAvoidance gain", error=SolverError))
 
     def __repr__(self) -> str:
         return f"JointLimitAvoidance(robot={self.robot.name!r}, gain={self.gain})"
@@ -243,7 +233,7 @@ class ManipulabilityGradient:
     gain: float = 1.0
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "gain", _positive(self.gain, "ManipulabilityGradient gain"))
+        object.__setattr__(self, "gain", positive_scalar(self.gain, "ManipulabilityGradient gain", error=SolverError))
         if self.task.axis is not None:
             raise SolverError("ManipulabilityGradient supports row tasks only (Task.position, pose, select)")
 
@@ -322,7 +312,7 @@ class PseudoInverse:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "gains", _gains(self.gains, "PseudoInverse gains"))
-        object.__setattr__(self, "damping_floor", _positive(self.damping_floor, "PseudoInverse damping_floor"))
+        object.__setattr__(self, "damping_floor", positive_scalar(self.damping_floor, "PseudoInverse damping_floor", error=SolverError))
         if self.null_space is not None and not callable(self.null_space):
             raise SolverError(f"null_space must be None or a callable q -> qdot0, got {self.null_space!r}")
 
@@ -377,8 +367,8 @@ class DampedLeastSquares:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "gains", _gains(self.gains, "DampedLeastSquares gains"))
-        object.__setattr__(self, "damping", _positive(self.damping, "DampedLeastSquares damping", strict=False))
-        object.__setattr__(self, "threshold", _positive(self.threshold, "DampedLeastSquares threshold"))
+        object.__setattr__(self, "damping", positive_scalar(self.damping, "DampedLeastSquares damping", error=SolverError, allow_zero=True))
+        object.__setattr__(self, "threshold", positive_scalar(self.threshold, "DampedLeastSquares threshold", error=SolverError))
         if not isinstance(self.rule, str) or self.rule not in _RULES:
             raise SolverError(f"unknown damping rule {self.rule!r}; valid rules are {list(_RULES)}")
 

@@ -31,7 +31,6 @@ Joint limits (``limits``):
 from __future__ import annotations
 
 import dataclasses
-import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -47,7 +46,7 @@ from .exceptions import InputError, SolverError
 from .model import Robot
 from .tasks import Task
 from .trajectories import Trajectory
-from .transforms import as_pose, real_array
+from .transforms import as_pose, positive_scalar, real_array
 
 __all__ = ["track", "converge", "ClosedLoop", "TrackResult", "Event", "LIMIT_POLICIES"]
 
@@ -195,16 +194,6 @@ class _SumNullSpace:
         return f"{self.first!r} + {self.second!r}"
 
 
-def _positive(value: float, what: str) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise SolverError(f"{what} must be a positive number, got {value!r}") from None
-    if not (math.isfinite(v) and v > 0):
-        raise SolverError(f"{what} must be positive and finite, got {value!r}")
-    return v
-
-
 @dataclass(frozen=True, eq=False)
 class ClosedLoop:
     """One step of the closed loop, for a user's own real-time loop (same code as :func:`track`).
@@ -242,7 +231,7 @@ class ClosedLoop:
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
-        set_(self, "dt", _positive(self.dt, "sampling time dt [s]"))
+        set_(self, "dt", positive_scalar(self.dt, "sampling time dt [s]", error=SolverError))
         if not isinstance(self.limits, str) or self.limits not in LIMIT_POLICIES:
             raise SolverError(f"unknown limits policy {self.limits!r}; valid policies are {list(LIMIT_POLICIES)}")
         if not hasattr(self.controller, "joint_velocity"):
@@ -255,7 +244,7 @@ class ClosedLoop:
             if not isinstance(law, PseudoInverse):
                 raise SolverError('limits="null_space" needs a PseudoInverse controller (it avoids limits through '
                                   f'the null space of J); got {type(law).__name__}; use "clamp" or "ignore"')
-            avoid = JointLimitAvoidance(self.robot, _positive(self.limit_gain, "limit_gain"))
+            avoid = JointLimitAvoidance(self.robot, positive_scalar(self.limit_gain, "limit_gain", error=SolverError))
             law = dataclasses.replace(law, null_space=avoid if law.null_space is None
                                       else _SumNullSpace(law.null_space, avoid))
         set_(self, "_law", law)
@@ -378,7 +367,7 @@ def _steps(trajectory: Trajectory, dt: float | None) -> tuple[FloatArray, float]
             raise SolverError("a single-sample trajectory needs an explicit dt")
         d = np.diff(trajectory.t)
         return np.append(d, d[-1]), float(d.mean())
-    dt = _positive(dt, "sampling time dt [s]")
+    dt = positive_scalar(dt, "sampling time dt [s]", error=SolverError)
     if N > 1 and (own is None or abs(own - dt) > 1e-9 * dt):
         raise SolverError(f"dt = {dt} s differs from the trajectory's step "
                           f"({'non-uniform' if own is None else f'{own} s'}); the loop samples the trajectory "
@@ -413,7 +402,7 @@ def track(robot: Robot, trajectory: Trajectory, q0: ArrayLike, controller: objec
     """
     if not isinstance(trajectory, Trajectory):
         raise InputError(f"trajectory must be a kinverse.trajectories.Trajectory, got {type(trajectory).__name__}")
-    bound = _positive(divergence, "divergence bound")
+    bound = positive_scalar(divergence, "divergence bound", error=SolverError)
     dts, mean_dt = _steps(trajectory, dt)
     loop = ClosedLoop(robot, controller, Task.position() if task is None else task, float(dts[0]), limits,
                       limit_gain)
@@ -500,11 +489,11 @@ def converge(robot: Robot, target_pose: ArrayLike, q0: ArrayLike, controller: ob
         SolverError: for bad dt, tolerance, budgets, limits or task.
     """
     T_d = np.ascontiguousarray(as_pose(target_pose, "target_pose"))
-    tol = _positive(tolerance, "tolerance")
-    ratio = _positive(divergence, "divergence ratio")
+    tol = positive_scalar(tolerance, "tolerance", error=SolverError)
+    ratio = positive_scalar(divergence, "divergence ratio", error=SolverError)
     if isinstance(max_iterations, bool) or not isinstance(max_iterations, (int, np.integer)) or max_iterations < 1:
         raise SolverError(f"max_iterations must be an integer >= 1, got {max_iterations!r}")
-    budget = None if time_budget is None else _positive(time_budget, "time_budget [s]")
+    budget = None if time_budget is None else positive_scalar(time_budget, "time_budget [s]", error=SolverError)
     loop = ClosedLoop(robot, controller, Task.position() if task is None else task, dt, limits, limit_gain)
     q = loop.check_start(q0)
     start_time = time.perf_counter()

@@ -50,7 +50,7 @@ from . import _lm
 from .exceptions import InputError, SolverError
 from .model import Robot
 from .tasks import Task
-from .transforms import ROTATION_TOLERANCE, as_pose, real_array
+from .transforms import ROTATION_TOLERANCE, as_pose, positive_scalar, real_array
 
 __all__ = ["ATTEMPT_ITERATIONS", "METHODS", "REASONS", "BatchResult", "Method", "SolveResult", "solve", "solve_batch"]
 
@@ -189,16 +189,6 @@ def _check_method(method: str) -> str:
     return method
 
 
-def _positive(value: float, name: str, unit: str) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise SolverError(f"{name} must be a positive number [{unit}], got {value!r}") from None
-    if not 0.0 < v < math.inf:
-        raise SolverError(f"{name} must be a positive finite number [{unit}], got {value!r}")
-    return v
-
-
 def _count(value: int, name: str) -> int:
     if type(value) is not int and (isinstance(value, bool) or not isinstance(value, np.integer)):
         raise SolverError(f"{name} must be a non-negative integer, got {value!r}")
@@ -308,12 +298,12 @@ def _checked_params(position_tolerance: float, orientation_tolerance: float, max
         raise SolverError(f"unknown joint_limits mode {joint_limits!r}; valid modes are {list(_LIMIT_MODES)}")
     # One array from a list: this runs on every solve, and each numpy call costs ~0.5 us.
     return np.array([
-        _positive(position_tolerance, "position_tolerance", "m"),
-        _positive(orientation_tolerance, "orientation_tolerance", "rad"),
+        positive_scalar(position_tolerance, "position_tolerance [m]", error=SolverError),
+        positive_scalar(orientation_tolerance, "orientation_tolerance [rad]", error=SolverError),
         _count(max_iterations, "max_iterations"),
         _count(max_restarts, "max_restarts"),
         _count(attempt_iterations, "attempt_iterations"),
-        math.inf if time_budget is None else _positive(time_budget, "time_budget", "s"),
+        math.inf if time_budget is None else positive_scalar(time_budget, "time_budget [s]", error=SolverError),
         _DAMPING_BIAS,
         1.0 if joint_limits == "project" else 0.0,
         _DAMPING_SCALE,

@@ -32,6 +32,7 @@ from .controllers import DampedLeastSquares, JacobianTranspose, PseudoInverse
 from .exceptions import SolverError
 from .model import Robot
 from .tasks import Task
+from .transforms import positive_scalar
 
 __all__ = ["loop_matrix", "gain_bound", "trace_bound", "bounds_along"]
 
@@ -72,16 +73,6 @@ def loop_matrix(J: ArrayLike, controller: object) -> FloatArray:
                       f"(gain bounds are defined for these), got {type(controller).__name__}")
 
 
-def _dt(dt: float) -> float:
-    try:
-        v = float(dt)
-    except (TypeError, ValueError):
-        raise SolverError(f"sampling time dt must be a positive number [s], got {dt!r}") from None
-    if not (np.isfinite(v) and v > 0):
-        raise SolverError(f"sampling time dt must be positive and finite [s], got {dt!r}")
-    return v
-
-
 def gain_bound(robot: Robot, q: ArrayLike, dt: float, controller: object, task: Task | None = None) -> float:
     """The largest stable multiplier c* = 2 / (T λ_max(M)) of the controller's gains at q.
 
@@ -105,7 +96,7 @@ def gain_bound(robot: Robot, q: ArrayLike, dt: float, controller: object, task: 
         >>> bool(np.isclose(c, 2 / (0.01 * np.linalg.eigvalsh(J @ J.T).max())))
         True
     """
-    T = _dt(dt)
+    T = positive_scalar(dt, "sampling time dt [s]", error=SolverError)
     eig = np.linalg.eigvals(loop_matrix(_task_jacobian(robot, q, task), controller))
     lam = float(np.max(np.abs(eig)))
     return float("inf") if lam <= 0 else 2.0 / (T * lam)
@@ -117,7 +108,7 @@ def trace_bound(robot: Robot, q: ArrayLike, dt: float, controller: object, task:
     For the transpose family tr(M) = Σ k_i ‖j_i‖² with the applied (plain or normalized)
     k_i; for the inverse family the bound is 2 / (T max k_i), exact at full rank.
     """
-    T = _dt(dt)
+    T = positive_scalar(dt, "sampling time dt [s]", error=SolverError)
     J = _task_jacobian(robot, q, task)
     if isinstance(controller, JacobianTranspose):
         tr = float(np.sum(controller.applied_gains(J) * np.sum(J * J, axis=0)))

@@ -116,6 +116,16 @@ def real_scalar(value: object, name: str, *, error: type[Exception] = InputError
     return out
 
 
+def positive_scalar(value: object, name: str, *, error: type[Exception] = InputError,
+                    allow_zero: bool = False) -> float:
+    """``value`` as a positive (or, with ``allow_zero``, non-negative) finite float, or a clear
+    error naming the argument (internal helper; put the unit in ``name``, e.g. "dt [s]")."""
+    out = real_scalar(value, name, error=error)
+    if out < 0 or (out == 0 and not allow_zero):
+        raise error(f"{name} must be {'non-negative' if allow_zero else 'positive'} and finite, got {value!r}")
+    return out
+
+
 def rot_x(angle: float) -> FloatArray:
     """Rotation about x by ``angle`` [rad], shape (3, 3)."""
     angle = real_scalar(angle, "angle")
