@@ -651,9 +651,9 @@ def plot_slice(rmap: ReachabilityMap, axis: Literal["x", "y", "z"] = "z", index:
     index = n // 2 if index is None else index
     if isinstance(index, bool) or not isinstance(index, (int, np.integer)) or not 0 <= index < n:
         raise InputError(f"slice index must be an integer in [0, {n}) along {axis}, got {index!r}")
-    plt = require("matplotlib.pyplot", "plot")
     if ax is None:
-        ax = plt.figure().add_subplot()
+        # A bare Figure: no pyplot state, no GUI backend, nothing to close.
+        ax = require("matplotlib.figure", "plot").Figure().add_subplot()  # type: ignore[attr-defined]
     image = np.take(values, index, axis=k)
     u, v = [i for i in range(3) if i != k]
     lo, hi = rmap.grid.lower, rmap.grid.upper
@@ -677,9 +677,8 @@ def plot_points(rmap: ReachabilityMap, ax: Any = None, quantity: Quantity = "rea
         The ``PathCollection`` drawn on a 3-D axes (new figure when ``ax`` is None). Never shows.
     """
     values = rmap.quantity(quantity)
-    plt = require("matplotlib.pyplot", "plot")
     if ax is None:
-        ax = plt.figure().add_subplot(projection="3d")
+        ax = require("matplotlib.figure", "plot").Figure().add_subplot(projection="3d")  # type: ignore[attr-defined]
     keep = rmap.reached > minimum
     p = rmap.centers[keep]
     drawn = ax.scatter(p[:, 0], p[:, 1], p[:, 2], c=values[keep], cmap="viridis", s=8,
@@ -750,13 +749,9 @@ def run_cli(args: argparse.Namespace) -> int:
                         overwrite=args.overwrite, force=args.force)
     summary = rmap.summary()
     if args.plot is not None:
-        import matplotlib
-
-        matplotlib.use("Agg")
         for file, draw in (("reach_slice.png", plot_slice), ("reach_points.png", plot_points)):
             figure = draw(rmap).figure
             write_atomic(os.path.join(args.plot, file), lambda tmp, f=figure: f.savefig(tmp, format="png", dpi=120))
-            matplotlib.pyplot.close(figure)
         summary["plots"] = [os.path.join(args.plot, f) for f in ("reach_slice.png", "reach_points.png")]
     if args.json:
         print(json.dumps(summary, indent=2))

@@ -438,18 +438,13 @@ def test_unknown_quantity(panda_map):
 
 # ---------------------------------------------------------------------- pictures, CLI, API
 def test_plots(panda_map):
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     image = plot_slice(panda_map, "y", 1, quantity="manipulability")
     assert np.array_equal(image.get_array(), panda_map.manipulability[:, 1, :].T)
     points = plot_points(panda_map)
     assert len(points.get_offsets()) == int((panda_map.count > 0).sum())
     with pytest.raises(InputError, match="slice index"):
         plot_slice(panda_map, "z", 3)
-    plt.close("all")
+    assert image.figure is not points.figure  # each call draws its own figure
 
 
 def test_cli_reach(tmp_path, capsys):
