@@ -32,8 +32,7 @@ with atheris.instrument_imports(include=["defusedxml", "xml.etree"]):
 import kinverse.model
 import kinverse.transforms
 import kinverse.urdf
-from kinverse.exceptions import KinverseError
-from kinverse.urdf import parse_urdf
+from _urdf_input import run_input
 
 
 def _instrument_module(module) -> int:
@@ -51,32 +50,8 @@ def _instrument_module(module) -> int:
 for _module in (kinverse.urdf, kinverse.model, kinverse.transforms):
     _instrument_module(_module)
 
-_LINK_CHOICES = (None, "base_link", "world", "l0", "l1", "tool0", "link1", "")
-
-
 def test_one_input(data: bytes) -> None:
-    if not data:
-        return
-    selector, body = data[0], data[1:]
-    base_link = _LINK_CHOICES[selector % len(_LINK_CHOICES)] if selector & 0x80 else None
-    tip_link = _LINK_CHOICES[(selector >> 3) % len(_LINK_CHOICES)] if selector & 0x40 else None
-    inputs: list[str | bytes] = [body]
-    try:
-        text = body.decode("utf-8")
-    except UnicodeDecodeError:
-        pass
-    else:
-        if text.lstrip("\ufeff \t\r\n").startswith("<"):
-            inputs.append(text)  # a string not starting with "<" would be read as a path
-    for urdf in inputs:
-        try:
-            robot = parse_urdf(urdf, base_link=base_link, tip_link=tip_link)
-        except KinverseError:
-            continue
-        # An accepted robot must be usable: finite home and forward kinematics.
-        T = robot.fk(robot.home)
-        if not (T == T).all():
-            raise AssertionError(f"accepted URDF gives NaN forward kinematics at home: {T}")
+    run_input(data)
 
 
 def main() -> None:

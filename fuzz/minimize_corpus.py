@@ -17,36 +17,9 @@ import pathlib
 import shutil
 import sys
 
-from kinverse.exceptions import KinverseError
-from kinverse.urdf import parse_urdf
+from _urdf_input import run_input
 
 _WATCHED = ("kinverse", "defusedxml", "xml/etree")
-
-
-_LINK_CHOICES = (None, "base_link", "world", "l0", "l1", "tool0", "link1", "")
-
-
-def _replay(data: bytes) -> None:
-    """What fuzz_urdf.test_one_input does, without atheris."""
-    if not data:
-        return
-    selector, body = data[0], data[1:]
-    base_link = _LINK_CHOICES[selector % len(_LINK_CHOICES)] if selector & 0x80 else None
-    tip_link = _LINK_CHOICES[(selector >> 3) % len(_LINK_CHOICES)] if selector & 0x40 else None
-    inputs: list[str | bytes] = [body]
-    try:
-        text = body.decode("utf-8")
-    except UnicodeDecodeError:
-        pass
-    else:
-        if text.lstrip("\ufeff \t\r\n").startswith("<"):
-            inputs.append(text)
-    for urdf in inputs:
-        try:
-            robot = parse_urdf(urdf, base_link=base_link, tip_link=tip_link)
-        except KinverseError:
-            continue
-        robot.fk(robot.home)
 
 
 def _arcs(data: bytes) -> frozenset[tuple[str, int, int]]:
@@ -65,7 +38,7 @@ def _arcs(data: bytes) -> frozenset[tuple[str, int, int]]:
 
     sys.settrace(tracer)
     try:
-        _replay(data)
+        run_input(data)
     finally:
         sys.settrace(None)
     return frozenset(seen)

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 import pathlib
+import sys
 import time
 
 import numpy as np
@@ -282,18 +283,17 @@ def test_joint_limits_without_a_finite_position_refused_in_the_model():
 
 # ---------------------------------------------------------------------- the fuzzer's corpus
 def test_fuzz_corpus_replays():
-    """Every file the coverage-guided fuzzer kept (fuzz/corpus/urdf) parses or is refused
-    with a kinverse error, as bytes and as text; the whole replay stays short."""
+    """Every file the coverage-guided fuzzer kept (fuzz/corpus/urdf) goes through the
+    harness's own input handling (fuzz/_urdf_input.py: bytes, text, base/tip links picked by
+    the first byte) with nothing but kinverse errors; the whole replay stays short."""
+    sys.path.insert(0, str(CORPUS.parent.parent))
+    try:
+        from _urdf_input import run_input
+    finally:
+        sys.path.pop(0)
     files = sorted(CORPUS.iterdir())
     assert len(files) >= 6  # at least the seeds
     start = time.perf_counter()
     for path in files:
-        data = path.read_bytes()[1:]  # the first byte selects base/tip links in the harness
-        parse_or_refuse(data)
-        try:
-            text = data.decode("utf-8")
-        except UnicodeDecodeError:
-            continue
-        if text.lstrip("\ufeff \t\r\n").startswith("<"):
-            parse_or_refuse(text)
+        run_input(path.read_bytes())
     assert time.perf_counter() - start < 10.0
