@@ -84,7 +84,8 @@ def bench_pinocchio(name, qs, repeats):
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="fewer configurations, for a smoke run")
-    parser.add_argument("--output", default=str(HERE / "results" / "kinematics.md"))
+    parser.add_argument("--output", help="report file (default: benchmarks/results/kinematics.md for a full "
+                        "run; a --quick run only prints unless this is given)")
     args = parser.parse_args(argv)
     single, batch_size, repeats = (500, 10_000, 3) if args.quick else (5_000, 100_000, 7)
     rng = np.random.default_rng(0)
@@ -115,9 +116,10 @@ def main(argv=None) -> int:
               ">= 1,000,000 FK+Jacobian evaluations per second on one core for a 7-joint arm.", ""]
     text = "\n".join(lines)
     print(text)
-    out = pathlib.Path(args.output)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(text)
+    if args.output or not args.quick:
+        out = pathlib.Path(args.output or HERE / "results" / "kinematics.md")
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(text)
     return 0
 
 

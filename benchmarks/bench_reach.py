@@ -6,7 +6,8 @@ orientations per voxel) in this process on one thread, then on a
 and warmed up before the clock starts), and checks that the three maps are identical. It
 reports (voxel, orientation) problems per second, the speed-up of 2 workers over 1, the
 per-chunk cost and Dask's per-chunk overhead, and from them estimates the cost of a
-10-million-problem map on clusters of several sizes. Writes ``benchmarks/results/reach.md``.
+10-million-problem map on clusters of several sizes. Writes ``benchmarks/results/reach.md``
+(not with ``--quick``).
 
 Run:  python benchmarks/bench_reach.py [--quick]
 """
@@ -221,8 +222,9 @@ def main(argv=None) -> int:
         f"{overhead / per_chunk:.1%} of the work.",
     ]
     text = "\n".join(lines) + "\n"
-    (HERE / "results").mkdir(exist_ok=True)
-    (HERE / "results" / "reach.md").write_text(text)
+    if not args.quick:  # a smoke run does not replace the recorded report
+        (HERE / "results").mkdir(exist_ok=True)
+        (HERE / "results" / "reach.md").write_text(text)
     print(text)
     return 0 if identical else 1
 
