@@ -162,11 +162,6 @@ def startup_cost(cold):
 
 
 # ---------------------------------------------------------------------- main
-def machine():
-    load = os.getloadavg() if hasattr(os, "getloadavg") else (float("nan"),) * 3
-    return f"load average {load[0]:.2f} / {load[1]:.2f} / {load[2]:.2f} (1 / 5 / 15 min) at start"
-
-
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="100 targets, kinverse + rtb ik_LM + TRAC-IK only")
@@ -200,17 +195,6 @@ def main(argv=None):
                                "pytorch-kinematics"]):
         if line:
             emit(f"- {line}")
-    try:
-        commit = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"], capture_output=True,
-                                text=True, check=True).stdout.strip()
-        dirty = subprocess.run(["git", "-C", str(ROOT), "status", "--porcelain", "--untracked-files=no", "--",
-                                ".", ":!benchmarks/results"], capture_output=True, text=True, check=True).stdout.strip()
-        commit += " with uncommitted changes" if dirty else ""
-    except (OSError, subprocess.CalledProcessError):
-        commit = "unknown"
-    emit(f"- kinverse {kinverse.__version__} from {ROOT.name} at commit {commit} (the versions line reads installed "
-         "distributions only)")
-    emit(f"- Load: {machine()} (the machine is shared: other jobs may have run during the benchmark)")
     emit(f"- Protocol: {N} targets per robot, configurations uniform within the limits (default_rng(42)), "
          "target = kinverse FK; seeds (a) mid-limit, (b) one uniform random configuration per target, the same "
          "for every library. Success = position error < 1e-5 m and orientation error < 1e-4 rad and within "
