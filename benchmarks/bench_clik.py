@@ -147,7 +147,7 @@ def main() -> None:
     peers = {}
     try:
         text = subprocess.run([args.peers, str(ROOT / "benchmarks" / "_clik_peers.py"),
-                               str(ROOT / "kinverse" / "robot_data" / "panda.urdf")],
+                               str(ROOT / "kinverse" / "model" / "robot_data" / "panda.urdf")],
                               capture_output=True, text=True, check=True, timeout=600).stdout
         peers = json.loads(text.strip().splitlines()[-1])
     except (OSError, subprocess.SubprocessError, json.JSONDecodeError, IndexError) as exc:

@@ -47,7 +47,7 @@ from peers import (
 import kinverse
 from kinverse import robots, solve, solve_batch
 from kinverse.solve import REASONS
-from kinverse.tasks import Task
+from kinverse.clik.tasks import Task
 from kinverse.transforms import so3_log
 
 DATA = ROOT / "kinverse" / "robot_data"

@@ -25,7 +25,7 @@ import time
 import numpy as np
 
 from kinverse import robots
-from kinverse.reachability import reachability
+from kinverse.reach import reachability
 
 sys.path.insert(0, str(pathlib.Path(__file__).parent))
 from _machine import machine_lines

@@ -14,7 +14,7 @@ import numpy as np
 
 import kinverse
 from kinverse import robots, trajectories
-from kinverse.controllers import JointLimitAvoidance, ManipulabilityGradient
+from kinverse.clik.controllers import JointLimitAvoidance, ManipulabilityGradient
 
 quick = os.environ.get("KINVERSE_EXAMPLES_QUICK") == "1"
 robot = robots.load("panda")

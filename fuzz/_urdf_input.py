@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from kinverse.exceptions import KinverseError
-from kinverse.urdf import parse_urdf
+from kinverse.model.urdf import parse_urdf
 
 _LINK_CHOICES = (None, "base_link", "world", "l0", "l1", "tool0", "link1", "")
 

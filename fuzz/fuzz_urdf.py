@@ -1,4 +1,4 @@
-"""Coverage-guided fuzzing of :func:`kinverse.urdf.parse_urdf` with atheris (libFuzzer).
+"""Coverage-guided fuzzing of :func:`kinverse.model.urdf.parse_urdf` with atheris (libFuzzer).
 
 The only exceptions allowed out of ``parse_urdf`` are kinverse's own
 (:class:`kinverse.KinverseError`); anything else, a crash, a timeout (``-timeout``) or
@@ -29,9 +29,9 @@ with atheris.instrument_imports(include=["defusedxml", "xml.etree"]):
     import defusedxml.ElementTree  # noqa: F401
     import xml.etree.ElementTree  # noqa: F401
 
-import kinverse.model
+import kinverse.model.robot
 import kinverse.transforms
-import kinverse.urdf
+import kinverse.model.urdf
 from _urdf_input import run_input
 
 
@@ -47,7 +47,7 @@ def _instrument_module(module) -> int:
     return count
 
 
-for _module in (kinverse.urdf, kinverse.model, kinverse.transforms):
+for _module in (kinverse.model.urdf, kinverse.model.robot, kinverse.transforms):
     _instrument_module(_module)
 
 def test_one_input(data: bytes) -> None:

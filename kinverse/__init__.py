@@ -10,9 +10,10 @@ Conventions: SI units ([m], [rad], [s]); poses are (4, 4) homogeneous transforms
 Jacobian rows are [linear; angular] in the world frame; quaternions are ordered wxyz.
 """
 
-from . import robots, transforms
-from .exceptions import InputError, KinverseError, MissingDependencyError, ModelError, SolverError, URDFError
-from .kinematics import (
+from kinverse.model import robots
+from kinverse import transforms
+from kinverse.exceptions import InputError, KinverseError, MissingDependencyError, ModelError, SolverError, URDFError
+from kinverse.kinematics import (
     SingularityReport,
     column_norms,
     condition_number,
@@ -20,13 +21,14 @@ from .kinematics import (
     singular_values,
     singularity_report,
 )
-from .model import DHRow, Joint, Robot
-from .tasks import Task
-from .controllers import DampedLeastSquares, JacobianTranspose, PseudoInverse
-from .simulation import ClosedLoop, TrackResult, converge, track
-from . import stability, trajectories
-from .solve import BatchResult, SolveResult, solve, solve_batch
-from .reachability import ReachabilityMap, reachability
+from kinverse.model.robot import DHRow, Joint, Robot
+from kinverse.clik.tasks import Task
+from kinverse.clik.controllers import DampedLeastSquares, JacobianTranspose, PseudoInverse
+from kinverse.clik.loop import ClosedLoop, TrackResult, converge, track
+from kinverse.clik import stability
+from kinverse.clik import trajectories
+from kinverse.solve import BatchResult, SolveResult, solve, solve_batch
+from kinverse.reach import ReachabilityMap, reachability
 
 __version__ = "0.1.0"
 

@@ -1,5 +1,5 @@
 """``python -m kinverse``: the command line."""
 
-from .cli import main
+from kinverse.cli import main
 
 raise SystemExit(main())

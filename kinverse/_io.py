@@ -15,7 +15,7 @@ import uuid
 from collections.abc import Callable, Iterable, Iterator
 from typing import TextIO, TypeVar
 
-from .exceptions import InputError
+from kinverse.exceptions import InputError
 
 __all__ = ["prepare_folder", "write_atomic", "progress"]
 

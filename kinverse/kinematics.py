@@ -17,9 +17,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .exceptions import InputError
-from .model import Robot
-from .transforms import real_array, real_scalar
+from kinverse.exceptions import InputError
+from kinverse.model.robot import Robot
+from kinverse.transforms import real_array, real_scalar
 
 __all__ = [
     "column_norms",

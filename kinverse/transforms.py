@@ -20,7 +20,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .exceptions import InputError
+from kinverse.exceptions import InputError
 
 __all__ = [
     "rot_x",

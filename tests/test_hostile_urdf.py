@@ -18,12 +18,12 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from kinverse import KinverseError, ModelError, Robot, URDFError
-from kinverse.urdf import MAX_URDF_BYTES
+from kinverse.model.urdf import MAX_URDF_BYTES
 
 from strategies import urdf_trees
 
 ROOT = pathlib.Path(__file__).parent.parent
-SHIPPED = sorted((ROOT / "kinverse" / "robot_data").glob("*.urdf")) + sorted((ROOT / "tests" / "data").glob("*.urdf"))
+SHIPPED = sorted((ROOT / "kinverse" / "model" / "robot_data").glob("*.urdf")) + sorted((ROOT / "tests" / "data").glob("*.urdf"))
 CORPUS = ROOT / "fuzz" / "corpus" / "urdf"
 SETTINGS = settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 QUICK = 2.0  # [s] generous bound for any single refusal on a loaded machine

@@ -5,7 +5,8 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from kinverse import InputError, pathfile
+from kinverse import InputError
+from kinverse.clik import pathfile
 from kinverse.transforms import so3_exp, so3_log, transform
 
 

@@ -23,9 +23,9 @@ from hypothesis import strategies as st
 
 import kinverse
 from kinverse import cli, robots
-from kinverse._reach_engine import joint_margin
+from kinverse.reach._engine import joint_margin
 from kinverse.exceptions import InputError, MissingDependencyError, SolverError
-from kinverse.reachability import (
+from kinverse.reach import (
     MAX_PROBLEMS,
     Grid,
     ReachabilityMap,
@@ -39,7 +39,7 @@ from kinverse.reachability import (
     sure_reach,
 )
 from kinverse.solve import solve_batch
-from kinverse.tasks import Task
+from kinverse.clik.tasks import Task
 
 
 def _same(a: ReachabilityMap, b: ReachabilityMap) -> None:

@@ -15,7 +15,7 @@ import zarr
 from distributed import Client, LocalCluster
 
 from kinverse import robots
-from kinverse.reachability import reachability
+from kinverse.reach import reachability
 
 BOX = [[0.2, -0.3, 0.2], [0.7, 0.3, 0.7]]
 # 27 voxels x 6 orientations in 6 chunks: small, but each chunk is real work.

@@ -45,7 +45,7 @@ from kinverse import (
     transforms,
 )
 from kinverse import trajectories as tr
-from kinverse.tasks import Task
+from kinverse.clik.tasks import Task
 
 PUMA = robots.load("puma560")
 Q0 = PUMA.home.copy()

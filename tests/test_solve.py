@@ -18,7 +18,7 @@ from hypothesis import strategies as st
 
 import kinverse
 from kinverse import DHRow, InputError, Robot, SolverError, robots, solve, solve_batch
-from kinverse.tasks import Task
+from kinverse.clik.tasks import Task
 from kinverse.transforms import rot_z, so3_log
 
 ROOT = Path(__file__).resolve().parents[1]

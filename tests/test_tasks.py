@@ -6,7 +6,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from kinverse import SolverError, robots
-from kinverse.tasks import Task
+from kinverse.clik.tasks import Task
 from kinverse.transforms import so3_exp, transform
 
 from helpers import random_q

@@ -7,12 +7,12 @@ import numpy as np
 import pytest
 
 from kinverse import ModelError, Robot, URDFError, robots
-from kinverse.urdf import MAX_URDF_BYTES
+from kinverse.model.urdf import MAX_URDF_BYTES
 
 from helpers import random_q
 
 DATA = pathlib.Path(__file__).parent / "data"
-PACKAGE_DATA = pathlib.Path(__file__).parent.parent / "kinverse" / "robot_data"
+PACKAGE_DATA = pathlib.Path(__file__).parent.parent / "kinverse" / "model" / "robot_data"
 
 
 @pytest.mark.parametrize("name", ["puma560", "stanford", "dexter"])

@@ -28,11 +28,11 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .controllers import DampedLeastSquares, JacobianTranspose, PseudoInverse
-from .exceptions import SolverError
-from .model import Robot
-from .tasks import Task
-from .transforms import positive_scalar
+from kinverse.clik.controllers import DampedLeastSquares, JacobianTranspose, PseudoInverse
+from kinverse.exceptions import SolverError
+from kinverse.model.robot import Robot
+from kinverse.clik.tasks import Task
+from kinverse.transforms import positive_scalar
 
 __all__ = ["loop_matrix", "gain_bound", "trace_bound", "bounds_along"]
 

@@ -33,7 +33,7 @@ import math
 import numpy as np
 from numba import njit
 
-from . import _kernels
+from kinverse.model import _kernels
 
 _OPTIONS = {"cache": True, "nogil": True, "fastmath": False, "error_model": "numpy"}
 

@@ -16,8 +16,8 @@ import pathlib
 
 import numpy as np
 
-from .exceptions import InputError
-from .transforms import so3_exp, so3_log
+from kinverse.exceptions import InputError
+from kinverse.transforms import so3_exp, so3_log
 
 __all__ = ["read_path_file", "resample", "MAX_PATH_BYTES", "MAX_COORDINATE"]
 

@@ -13,7 +13,7 @@ At sampling time T the loop computes, for k = 0, 1, ...::
 
 All three share one step: on row tasks the Jacobian-transpose family, damped least
 squares and the pseudo-inverse without a null-space term run the compiled kernels of
-:mod:`kinverse._laws` (the loop and the step call the same compiled step); every other
+:mod:`kinverse.clik._laws` (the loop and the step call the same compiled step); every other
 combination (axis tasks, null-space criteria, user controllers) runs
 :meth:`ClosedLoop._python_step`, whose controllers call the same compiled laws.
 
@@ -40,13 +40,13 @@ from typing import Literal, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from . import _laws
-from .controllers import _RULES, DampedLeastSquares, JacobianTranspose, JointLimitAvoidance, PseudoInverse
-from .exceptions import InputError, SolverError
-from .model import Robot
-from .tasks import Task
-from .trajectories import Trajectory
-from .transforms import as_pose, positive_scalar, real_array
+from kinverse.clik import _laws
+from kinverse.clik.controllers import _RULES, DampedLeastSquares, JacobianTranspose, JointLimitAvoidance, PseudoInverse
+from kinverse.exceptions import InputError, SolverError
+from kinverse.model.robot import Robot
+from kinverse.clik.tasks import Task
+from kinverse.clik.trajectories import Trajectory
+from kinverse.transforms import as_pose, positive_scalar, real_array
 
 __all__ = ["track", "converge", "ClosedLoop", "TrackResult", "Event", "LIMIT_POLICIES"]
 

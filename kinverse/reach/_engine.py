@@ -22,13 +22,13 @@ from typing import TYPE_CHECKING, Any, Literal, get_args
 import numpy as np
 from numpy.typing import NDArray
 
-from .exceptions import InputError, MissingDependencyError, SolverError, require
-from .kinematics import manipulability
-from .model import Robot
-from .tasks import Task
+from kinverse.exceptions import InputError, MissingDependencyError, SolverError, require
+from kinverse.kinematics import manipulability
+from kinverse.model.robot import Robot
+from kinverse.clik.tasks import Task
 
 if TYPE_CHECKING:
-    from .reachability import Grid
+    from kinverse.reach import Grid
 
 FloatArray = NDArray[np.float64]
 Scheduler = Literal["threads", "processes", "in-process"]
@@ -112,7 +112,7 @@ def joint_margin(robot: Robot, q: FloatArray) -> FloatArray:
 
 def run_chunk(job: Job, chunk: int) -> tuple[int, NDArray[np.int32], FloatArray, FloatArray, float]:
     """Solve one chunk: (chunk, reached count (V,), best manipulability (V,), best joint margin (V,), seconds)."""
-    from .solve import solve_batch
+    from kinverse.solve import solve_batch
 
     start = time.perf_counter()
     lo, hi = job.span(chunk)
@@ -211,7 +211,7 @@ def fingerprint(robot: Robot) -> str:
 
 
 def metadata(job: Job) -> dict[str, Any]:
-    from . import __version__
+    from kinverse import __version__
 
     return {
         "format": STORE_FORMAT,

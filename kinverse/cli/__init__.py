@@ -24,13 +24,13 @@ from typing import Any
 
 import numpy as np
 
-from . import robots
-from ._io import prepare_folder, write_atomic
-from .pathfile import read_path_file, resample
-from .exceptions import InputError, KinverseError, SolverError
-from .kinematics import column_norms, singularity_report
-from .model import Robot
-from .transforms import matrix_to_quaternion, matrix_to_rpy, quaternion_to_matrix, rpy_to_matrix
+from kinverse.model import robots
+from kinverse._io import prepare_folder, write_atomic
+from kinverse.clik.pathfile import read_path_file, resample
+from kinverse.exceptions import InputError, KinverseError, SolverError
+from kinverse.kinematics import column_norms, singularity_report
+from kinverse.model.robot import Robot
+from kinverse.transforms import matrix_to_quaternion, matrix_to_rpy, quaternion_to_matrix, rpy_to_matrix
 
 __all__ = ["build_parser", "main"]
 
@@ -250,7 +250,7 @@ def _target(args: argparse.Namespace) -> tuple[np.ndarray, bool]:
     if args.matrix is not None:
         if args.xyz is not None:
             raise InputError("give the target either as --xyz [with --rpy/--quat] or as --matrix, not both")
-        from .transforms import as_pose
+        from kinverse.transforms import as_pose
 
         return as_pose(np.array(args.matrix, dtype=float).reshape(4, 4), "--matrix"), True
     if args.xyz is None:
@@ -270,7 +270,7 @@ def _target(args: argparse.Namespace) -> tuple[np.ndarray, bool]:
 def _cmd_ik(args: argparse.Namespace) -> int:
     import kinverse
 
-    from .tasks import Task
+    from kinverse.clik.tasks import Task
 
     robot = _robot(args)
     T, oriented = _target(args)
@@ -350,7 +350,7 @@ def _track_files(args: argparse.Namespace) -> list[str]:
 
 
 def _controller(args: argparse.Namespace) -> Any:
-    from .controllers import DampedLeastSquares, JacobianTranspose, PseudoInverse
+    from kinverse.clik.controllers import DampedLeastSquares, JacobianTranspose, PseudoInverse
 
     if args.controller in ("transpose", "transpose-robust"):
         extra = {} if args.threshold is None else {"threshold": args.threshold}
@@ -367,7 +367,7 @@ def _controller(args: argparse.Namespace) -> Any:
 def _trajectory(args: argparse.Namespace, robot: Robot, q0: np.ndarray,
                 path: tuple[np.ndarray, np.ndarray, np.ndarray | None] | None) -> Any:
     """The desired trajectory; the tool orientation at ``q0`` is held where none is given."""
-    from . import trajectories
+    from kinverse.clik import trajectories
 
     rotation = robot.fk(q0)[:3, :3]
     if path is not None:
@@ -410,7 +410,7 @@ def _start_configuration(robot: Robot, start: np.ndarray, task: Any) -> np.ndarr
     limits; of the solutions, the one farthest from the joint limits (a run that starts next
     to a limit soon gets clamped there).
     """
-    from .solve import solve
+    from kinverse.solve import solve
 
     target = start[:3, 3] if task.rows == (0, 1, 2) and task.axis is None else start
     rng = np.random.default_rng(0)
@@ -448,7 +448,7 @@ def _event_text(event: Any, robot: Robot) -> str:
 def _cmd_track(args: argparse.Namespace) -> int:
     import kinverse
 
-    from .tasks import Task
+    from kinverse.clik.tasks import Task
 
     # Every input is checked before anything is written or run.
     robot = _robot(args)
@@ -461,7 +461,7 @@ def _cmd_track(args: argparse.Namespace) -> int:
     if args.gif and args.no_plots:
         raise InputError("--gif draws with matplotlib; it cannot go with --no-plots")
     if not args.no_plots:
-        from .plotting import _matplotlib
+        from kinverse.plotting import _matplotlib
 
         _matplotlib()  # fail before the run, not after it, when matplotlib is missing
     _check_rows(args.rows)
@@ -486,7 +486,7 @@ def _cmd_track(args: argparse.Namespace) -> int:
     _write_q_csv(folder / "q.csv", robot, result)
     written = [folder / "q.csv"]
     if not args.no_plots:
-        from . import plotting
+        from kinverse import plotting
 
         figures = plotting.track_figures(robot, result, tolerance=args.tolerance)
         for key, fig in figures.items():
@@ -547,9 +547,9 @@ def _register_paper(sub: Any) -> None:
     import importlib
 
     try:
-        paper = importlib.import_module(f"{__package__}.paper")
+        paper = importlib.import_module("kinverse.paper")
     except ModuleNotFoundError as exc:
-        if exc.name != f"{__package__}.paper":
+        if exc.name != "kinverse.paper":
             raise
         p = sub.add_parser("paper", help="the paper's experiments (not in this build)",
                            epilog="example: kinverse paper  (needs kinverse/paper.py, not in this build)")
@@ -567,7 +567,7 @@ def _register_paper(sub: Any) -> None:
 
 def _register_reach(sub: Any) -> None:
     """Registration point of the ``reach`` subcommand (``kinverse/reachability.py``)."""
-    from .reachability import register
+    from kinverse.reach import register
 
     register(sub)
 
@@ -578,7 +578,7 @@ def _paper_missing(args: argparse.Namespace) -> int:
 
 def _source_root() -> pathlib.Path | None:
     """The source checkout kinverse runs from, if any (benchmarks are not in the wheel)."""
-    root = pathlib.Path(__file__).resolve().parent.parent
+    root = pathlib.Path(__file__).resolve().parents[2]
     if (root / "pyproject.toml").is_file() and (root / "benchmarks").is_dir():
         return root
     return None

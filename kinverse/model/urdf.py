@@ -24,9 +24,9 @@ import defusedxml.ElementTree as SafeET
 import numpy as np
 from defusedxml import DefusedXmlException
 
-from .exceptions import URDFError
-from .model import Joint, Robot
-from .transforms import rpy_to_matrix, transform
+from kinverse.exceptions import URDFError
+from kinverse.model.robot import Joint, Robot
+from kinverse.transforms import rpy_to_matrix, transform
 
 __all__ = ["parse_urdf", "MAX_URDF_BYTES"]
 

@@ -30,11 +30,11 @@ from typing import Literal, Protocol
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from . import _laws
-from .exceptions import InputError, SolverError
-from .model import Robot
-from .tasks import Task
-from .transforms import positive_scalar, real_array
+from kinverse.clik import _laws
+from kinverse.exceptions import InputError, SolverError
+from kinverse.model.robot import Robot
+from kinverse.clik.tasks import Task
+from kinverse.transforms import positive_scalar, real_array
 
 __all__ = [
     "Controller",
@@ -156,7 +156,7 @@ class JacobianTranspose:
         See :func:`kinverse.stability.gain_bound`. ``weights`` (n,) sets the relative joint
         gains (all 1 by default); the result's gains are ``fraction * bound * weights``.
         """
-        from .stability import gain_bound
+        from kinverse.clik.stability import gain_bound
 
         frac = positive_scalar(fraction, "fraction", error=SolverError)
         shape = 1.0 if weights is None else _gains(weights, "relative gains")

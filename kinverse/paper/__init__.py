@@ -39,20 +39,21 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from . import robots, trajectories
-from ._io import prepare_folder, progress, write_atomic
-from .controllers import DampedLeastSquares, JacobianTranspose, PseudoInverse
-from .exceptions import InputError, require
-from .kinematics import column_norms
-from .model import Robot
-from .simulation import TrackResult, track
-from .tasks import Task
+from kinverse.model import robots
+from kinverse.clik import trajectories
+from kinverse._io import prepare_folder, progress, write_atomic
+from kinverse.clik.controllers import DampedLeastSquares, JacobianTranspose, PseudoInverse
+from kinverse.exceptions import InputError, require
+from kinverse.kinematics import column_norms
+from kinverse.model.robot import Robot
+from kinverse.clik.loop import TrackResult, track
+from kinverse.clik.tasks import Task
 
 __all__ = ["Settings", "Run", "SweepPoint", "Report", "run", "write_outputs", "add_arguments", "run_cli"]
 
 FloatArray = NDArray[np.float64]
 
-# The assumed DEXTER-like geometry (kinverse/robot_data/dexter.json, NOTES section 3).
+# The assumed DEXTER-like geometry (kinverse/model/robot_data/dexter.json, NOTES section 3).
 _HEIGHT = 0.5  # h, shoulder height [m]
 _L2 = 0.4  # upper arm [m]
 _L3 = 0.4  # forearm to the tool point [m]

@@ -27,9 +27,9 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .exceptions import InputError
-from .model import Robot
-from .transforms import real_array, real_scalar, so3_exp, so3_log
+from kinverse.exceptions import InputError
+from kinverse.model.robot import Robot
+from kinverse.transforms import real_array, real_scalar, so3_exp, so3_log
 
 __all__ = [
     "Trajectory",

@@ -27,9 +27,9 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from . import _kernels
-from .exceptions import InputError, ModelError
-from .transforms import real_array, real_scalar, rot_x, rot_z, transform
+from kinverse.model import _kernels
+from kinverse.exceptions import InputError, ModelError
+from kinverse.transforms import real_array, real_scalar, rot_x, rot_z, transform
 
 __all__ = ["Joint", "DHRow", "Robot", "JointKind"]
 
@@ -610,7 +610,7 @@ class Robot:
             URDFError: for unsafe, malformed or unsupported URDF, with the element at
                 fault; an ambiguous tip lists the candidate links.
         """
-        from .urdf import parse_urdf
+        from kinverse.model.urdf import parse_urdf
 
         return parse_urdf(urdf, base_link=base_link, tip_link=tip_link)
 

@@ -1,4 +1,4 @@
-"""Built-in robots, shipped as data files in ``kinverse/robot_data``.
+"""Built-in robots, shipped as data files in ``kinverse/model/robot_data``.
 
 Each robot is a JSON file: either a Denavit-Hartenberg table (``rows``, ``convention``,
 optional ``base``, ``tool`` and ``home``) or a pointer to a URDF file of the same folder
@@ -19,8 +19,8 @@ from functools import cache
 from importlib import resources
 from typing import Any
 
-from .exceptions import ModelError
-from .model import DHRow, Robot
+from kinverse.exceptions import ModelError
+from kinverse.model.robot import DHRow, Robot
 
 __all__ = ["load", "names", "info", "RobotInfo"]
 
@@ -45,7 +45,7 @@ class RobotInfo:
 
 
 def _data_dir() -> Any:
-    return resources.files("kinverse") / "robot_data"
+    return resources.files("kinverse.model") / "robot_data"
 
 
 def names() -> list[str]:

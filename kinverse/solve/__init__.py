@@ -46,11 +46,11 @@ from typing import Literal, get_args
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from . import _lm
-from .exceptions import InputError, SolverError
-from .model import Robot
-from .tasks import Task
-from .transforms import ROTATION_TOLERANCE, as_pose, positive_scalar, real_array
+from kinverse.solve import _lm
+from kinverse.exceptions import InputError, SolverError
+from kinverse.model.robot import Robot
+from kinverse.clik.tasks import Task
+from kinverse.transforms import ROTATION_TOLERANCE, as_pose, positive_scalar, real_array
 
 __all__ = ["ATTEMPT_ITERATIONS", "METHODS", "REASONS", "BatchResult", "Method", "SolveResult", "solve", "solve_batch"]
 
@@ -411,8 +411,8 @@ def solve(
 
 def _clik_controller(robot: Robot, task: Task, method: str, q: FloatArray) -> object:
     """The CLIK controller of ``method`` for an off-line run with T = 1 starting at q."""
-    from .controllers import DampedLeastSquares, JacobianTranspose, PseudoInverse
-    from .stability import trace_bound
+    from kinverse.clik.controllers import DampedLeastSquares, JacobianTranspose, PseudoInverse
+    from kinverse.clik.stability import trace_bound
 
     if method == "pinv":
         return PseudoInverse(1.0)  # T k = 1: a Newton step (NOTES section 2)
@@ -437,7 +437,7 @@ def _errors(robot: Robot, T_d: FloatArray, q: FloatArray, task: Task) -> tuple[f
     angular = [r - 3 for r in rows if r >= 3]
     if not angular:
         return float(np.linalg.norm(dp)), 0.0
-    from .transforms import so3_log
+    from kinverse.transforms import so3_log
 
     w = so3_log(T_d[:3, :3] @ T[:3, :3].T)[angular]
     return float(np.linalg.norm(dp)), float(np.linalg.norm(w))
@@ -468,7 +468,7 @@ def _solve_clik(robot: Robot, T_d: FloatArray, q_start: FloatArray, task: Task, 
     the weighted task error norm is below min_i(tolerance_i * w_i), which implies both
     tolerances, for at most ``attempt_iterations`` steps.
     """
-    from .simulation import converge
+    from kinverse.clik.loop import converge
 
     tol_p, tol_o = params[_lm.P_TOL_POSITION], params[_lm.P_TOL_ORIENTATION]
     loop_task = _movable_task(robot, task)

@@ -59,8 +59,8 @@ from typing import Any, Literal, get_args
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ._io import progress
-from ._reach_engine import (
+from kinverse._io import progress
+from kinverse.reach._engine import (
     FORMAT_KEY,
     SCHEDULERS,
     Job,
@@ -74,8 +74,8 @@ from ._reach_engine import (
     resolve_scheduler,
     with_threads,
 )
-from .exceptions import InputError, SolverError, require
-from .model import Robot
+from kinverse.exceptions import InputError, SolverError, require
+from kinverse.model.robot import Robot
 
 __all__ = [
     "reachability",
@@ -261,7 +261,7 @@ def so3_grid(count: int) -> FloatArray:
     Deterministic (see the module docstring for the formula); rotations come from unit
     quaternions, whose antipodal pairs are the same rotation, so the spiral covers SO(3).
     """
-    from .transforms import quaternion_to_matrix
+    from kinverse.transforms import quaternion_to_matrix
 
     count = _positive_count(count, "orientations")
     s = np.arange(count) + 0.5
@@ -618,7 +618,7 @@ def _prepare(robot: Robot, region: ArrayLike | None, voxel: float | None, mode: 
 
 def _check_solver(job: Job) -> None:
     """Validate the solver settings here, before any chunk is sent anywhere."""
-    from .solve import solve_batch
+    from kinverse.solve import solve_batch
 
     empty = np.empty((0, 3)) if job.mode == "position" else np.empty((0, 4, 4))
     solve_batch(job.robot, empty, task=job.task(), workers=1, **dict(job.solver))
@@ -732,8 +732,8 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
 
 def run_cli(args: argparse.Namespace) -> int:
     """Run ``kinverse reach``; 0 on success."""
-    from . import robots
-    from ._io import prepare_folder, write_atomic
+    from kinverse.model import robots
+    from kinverse._io import prepare_folder, write_atomic
 
     name = args.robot
     robot = (Robot.from_urdf(name, base_link=args.base_link, tip_link=args.tip_link)

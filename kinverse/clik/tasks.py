@@ -27,10 +27,10 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from . import _kernels
-from .exceptions import SolverError
-from .model import Robot
-from .transforms import real_array, real_scalar
+from kinverse.model import _kernels
+from kinverse.exceptions import SolverError
+from kinverse.model.robot import Robot
+from kinverse.transforms import real_array, real_scalar
 
 __all__ = ["Task", "ROW_NAMES"]
 

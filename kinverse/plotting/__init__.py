@@ -25,9 +25,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._io import progress, write_atomic
-from .exceptions import InputError, require
-from .model import Robot
+from kinverse._io import progress, write_atomic
+from kinverse.exceptions import InputError, require
+from kinverse.model.robot import Robot
 
 __all__ = [
     "plot_arm",

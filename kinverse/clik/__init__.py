@@ -1,0 +1,16 @@
+"""Closed-loop inverse kinematics: tasks, control laws, the loop, trajectories, the gain bound."""
+
+from kinverse.clik.controllers import DampedLeastSquares, JacobianTranspose, PseudoInverse
+from kinverse.clik.loop import ClosedLoop, TrackResult, converge, track
+from kinverse.clik.tasks import Task
+
+__all__ = [
+    "Task",
+    "JacobianTranspose",
+    "PseudoInverse",
+    "DampedLeastSquares",
+    "ClosedLoop",
+    "TrackResult",
+    "track",
+    "converge",
+]
