@@ -10,9 +10,19 @@ Conventions: SI units ([m], [rad], [s]); poses are (4, 4) homogeneous transforms
 Jacobian rows are [linear; angular] in the world frame; quaternions are ordered wxyz.
 """
 
-from kinverse.model import robots
 from kinverse import transforms
-from kinverse.exceptions import InputError, KinverseError, MissingDependencyError, ModelError, SolverError, URDFError
+from kinverse.clik import stability, trajectories
+from kinverse.clik.controllers import DampedLeastSquares, JacobianTranspose, PseudoInverse
+from kinverse.clik.loop import ClosedLoop, TrackResult, converge, track
+from kinverse.clik.tasks import Task
+from kinverse.exceptions import (
+    InputError,
+    KinverseError,
+    MissingDependencyError,
+    ModelError,
+    SolverError,
+    URDFError,
+)
 from kinverse.kinematics import (
     SingularityReport,
     column_norms,
@@ -21,14 +31,10 @@ from kinverse.kinematics import (
     singular_values,
     singularity_report,
 )
+from kinverse.model import robots
 from kinverse.model.robot import DHRow, Joint, Robot
-from kinverse.clik.tasks import Task
-from kinverse.clik.controllers import DampedLeastSquares, JacobianTranspose, PseudoInverse
-from kinverse.clik.loop import ClosedLoop, TrackResult, converge, track
-from kinverse.clik import stability
-from kinverse.clik import trajectories
-from kinverse.solve import BatchResult, SolveResult, solve, solve_batch
 from kinverse.reach import ReachabilityMap, reachability
+from kinverse.solve import BatchResult, SolveResult, solve, solve_batch
 
 __version__ = "0.1.0"
 

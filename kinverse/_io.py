@@ -17,7 +17,7 @@ from typing import TextIO, TypeVar
 
 from kinverse.exceptions import InputError
 
-__all__ = ["prepare_folder", "write_atomic", "progress"]
+__all__ = ["prepare_folder", "progress", "write_atomic"]
 
 T = TypeVar("T")
 

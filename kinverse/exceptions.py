@@ -8,12 +8,12 @@ exception: solvers and loops report it in their results.
 from __future__ import annotations
 
 __all__ = [
-    "KinverseError",
-    "ModelError",
-    "URDFError",
     "InputError",
-    "SolverError",
+    "KinverseError",
     "MissingDependencyError",
+    "ModelError",
+    "SolverError",
+    "URDFError",
 ]
 
 

@@ -17,19 +17,19 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from kinverse._validate import real_array, real_scalar
 from kinverse.exceptions import InputError
 from kinverse.model.robot import Robot
-from kinverse.transforms import real_array, real_scalar
 
 __all__ = [
+    "ORIENTATION_ROWS",
+    "POSITION_ROWS",
+    "SingularityReport",
     "column_norms",
+    "condition_number",
     "manipulability",
     "singular_values",
-    "condition_number",
     "singularity_report",
-    "SingularityReport",
-    "POSITION_ROWS",
-    "ORIENTATION_ROWS",
 ]
 
 FloatArray = NDArray[np.float64]

@@ -20,111 +20,28 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from kinverse._validate import ROTATION_TOLERANCE, as_pose, as_rotation, real_array, real_scalar
 from kinverse.exceptions import InputError
 
 __all__ = [
+    "ROTATION_TOLERANCE",
+    "as_pose",
+    "as_rotation",
+    "invert",
+    "matrix_to_quaternion",
+    "matrix_to_rpy",
+    "quaternion_to_matrix",
     "rot_x",
     "rot_y",
     "rot_z",
-    "transform",
-    "translation",
-    "invert",
     "rpy_to_matrix",
-    "matrix_to_rpy",
-    "quaternion_to_matrix",
-    "matrix_to_quaternion",
     "so3_exp",
     "so3_log",
-    "as_pose",
-    "as_rotation",
+    "transform",
+    "translation",
 ]
 
 FloatArray = NDArray[np.float64]
-
-#: Largest deviation from orthonormality accepted for a rotation given by a user.
-ROTATION_TOLERANCE = 1e-6
-
-
-def _shape_text(shape: tuple[object, ...]) -> str:
-    return "(" + ", ".join("..." if d is Ellipsis else "n" if d == -1 else str(d) for d in shape) \
-        + ("," if len(shape) == 1 else "") + ")"
-
-
-def _shape_ok(actual: tuple[int, ...], shape: tuple[object, ...]) -> bool:
-    if shape and shape[0] is Ellipsis:
-        tail = shape[1:]
-        return len(actual) >= len(tail) and _shape_ok(actual[len(actual) - len(tail):], tail)
-    return len(actual) == len(shape) and all(d == -1 or d == a for a, d in zip(actual, shape))
-
-
-def real_array(value: object, name: str, shape: tuple[object, ...] | None = None, *,
-               error: type[Exception] = InputError, finite: bool = True) -> FloatArray:
-    """``value`` as a float64 array, or a clear error naming the argument (internal helper).
-
-    Refuses what ``np.asarray(value, dtype=float)`` would turn into a crash from inside
-    numpy or into a silently wrong number: None, text, mappings, ragged sequences,
-    complex numbers (their imaginary part would be dropped), booleans and objects.
-
-    Args:
-        value: What the caller passed.
-        name: The argument, as the message should name it.
-        shape: Expected shape; ``...`` first for any leading axes, ``-1`` for any length.
-        error: The kinverse exception class to raise.
-        finite: Whether NaN and infinite values are refused.
-
-    Returns:
-        A float64 array (a new one unless ``value`` already is a float64 array).
-    """
-    if isinstance(value, np.ndarray) and value.dtype == np.float64:
-        arr = value
-    else:
-        if value is None or isinstance(value, (str, bytes, dict, set)):
-            raise error(f"{name} must be real numbers, got {type(value).__name__}")
-        try:
-            raw = np.asarray(value)
-        except (ValueError, TypeError):
-            raise error(f"{name} must be real numbers in a regular (non-ragged) array") from None
-        if raw.dtype.kind not in "iuf":
-            kind = {"b": "booleans", "c": "complex numbers", "O": "objects", "U": "text", "S": "bytes"}
-            raise error(f"{name} must be real numbers, got {kind.get(raw.dtype.kind, raw.dtype.name)}")
-        arr = raw.astype(np.float64)
-    if shape is not None and not _shape_ok(arr.shape, shape):
-        raise error(f"{name} must have shape {_shape_text(shape)}, got {arr.shape}")
-    if finite and not np.all(np.isfinite(arr)):
-        raise error(f"{name} contains NaN or infinite values")
-    return arr
-
-
-def real_scalar(value: object, name: str, *, error: type[Exception] = InputError,
-                finite: bool = True) -> float:
-    """``value`` as a float, or a clear error naming the argument (internal helper).
-
-    Accepts Python and numpy real numbers (and 0-d or one-element arrays of them);
-    refuses booleans, text, None, complex numbers and arrays of other sizes.
-    """
-    if isinstance(value, (float, int)) and not isinstance(value, bool):
-        out = float(value)
-    else:
-        arr = real_array(value, name, error=error, finite=False)
-        if arr.size != 1:
-            raise error(f"{name} must be a single number, got an array of shape {arr.shape}")
-        out = float(arr.reshape(()))
-    if math.isnan(out):
-        raise error(f"{name} must be a number, got NaN")
-    if finite and math.isinf(out):
-        raise error(f"{name} must be a finite number, got {out}")
-    return out
-
-
-def positive_scalar(value: object, name: str, *, error: type[Exception] = InputError,
-                    allow_zero: bool = False) -> float:
-    """``value`` as a positive (or, with ``allow_zero``, non-negative) finite float, or a clear
-    error naming the argument (internal helper; put the unit in ``name``, e.g. "dt [s]")."""
-    out = real_scalar(value, name, error=error)
-    if out < 0 or (out == 0 and not allow_zero):
-        raise error(f"{name} must be {'non-negative' if allow_zero else 'positive'} and finite, got {value!r}")
-    return out
-
 
 def rot_x(angle: float) -> FloatArray:
     """Rotation about x by ``angle`` [rad], shape (3, 3)."""
@@ -281,42 +198,3 @@ def so3_log(R: ArrayLike) -> FloatArray:
     if float(axis @ v) < 0:
         axis = -axis
     return theta * axis
-
-
-def as_rotation(R: ArrayLike, name: str = "rotation") -> FloatArray:
-    """Check that ``R`` is a (3, 3) rotation and return it as a new float array.
-
-    Raises:
-        InputError: if the shape is wrong, a value is not finite, or ``R`` is not
-            orthonormal with determinant +1 (within :data:`ROTATION_TOLERANCE`).
-    """
-    R = np.array(real_array(R, name, finite=False))
-    if R.shape != (3, 3):
-        raise InputError(f"{name} must have shape (3, 3), got {R.shape}")
-    if not np.all(np.isfinite(R)):
-        raise InputError(f"{name} contains NaN or infinite values")
-    deviation = float(np.abs(R @ R.T - np.eye(3)).max())
-    if deviation > ROTATION_TOLERANCE or np.linalg.det(R) < 0:
-        raise InputError(
-            f"{name} is not a rotation matrix (|R R^T - I| = {deviation:.3g}, "
-            f"det = {np.linalg.det(R):.6g}; expected orthonormal with det +1)"
-        )
-    return R
-
-
-def as_pose(T: ArrayLike, name: str = "pose") -> FloatArray:
-    """Check that ``T`` is a (4, 4) rigid transform and return it as a new float array.
-
-    Raises:
-        InputError: if the shape is wrong, a value is not finite, the last row is not
-            (0, 0, 0, 1), or the rotation block is not a rotation.
-    """
-    T = np.array(real_array(T, name, finite=False))
-    if T.shape != (4, 4):
-        raise InputError(f"{name} must be a (4, 4) homogeneous transform, got shape {T.shape}")
-    if not np.all(np.isfinite(T)):
-        raise InputError(f"{name} contains NaN or infinite values")
-    if np.abs(T[3] - (0.0, 0.0, 0.0, 1.0)).max() > 1e-12:
-        raise InputError(f"{name} must have last row (0, 0, 0, 1), got {T[3]}")
-    as_rotation(T[:3, :3], f"rotation block of {name}")
-    return T

@@ -6,6 +6,7 @@ import numpy as np
 
 from kinverse.transforms import so3_log
 
+
 def random_q(robot, rng, count=None):
     """Configurations uniform within limits (unlimited joints in [-pi, pi])."""
     lower = np.where(np.isfinite(robot.lower), robot.lower, -np.pi)

@@ -16,11 +16,10 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from strategies import urdf_trees
 
 from kinverse import KinverseError, ModelError, Robot, URDFError
 from kinverse.model.urdf import MAX_URDF_BYTES
-
-from strategies import urdf_trees
 
 ROOT = pathlib.Path(__file__).parent.parent
 SHIPPED = sorted((ROOT / "kinverse" / "model" / "robot_data").glob("*.urdf")) + sorted((ROOT / "tests" / "data").glob("*.urdf"))

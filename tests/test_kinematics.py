@@ -2,12 +2,11 @@ import math
 
 import numpy as np
 import pytest
+from helpers import numeric_jacobian, random_q
 
 import kinverse
 from kinverse import InputError, robots
 from kinverse.kinematics import column_norms, condition_number, manipulability, singular_values
-
-from helpers import numeric_jacobian, random_q
 
 # Near-singular configurations per robot: a few joints placed at a singularity, plus 1e-7.
 NEAR_SINGULAR = {

@@ -2,13 +2,12 @@ import math
 
 import numpy as np
 import pytest
+from helpers import numeric_jacobian, random_q
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from kinverse import DHRow, InputError, Joint, ModelError, Robot, robots
 from kinverse.transforms import rot_x, rot_z, transform
-
-from helpers import numeric_jacobian, random_q
 
 
 def dh_matrix_standard(theta, d, a, alpha):

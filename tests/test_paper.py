@@ -5,8 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from kinverse import InputError, robots
-from kinverse import paper
+from kinverse import InputError, paper, robots
 from kinverse.cli import main
 
 

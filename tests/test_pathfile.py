@@ -9,7 +9,6 @@ from kinverse import InputError
 from kinverse.clik import pathfile
 from kinverse.transforms import so3_exp, so3_log, transform
 
-
 _CELLS = st.one_of(st.floats(allow_nan=True, allow_infinity=True).map(repr), st.sampled_from(
     ["", "x", "t", "qw", " 1", "1e999", "-0", "0x10", "1_0", "nan", '"1"']))
 

@@ -12,14 +12,13 @@ import math
 
 import numpy as np
 import pytest
+from helpers import numeric_jacobian
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from strategies import dh_fk, dh_robots, dh_to_urdf, joint_values
 
 from kinverse import DHRow, Joint, Robot, robots, singularity_report
 from kinverse.kinematics import POSITION_ROWS
-
-from helpers import numeric_jacobian
-from strategies import dh_fk, dh_robots, dh_to_urdf, joint_values
 
 SETTINGS = settings(max_examples=75, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 

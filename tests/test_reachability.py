@@ -23,7 +23,7 @@ from hypothesis import strategies as st
 
 import kinverse
 from kinverse import cli, robots
-from kinverse.reach._engine import joint_margin
+from kinverse.clik.tasks import Task
 from kinverse.exceptions import InputError, MissingDependencyError, SolverError
 from kinverse.reach import (
     MAX_PROBLEMS,
@@ -38,8 +38,8 @@ from kinverse.reach import (
     sphere_grid,
     sure_reach,
 )
+from kinverse.reach._engine import joint_margin
 from kinverse.solve import solve_batch
-from kinverse.clik.tasks import Task
 
 
 def _same(a: ReachabilityMap, b: ReachabilityMap) -> None:

@@ -27,6 +27,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from strategies import RandomDH, dh_robots, joint_values
 
+import kinverse
 from kinverse import (
     DampedLeastSquares,
     DHRow,
@@ -41,7 +42,6 @@ from kinverse import (
     solve_batch,
     track,
 )
-import kinverse
 from kinverse import trajectories as tr
 from kinverse.solve import METHODS, REASONS
 from kinverse.transforms import rot_x, rot_y, so3_log

@@ -2,14 +2,13 @@ import math
 
 import numpy as np
 import pytest
+from helpers import random_q
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from kinverse import SolverError, robots
 from kinverse.clik.tasks import Task
 from kinverse.transforms import so3_exp, transform
-
-from helpers import random_q
 
 TASKS = [Task.position(), Task.pose(), Task.orientation(), Task.select(["x", "y"]),
          Task.select([0, 1, 2, 5], [1.0, 2.0, 0.5, 0.1]), Task.position_and_axis("z"),

@@ -5,11 +5,10 @@ import time
 
 import numpy as np
 import pytest
+from helpers import random_q
 
 from kinverse import ModelError, Robot, URDFError, robots
 from kinverse.model.urdf import MAX_URDF_BYTES
-
-from helpers import random_q
 
 DATA = pathlib.Path(__file__).parent / "data"
 PACKAGE_DATA = pathlib.Path(__file__).parent.parent / "kinverse" / "model" / "robot_data"

@@ -24,11 +24,11 @@ from typing import Any
 
 import numpy as np
 
-from kinverse.model import robots
 from kinverse._io import prepare_folder, write_atomic
 from kinverse.clik.pathfile import read_path_file, resample
 from kinverse.exceptions import InputError, KinverseError, SolverError
 from kinverse.kinematics import column_norms, singularity_report
+from kinverse.model import robots
 from kinverse.model.robot import Robot
 from kinverse.transforms import matrix_to_quaternion, matrix_to_rpy, quaternion_to_matrix, rpy_to_matrix
 
@@ -250,7 +250,7 @@ def _target(args: argparse.Namespace) -> tuple[np.ndarray, bool]:
     if args.matrix is not None:
         if args.xyz is not None:
             raise InputError("give the target either as --xyz [with --rpy/--quat] or as --matrix, not both")
-        from kinverse.transforms import as_pose
+        from kinverse._validate import as_pose
 
         return as_pose(np.array(args.matrix, dtype=float).reshape(4, 4), "--matrix"), True
     if args.xyz is None:
@@ -269,7 +269,6 @@ def _target(args: argparse.Namespace) -> tuple[np.ndarray, bool]:
 
 def _cmd_ik(args: argparse.Namespace) -> int:
     import kinverse
-
     from kinverse.clik.tasks import Task
 
     robot = _robot(args)
@@ -447,7 +446,6 @@ def _event_text(event: Any, robot: Robot) -> str:
 
 def _cmd_track(args: argparse.Namespace) -> int:
     import kinverse
-
     from kinverse.clik.tasks import Task
 
     # Every input is checked before anything is written or run.

@@ -5,12 +5,12 @@ from kinverse.clik.loop import ClosedLoop, TrackResult, converge, track
 from kinverse.clik.tasks import Task
 
 __all__ = [
-    "Task",
+    "ClosedLoop",
+    "DampedLeastSquares",
     "JacobianTranspose",
     "PseudoInverse",
-    "DampedLeastSquares",
-    "ClosedLoop",
+    "Task",
     "TrackResult",
-    "track",
     "converge",
+    "track",
 ]

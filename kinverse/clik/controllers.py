@@ -30,19 +30,19 @@ from typing import Literal, Protocol
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from kinverse._validate import positive_scalar, real_array
 from kinverse.clik import _laws
+from kinverse.clik.tasks import Task
 from kinverse.exceptions import InputError, SolverError
 from kinverse.model.robot import Robot
-from kinverse.clik.tasks import Task
-from kinverse.transforms import positive_scalar, real_array
 
 __all__ = [
     "Controller",
-    "JacobianTranspose",
-    "PseudoInverse",
     "DampedLeastSquares",
+    "JacobianTranspose",
     "JointLimitAvoidance",
     "ManipulabilityGradient",
+    "PseudoInverse",
     "jacobian_derivative",
 ]
 

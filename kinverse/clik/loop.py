@@ -40,15 +40,21 @@ from typing import Literal, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from kinverse._validate import as_pose, positive_scalar, real_array
 from kinverse.clik import _laws
-from kinverse.clik.controllers import _RULES, DampedLeastSquares, JacobianTranspose, JointLimitAvoidance, PseudoInverse
-from kinverse.exceptions import InputError, SolverError
-from kinverse.model.robot import Robot
+from kinverse.clik.controllers import (
+    _RULES,
+    DampedLeastSquares,
+    JacobianTranspose,
+    JointLimitAvoidance,
+    PseudoInverse,
+)
 from kinverse.clik.tasks import Task
 from kinverse.clik.trajectories import Trajectory
-from kinverse.transforms import as_pose, positive_scalar, real_array
+from kinverse.exceptions import InputError, SolverError
+from kinverse.model.robot import Robot
 
-__all__ = ["track", "converge", "ClosedLoop", "TrackResult", "Event", "LIMIT_POLICIES"]
+__all__ = ["LIMIT_POLICIES", "ClosedLoop", "Event", "TrackResult", "converge", "track"]
 
 FloatArray = NDArray[np.float64]
 LimitPolicy = Literal["clamp", "null_space", "ignore"]

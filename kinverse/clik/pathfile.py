@@ -19,7 +19,7 @@ import numpy as np
 from kinverse.exceptions import InputError
 from kinverse.transforms import so3_exp, so3_log
 
-__all__ = ["read_path_file", "resample", "MAX_PATH_BYTES", "MAX_COORDINATE"]
+__all__ = ["MAX_COORDINATE", "MAX_PATH_BYTES", "read_path_file", "resample"]
 
 #: Largest coordinate accepted in a path file [m]: beyond it the file is not a robot path.
 MAX_COORDINATE = 1.0e3

@@ -28,13 +28,13 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from kinverse._validate import positive_scalar
 from kinverse.clik.controllers import DampedLeastSquares, JacobianTranspose, PseudoInverse
+from kinverse.clik.tasks import Task
 from kinverse.exceptions import SolverError
 from kinverse.model.robot import Robot
-from kinverse.clik.tasks import Task
-from kinverse.transforms import positive_scalar
 
-__all__ = ["loop_matrix", "gain_bound", "trace_bound", "bounds_along"]
+__all__ = ["bounds_along", "gain_bound", "loop_matrix", "trace_bound"]
 
 FloatArray = NDArray[np.float64]
 

@@ -27,12 +27,12 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from kinverse.model import _kernels
+from kinverse._validate import real_array, real_scalar
 from kinverse.exceptions import SolverError
+from kinverse.model import _kernels
 from kinverse.model.robot import Robot
-from kinverse.transforms import real_array, real_scalar
 
-__all__ = ["Task", "ROW_NAMES"]
+__all__ = ["ROW_NAMES", "Task"]
 
 FloatArray = NDArray[np.float64]
 

@@ -29,19 +29,20 @@ from numpy.typing import ArrayLike, NDArray
 
 from kinverse.exceptions import InputError
 from kinverse.model.robot import Robot
-from kinverse.transforms import real_array, real_scalar, so3_exp, so3_log
+from kinverse._validate import real_array, real_scalar
+from kinverse.transforms import so3_exp, so3_log
 
 __all__ = [
+    "PROFILES",
     "Trajectory",
-    "line",
     "arc",
     "circle",
-    "sampled",
     "joint_path",
-    "quintic",
-    "trapezoidal",
+    "line",
     "linear_scaling",
-    "PROFILES",
+    "quintic",
+    "sampled",
+    "trapezoidal",
 ]
 
 FloatArray = NDArray[np.float64]

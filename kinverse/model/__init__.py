@@ -6,4 +6,4 @@ from the algorithms that use it.
 
 from kinverse.model.robot import MAX_OFFSET, DHRow, Joint, Robot
 
-__all__ = ["Robot", "Joint", "DHRow", "MAX_OFFSET"]
+__all__ = ["MAX_OFFSET", "DHRow", "Joint", "Robot"]

@@ -29,7 +29,7 @@ _OPTIONS = {"cache": True, "nogil": True, "fastmath": False, "error_model": "num
 
 
 @njit(inline="always", **_OPTIONS)
-def all_finite(q):  # noqa: D103
+def all_finite(q):
     for i in range(q.shape[0]):
         v = q[i]
         if not (v == v) or v == math.inf or v == -math.inf:

@@ -27,11 +27,12 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from kinverse.model import _kernels
+from kinverse._validate import real_array, real_scalar
 from kinverse.exceptions import InputError, ModelError
-from kinverse.transforms import real_array, real_scalar, rot_x, rot_z, transform
+from kinverse.model import _kernels
+from kinverse.transforms import rot_x, rot_z, transform
 
-__all__ = ["Joint", "DHRow", "Robot", "JointKind"]
+__all__ = ["DHRow", "Joint", "JointKind", "Robot"]
 
 FloatArray = NDArray[np.float64]
 _F64 = np.dtype(np.float64)

@@ -22,7 +22,7 @@ from typing import Any
 from kinverse.exceptions import ModelError
 from kinverse.model.robot import DHRow, Robot
 
-__all__ = ["load", "names", "info", "RobotInfo"]
+__all__ = ["RobotInfo", "info", "load", "names"]
 
 
 @dataclass(frozen=True)

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 import os
-import xml.etree.ElementTree as ET  # noqa: S405  (only for the Element type and ParseError)
+import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -28,7 +28,7 @@ from kinverse.exceptions import URDFError
 from kinverse.model.robot import Joint, Robot
 from kinverse.transforms import rpy_to_matrix, transform
 
-__all__ = ["parse_urdf", "MAX_URDF_BYTES"]
+__all__ = ["MAX_URDF_BYTES", "parse_urdf"]
 
 #: Largest URDF accepted [bytes]; real robot descriptions are far below it.
 MAX_URDF_BYTES = 16 * 1024 * 1024

@@ -39,17 +39,17 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from kinverse.model import robots
-from kinverse.clik import trajectories
 from kinverse._io import prepare_folder, progress, write_atomic
+from kinverse.clik import trajectories
 from kinverse.clik.controllers import DampedLeastSquares, JacobianTranspose, PseudoInverse
-from kinverse.exceptions import InputError, require
-from kinverse.kinematics import column_norms
-from kinverse.model.robot import Robot
 from kinverse.clik.loop import TrackResult, track
 from kinverse.clik.tasks import Task
+from kinverse.exceptions import InputError, require
+from kinverse.kinematics import column_norms
+from kinverse.model import robots
+from kinverse.model.robot import Robot
 
-__all__ = ["Settings", "Run", "SweepPoint", "Report", "run", "write_outputs", "add_arguments", "run_cli"]
+__all__ = ["Report", "Run", "Settings", "SweepPoint", "add_arguments", "run", "run_cli", "write_outputs"]
 
 FloatArray = NDArray[np.float64]
 
@@ -350,9 +350,9 @@ def run(settings: Settings | None = None, show_progress: bool | None = None) -> 
         for scheme, controller in _controllers(robot, q0, settings, settings.context):
             result = track(robot, trajectory, q0, controller, task=Task.position())
             runs[kind, scheme] = _measure(kind, scheme, controller, result, closest, required)
-    rule = ("shared base gain k = {k:g} 1/s; plain K = k I; adjusted k_i = k max(||j_i(q0)||, eps) with "
-            "eps = {e:g} m, so both apply the same joint gains at the initial configuration q0; same T = {t:g} s, "
-            "trajectory and q0").format(k=settings.gain, e=settings.threshold, t=settings.dt)
+    rule = (f"shared base gain k = {settings.gain:g} 1/s; plain K = k I; adjusted k_i = k max(||j_i(q0)||, eps) with "
+            f"eps = {settings.threshold:g} m, so both apply the same joint gains at the initial configuration q0; same T = {settings.dt:g} s, "
+            "trajectory and q0")
     return Report(settings=settings, runs=tuple(runs.values()), sweep=tuple(sweep), gain_rule=rule,
                   assumed=robots.info("dexter").assumed, claims=_claims(runs))
 

@@ -60,6 +60,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from kinverse._io import progress
+from kinverse.exceptions import InputError, SolverError, require
+from kinverse.model.robot import Robot
 from kinverse.reach._engine import (
     FORMAT_KEY,
     SCHEDULERS,
@@ -74,22 +76,20 @@ from kinverse.reach._engine import (
     resolve_scheduler,
     with_threads,
 )
-from kinverse.exceptions import InputError, SolverError, require
-from kinverse.model.robot import Robot
 
 __all__ = [
-    "reachability",
-    "ReachabilityMap",
-    "Grid",
-    "reach_region",
-    "sure_reach",
-    "so3_grid",
-    "sphere_grid",
-    "plot_slice",
-    "plot_points",
     "MAX_PROBLEMS",
     "MODES",
     "SCHEDULERS",
+    "Grid",
+    "ReachabilityMap",
+    "plot_points",
+    "plot_slice",
+    "reach_region",
+    "reachability",
+    "so3_grid",
+    "sphere_grid",
+    "sure_reach",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -732,8 +732,8 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
 
 def run_cli(args: argparse.Namespace) -> int:
     """Run ``kinverse reach``; 0 on success."""
-    from kinverse.model import robots
     from kinverse._io import prepare_folder, write_atomic
+    from kinverse.model import robots
 
     name = args.robot
     robot = (Robot.from_urdf(name, base_link=args.base_link, tip_link=args.tip_link)

@@ -22,10 +22,10 @@ from typing import TYPE_CHECKING, Any, Literal, get_args
 import numpy as np
 from numpy.typing import NDArray
 
+from kinverse.clik.tasks import Task
 from kinverse.exceptions import InputError, MissingDependencyError, SolverError, require
 from kinverse.kinematics import manipulability
 from kinverse.model.robot import Robot
-from kinverse.clik.tasks import Task
 
 if TYPE_CHECKING:
     from kinverse.reach import Grid

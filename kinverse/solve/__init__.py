@@ -46,11 +46,11 @@ from typing import Literal, get_args
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from kinverse.solve import _lm
+from kinverse._validate import ROTATION_TOLERANCE, as_pose, positive_scalar, real_array
+from kinverse.clik.tasks import Task
 from kinverse.exceptions import InputError, SolverError
 from kinverse.model.robot import Robot
-from kinverse.clik.tasks import Task
-from kinverse.transforms import ROTATION_TOLERANCE, as_pose, positive_scalar, real_array
+from kinverse.solve import _lm
 
 __all__ = ["ATTEMPT_ITERATIONS", "METHODS", "REASONS", "BatchResult", "Method", "SolveResult", "solve", "solve_batch"]
 
