@@ -46,11 +46,11 @@ from peers import (
 
 import kinverse
 from kinverse import robots, solve, solve_batch
-from kinverse.solve import REASONS
 from kinverse.clik.tasks import Task
+from kinverse.solve import REASONS
 from kinverse.transforms import so3_log
 
-DATA = ROOT / "kinverse" / "robot_data"
+DATA = ROOT / "kinverse" / "model" / "robot_data"
 TESTS = ROOT / "tests" / "data"
 SPECS = {
     "panda": RobotSpec("panda", str(DATA / "panda.urdf"), "panda_link0", "panda_link8"),

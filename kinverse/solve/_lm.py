@@ -7,7 +7,7 @@ one after another (:func:`solve_single` is its N = 1 case with fewer arguments),
 seed, and a batch split over threads gives the same results whatever the chunk size.
 
 The step is Sugihara's (2011) Levenberg-Marquardt step with error-dependent damping
-(NOTES section 5)::
+(``docs/solve.md``)::
 
     dq = (J^T W_E J + W_N)^-1 J^T W_E e,   W_N = lambda E I + W_bar,   E = 1/2 e^T W_E e
 
@@ -35,17 +35,27 @@ weights, then the axis index (0, 1, 2) of a position-and-axis task or -1; ``para
 from __future__ import annotations
 
 import math
-import sys
 
 import numpy as np
-from llvmlite import ir
-from numba import njit, types
-from numba.core import cgutils
-from numba.extending import intrinsic
+from numba import njit
 
-from kinverse.model._kernels import fk_jacobian, rotation_log
+from kinverse.model._kernels import fk_jacobian
+from kinverse.solve._restarts import (
+    CONTINUE,
+    CONVERGED,
+    ITERATION_BUDGET,
+    JOINT_LIMITS,
+    OPTIONS,
+    TIME_BUDGET,
+    UNREACHABLE,
+    budget_reason,
+    clock_ns,
+    draw_configuration,
+    final_reason,
+)
+from kinverse.solve._steps import first_bad_pose, is_rigid, lm_step, task_error, wrap_into_limits
 
-_OPTIONS = {"cache": True, "nogil": True, "fastmath": False, "error_model": "numpy"}
+_OPTIONS = OPTIONS
 
 # params indices
 P_TOL_POSITION = 0  # [m]
@@ -71,8 +81,7 @@ S_REASON = 4
 S_TIME = 5
 N_STATS = 6
 
-#: Reason codes, in the order of :data:`kinverse.solve.REASONS`.
-CONVERGED, UNREACHABLE, JOINT_LIMITS, ITERATION_BUDGET, TIME_BUDGET = 0, 1, 2, 3, 4
+__all__ = ["CONVERGED", "draw_configuration", "first_bad_pose", "is_rigid", "solve_chunk", "solve_single"]
 
 # An attempt that has not cut E by 10 % within this many iterations is abandoned: LM
 # with E-scaled damping creeps at a local minimum or against a limit, and a fresh
@@ -85,403 +94,197 @@ _FAR_OUTSIDE = 0.05
 # Steps of the final descent to the closest configuration when every attempt failed.
 _POLISH_ITERATIONS = 200
 
-# CLOCK_MONOTONIC differs between Linux and macOS; resolved once per compilation.
-_CLOCK_MONOTONIC = 6 if sys.platform == "darwin" else 1
+@njit(**_OPTIONS)
+def _attempt(chain, T_d, limits, task, params, prismatic, q, q_best, best, iterations, start_ns, ws):
+    """One LM attempt from q (n,), overwritten; see the module docstring.
 
-_GOLDEN = np.uint64(0x9E3779B97F4A7C15)
-_MIX1 = np.uint64(0xBF58476D1CE4E5B9)
-_MIX2 = np.uint64(0x94D049BB133111EB)
+    ``best`` (3,) = (E, position error, orientation error) of the best configuration
+    within the limits so far, kept in q_best (n,) and updated in place.
 
-
-@intrinsic
-def _monotonic_ns(typingctx):  # type: ignore[no-untyped-def]
-    """Monotonic clock [ns] from libc ``clock_gettime``, callable without the GIL.
-
-    An intrinsic rather than a ctypes call: it names the symbol instead of embedding
-    its address, so the kernels that use it can still be cached.
+    Returns:
+        (final, end, iterations, improved, met_outside): final is CONVERGED, ITERATION_BUDGET
+        or TIME_BUDGET when the solve ends here, else CONTINUE; end how the attempt stopped
+        (UNREACHABLE, JOINT_LIMITS or ITERATION_BUDGET for its own step cap); improved
+        whether it found a new best; met_outside whether it met the tolerances outside the limits.
     """
-    sig = types.int64()
-
-    def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
-        i64, i32 = ir.IntType(64), ir.IntType(32)
-        timespec = ir.LiteralStructType([i64, i64])
-        fnty = ir.FunctionType(i32, [i32, timespec.as_pointer()])
-        fn = cgutils.get_or_insert_function(builder.module, fnty, "clock_gettime")
-        ts = cgutils.alloca_once(builder, timespec)
-        builder.call(fn, [ir.Constant(i32, _CLOCK_MONOTONIC), ts])
-        sec = builder.load(cgutils.gep_inbounds(builder, ts, 0, 0))
-        nsec = builder.load(cgutils.gep_inbounds(builder, ts, 0, 1))
-        return builder.add(builder.mul(sec, ir.Constant(i64, 1_000_000_000)), nsec)
-
-    return sig, codegen
-
-
-@njit(**_OPTIONS)
-def monotonic_ns():
-    """The kernels' monotonic clock [ns], for tests."""
-    return _monotonic_ns()
-
-
-@njit(**_OPTIONS)
-def _mix(x):
-    """SplitMix64 finalizer (Steele, Lea and Flood 2014): a counter-based generator."""
-    z = x + _GOLDEN
-    z = (z ^ (z >> np.uint64(30))) * _MIX1
-    z = (z ^ (z >> np.uint64(27))) * _MIX2
-    return z ^ (z >> np.uint64(31))
-
-
-@njit(**_OPTIONS)
-def draw_configuration(seed, attempt, limits, q_out):
-    """q_out (n,) uniform within the limits ([-pi, pi] where unlimited), keyed on (seed, attempt)."""
-    key = _mix(_mix(seed) ^ np.uint64(attempt))
-    for j in range(q_out.shape[0]):
-        z = _mix(key + np.uint64(j) * _GOLDEN)
-        u = np.float64(z >> np.uint64(11)) * (1.0 / 9007199254740992.0)
-        lo = limits[0, j]
-        hi = limits[1, j]
-        if not (lo > -math.inf):
-            lo = -math.pi
-        if not (hi < math.inf):
-            hi = math.pi
-        q_out[j] = lo + u * (hi - lo)
-
-
-@njit(**_OPTIONS)
-def is_rigid(T, tolerance):
-    """Whether T (4, 4) is finite with last row (0, 0, 0, 1) and |R R^T - I| <= tolerance."""
-    for i in range(4):
-        for j in range(4):
-            v = T[i, j]
-            if not math.isfinite(v):
-                return False
-    if abs(T[3, 0]) > 1e-12 or abs(T[3, 1]) > 1e-12 or abs(T[3, 2]) > 1e-12 or abs(T[3, 3] - 1.0) > 1e-12:
-        return False
-    for i in range(3):
-        for j in range(3):
-            d = T[i, 0] * T[j, 0] + T[i, 1] * T[j, 1] + T[i, 2] * T[j, 2]
-            if i == j:
-                d -= 1.0
-            if abs(d) > tolerance:
-                return False
-    det = (T[0, 0] * (T[1, 1] * T[2, 2] - T[1, 2] * T[2, 1])
-           - T[0, 1] * (T[1, 0] * T[2, 2] - T[1, 2] * T[2, 0])
-           + T[0, 2] * (T[1, 0] * T[2, 1] - T[1, 1] * T[2, 0]))
-    return det > 0.0
-
-
-@njit(**_OPTIONS)
-def first_bad_pose(targets, tolerance):
-    """Index of the first target (N, 4, 4) that is not a rigid transform, or -1."""
-    for k in range(targets.shape[0]):
-        if not is_rigid(targets[k], tolerance):
-            return k
-    return -1
-
-
-@njit(**_OPTIONS)
-def _task_error(T_d, T, J, task, e, R, out2):
-    """Weighted task error into e (6,), J (6, n) turned in place into the task Jacobian; returns E.
-
-    Row tasks: e = w * [p_d - p; log(R_d R^T)], J <- w * J (rows of weight 0 drop out).
-    Axis task: the angular rows are e_a = a x a_d with Jacobian -S(a_d) S(a) J_w.
-    out2 = (norm of the selected position rows [m], norm of the selected rotation rows
-    or the axis misalignment angle [rad]).
-    """
-    n = J.shape[1]
-    e[0] = T_d[0, 3] - T[0, 3]
-    e[1] = T_d[1, 3] - T[1, 3]
-    e[2] = T_d[2, 3] - T[2, 3]
-    axis = int(task[6])
-    if axis < 0:
-        if task[3] > 0.0 or task[4] > 0.0 or task[5] > 0.0:
-            for i in range(3):
-                for j in range(3):
-                    R[i, j] = T_d[i, 0] * T[j, 0] + T_d[i, 1] * T[j, 1] + T_d[i, 2] * T[j, 2]
-            rotation_log(R, e[3:])
-        else:
-            e[3] = e[4] = e[5] = 0.0
-        s = 0.0
-        for r in range(3, 6):
-            if task[r] > 0.0:
-                s += e[r] * e[r]
-        out2[1] = math.sqrt(s)
-    else:
-        ax, ay, az = T[0, axis], T[1, axis], T[2, axis]
-        dx, dy, dz = T_d[0, axis], T_d[1, axis], T_d[2, axis]
-        cx = ay * dz - az * dy
-        cy = az * dx - ax * dz
-        cz = ax * dy - ay * dx
-        e[3], e[4], e[5] = cx, cy, cz
-        # -S(a_d) S(a) = (a_d . a) I - a a_d^T
-        dot = ax * dx + ay * dy + az * dz
-        for c in range(n):
-            wx, wy, wz = J[3, c], J[4, c], J[5, c]
-            dw = dx * wx + dy * wy + dz * wz
-            J[3, c] = dot * wx - ax * dw
-            J[4, c] = dot * wy - ay * dw
-            J[5, c] = dot * wz - az * dw
-        out2[1] = math.atan2(math.sqrt(cx * cx + cy * cy + cz * cz), dot)
-    s = 0.0
-    for r in range(3):
-        if task[r] > 0.0:
-            s += e[r] * e[r]
-    out2[0] = math.sqrt(s)
-    E = 0.0
-    for r in range(6):
-        w = task[r]
-        if w != 1.0:
-            e[r] *= w
-            for c in range(n):
-                J[r, c] *= w
-        E += e[r] * e[r]
-    return 0.5 * E
-
-
-@njit(**_OPTIONS)
-def _lm_step(J, e, damping, A, g, dq):
-    """dq = (J^T J + damping I)^-1 J^T e by Cholesky; False if A is not positive definite."""
-    n = J.shape[1]
-    for i in range(n):
-        s = 0.0
-        for r in range(6):
-            s += J[r, i] * e[r]
-        g[i] = s
-        for j in range(i + 1):
-            s = 0.0
-            for r in range(6):
-                s += J[r, i] * J[r, j]
-            A[i, j] = s
-        A[i, i] += damping
-    # In-place Cholesky A = L L^T (lower triangle).
-    for j in range(n):
-        s = A[j, j]
-        for k in range(j):
-            s -= A[j, k] * A[j, k]
-        if not (s > 0.0):
-            return False
-        d = math.sqrt(s)
-        A[j, j] = d
-        for i in range(j + 1, n):
-            t = A[i, j]
-            for k in range(j):
-                t -= A[i, k] * A[j, k]
-            A[i, j] = t / d
-    for i in range(n):
-        t = g[i]
-        for k in range(i):
-            t -= A[i, k] * dq[k]
-        dq[i] = t / A[i, i]
-    for i in range(n - 1, -1, -1):
-        t = dq[i]
-        for k in range(i + 1, n):
-            t -= A[k, i] * dq[k]
-        dq[i] = t / A[i, i]
-    return True
-
-
-@njit(**_OPTIONS)
-def _wrap_into_limits(q, limits, prismatic, q_out):
-    """q_out = q with revolute joints shifted by whole turns into their limits where they fit.
-
-    Returns the largest distance of q_out outside the limits, 0.0 when within them.
-    """
-    worst = 0.0
-    for j in range(q.shape[0]):
-        v = q[j]
-        lo = limits[0, j]
-        hi = limits[1, j]
-        if (v < lo or v > hi) and not prismatic[j] and lo > -math.inf:
-            turned = lo + (v - lo) % (2.0 * math.pi)
-            if turned <= hi:
-                v = turned
-        if v < lo:
-            worst = max(worst, lo - v)
-        elif v > hi:
-            worst = max(worst, v - hi)
-        q_out[j] = v
-    return worst
-
-
-@njit(**_OPTIONS)
-def _solve_one(chain, T_d, q_start, seed, limits, task, params, q_best, stats,
-               T, J, A, R, e, g, dq, q, qw, errs, prismatic):
-    """Solve one target into q_best (n,) and stats (6,); see the module docstring."""
-    start_ns = _monotonic_ns()
-    n = q_start.shape[0]
+    T, J, A, R, e, g, dq, qw, errs = ws
+    n = q.shape[0]
     tol_p = params[P_TOL_POSITION]
     tol_o = params[P_TOL_ORIENTATION]
     max_iterations = params[P_MAX_ITERATIONS]
-    max_restarts = params[P_MAX_RESTARTS]
     attempt_cap = params[P_ATTEMPT_ITERATIONS]
     budget_ns = params[P_TIME_BUDGET] * 1e9
     bias = params[P_DAMPING_BIAS]
     project = params[P_PROJECT] != 0.0
     scale = params[P_DAMPING_SCALE]
     abandon_E = params[P_ABANDON]
+    ref_E = math.inf
+    since = 0
+    in_attempt = 0
+    clamped = False
+    retried = False
+    improved = False
+    while True:
+        if not fk_jacobian(chain, q, T, J):
+            # Unreachable for finite inputs; kept so a NaN can never leak out.
+            return CONTINUE, UNREACHABLE, iterations, improved, False
+        E = task_error(T_d, T, J, task, e, R, errs)
+        outside = wrap_into_limits(q, limits, prismatic, qw)
+        inside = outside == 0.0
+        if inside and E < best[0]:
+            best[0] = E
+            best[1] = errs[0]
+            best[2] = errs[1]
+            improved = True
+            for j in range(n):
+                q_best[j] = qw[j]
+        if errs[0] <= tol_p and errs[1] <= tol_o:
+            if inside:
+                best[1] = errs[0]
+                best[2] = errs[1]
+                for j in range(n):
+                    q_best[j] = qw[j]
+                return CONVERGED, UNREACHABLE, iterations, improved, False
+            if not retried:
+                # Solutions on a limit are met from either side: try the nearest
+                # point within the limits once before rejecting the solution.
+                retried = True
+                for j in range(n):
+                    q[j] = min(max(qw[j], limits[0, j]), limits[1, j])
+                continue
+            return CONTINUE, JOINT_LIMITS, iterations, improved, True
+        if retried or (outside > _FAR_OUTSIDE and E < abandon_E):
+            # Nearly converged, and well outside the limits: it will not come back.
+            return CONTINUE, JOINT_LIMITS, iterations, improved, True
+        spent = budget_reason(iterations, max_iterations, start_ns, budget_ns)
+        if spent != CONTINUE:
+            return spent, UNREACHABLE, iterations, improved, False
+        if E < _PROGRESS * ref_E:
+            ref_E = E
+            since = 0
+        else:
+            since += 1
+        if since >= _PATIENCE:
+            return CONTINUE, JOINT_LIMITS if clamped else UNREACHABLE, iterations, improved, False
+        if in_attempt >= attempt_cap:
+            return CONTINUE, ITERATION_BUDGET, iterations, improved, False
+        if not lm_step(J, e, scale * E + bias, A, g, dq):
+            return CONTINUE, UNREACHABLE, iterations, improved, False
+        clamped = False
+        for j in range(n):
+            v = q[j] + dq[j]
+            if project:
+                if v < limits[0, j]:
+                    v = limits[0, j]
+                    clamped = True
+                elif v > limits[1, j]:
+                    v = limits[1, j]
+                    clamped = True
+            q[j] = v
+        iterations += 1
+        in_attempt += 1
 
+
+@njit(**_OPTIONS)
+def _polish(chain, T_d, limits, task, params, q, q_best, best, iterations, reason, start_ns, ws):
+    """The final descent when every attempt failed: from q_best to the closest configuration within the limits.
+
+    Classic LM with step acceptance (Nielsen-style damping updates) and steps projected
+    onto the limits; ``best`` and q_best are updated in place as in :func:`_attempt`.
+
+    Returns:
+        (reason, iterations): CONVERGED if the descent met the tolerances, TIME_BUDGET if
+        the clock ran out, else the ``reason`` given.
+    """
+    T, J, A, R, e, g, dq, qw, errs = ws
+    n = q.shape[0]
+    tol_p = params[P_TOL_POSITION]
+    tol_o = params[P_TOL_ORIENTATION]
+    max_iterations = params[P_MAX_ITERATIONS]
+    budget_ns = params[P_TIME_BUDGET] * 1e9
+    for j in range(n):
+        q[j] = q_best[j]
+    mu = -1.0
+    E = math.inf
+    evaluate = True
+    for _ in range(_POLISH_ITERATIONS):
+        if evaluate:
+            fk_jacobian(chain, q, T, J)
+            E = task_error(T_d, T, J, task, e, R, errs)
+            if mu < 0.0:
+                mu = params[P_DAMPING_SCALE] * E + params[P_DAMPING_BIAS]
+        spent = budget_reason(iterations, max_iterations, start_ns, budget_ns)
+        if spent == ITERATION_BUDGET:
+            break
+        if spent == TIME_BUDGET:
+            return TIME_BUDGET, iterations
+        if not lm_step(J, e, mu, A, g, dq):
+            break
+        for j in range(n):
+            qw[j] = min(max(q[j] + dq[j], limits[0, j]), limits[1, j])
+        iterations += 1
+        fk_jacobian(chain, qw, T, J)
+        E_trial = task_error(T_d, T, J, task, e, R, errs)
+        if E_trial < E:
+            gain = E - E_trial
+            for j in range(n):
+                q[j] = qw[j]
+            E = E_trial
+            evaluate = False  # e, J and errs already belong to the accepted point
+            mu *= 0.3
+            if E < best[0]:
+                best[0] = E
+                best[1] = errs[0]
+                best[2] = errs[1]
+                for j in range(n):
+                    q_best[j] = q[j]
+            if errs[0] <= tol_p and errs[1] <= tol_o:
+                return CONVERGED, iterations
+            if gain <= 1e-12 * E:
+                break
+        else:
+            evaluate = True
+            mu *= 10.0
+            if mu > 1e12:
+                break
+    return reason, iterations
+
+
+@njit(**_OPTIONS)
+def _solve_one(chain, T_d, q_start, seed, limits, task, params, q_best, stats, prismatic, q, best, ws):
+    """Solve one target into q_best (n,) and stats (6,): attempts with restarts, then a polish."""
+    start_ns = clock_ns()
+    n = q_start.shape[0]
     for j in range(n):
         q[j] = q_start[j]
         q_best[j] = q_start[j]
-    best_E = math.inf
-    best_p = math.inf
-    best_o = math.inf
+    best[0] = best[1] = best[2] = math.inf
     best_end = UNREACHABLE
-    best_attempt = 0
     outside_limits = False
-    E = math.inf
     iterations = 0
     attempt = 0
-    reason = UNREACHABLE
-    done = False
-    while not done:
-        ref_E = math.inf
-        since = 0
-        in_attempt = 0
-        clamped = False
-        retried = False
-        end = UNREACHABLE
-        while True:
-            if not fk_jacobian(chain, q, T, J):
-                # Unreachable for finite inputs; kept so a NaN can never leak out.
-                end = UNREACHABLE
-                break
-            E = _task_error(T_d, T, J, task, e, R, errs)
-            outside = _wrap_into_limits(q, limits, prismatic, qw)
-            inside = outside == 0.0
-            if inside and E < best_E:
-                best_E = E
-                best_p = errs[0]
-                best_o = errs[1]
-                best_attempt = attempt
-                for j in range(n):
-                    q_best[j] = qw[j]
-            if errs[0] <= tol_p and errs[1] <= tol_o:
-                if inside:
-                    reason = CONVERGED
-                    done = True
-                    best_p = errs[0]
-                    best_o = errs[1]
-                    for j in range(n):
-                        q_best[j] = qw[j]
-                    break
-                if not retried:
-                    # Solutions on a limit are met from either side: try the nearest
-                    # point within the limits once before rejecting the solution.
-                    retried = True
-                    for j in range(n):
-                        q[j] = min(max(qw[j], limits[0, j]), limits[1, j])
-                    continue
-                end = JOINT_LIMITS
-                outside_limits = True
-                break
-            if retried or (outside > _FAR_OUTSIDE and E < abandon_E):
-                # Nearly converged, and well outside the limits: it will not come back.
-                end = JOINT_LIMITS
-                outside_limits = True
-                break
-            if iterations >= max_iterations:
-                reason = ITERATION_BUDGET
-                done = True
-                break
-            if _monotonic_ns() - start_ns > budget_ns:
-                reason = TIME_BUDGET
-                done = True
-                break
-            if E < _PROGRESS * ref_E:
-                ref_E = E
-                since = 0
-            else:
-                since += 1
-            if since >= _PATIENCE:
-                end = JOINT_LIMITS if clamped else UNREACHABLE
-                break
-            if in_attempt >= attempt_cap:
-                end = ITERATION_BUDGET
-                break
-            if not _lm_step(J, e, scale * E + bias, A, g, dq):
-                end = UNREACHABLE
-                break
-            clamped = False
-            for j in range(n):
-                v = q[j] + dq[j]
-                if project:
-                    if v < limits[0, j]:
-                        v = limits[0, j]
-                        clamped = True
-                    elif v > limits[1, j]:
-                        v = limits[1, j]
-                        clamped = True
-                q[j] = v
-            iterations += 1
-            in_attempt += 1
-        if best_attempt == attempt:
-            best_end = end
-        if done:
+    while True:
+        reason, end, iterations, improved, met_outside = _attempt(
+            chain, T_d, limits, task, params, prismatic, q, q_best, best, iterations, start_ns, ws)
+        outside_limits = outside_limits or met_outside
+        if attempt == 0 or improved:
+            best_end = end  # how the attempt that came closest ended
+        if reason != CONTINUE:
             break
-        if attempt >= max_restarts:
-            # An attempt that met the tolerances outside the limits shows the target is
-            # reachable, only not within them.
-            reason = JOINT_LIMITS if outside_limits else best_end
+        reason = final_reason(attempt, params[P_MAX_RESTARTS], outside_limits, best_end)
+        if reason != CONTINUE:
             break
         attempt += 1
         draw_configuration(seed, attempt, limits, q)
-    if reason != CONVERGED and reason != TIME_BUDGET and iterations < max_iterations:
-        # Every attempt stopped early: descend from the best point found to the closest
-        # configuration within the limits, by classic LM with step acceptance (Nielsen
-        # style damping updates) and steps projected onto the limits.
-        for j in range(n):
-            q[j] = q_best[j]
-        mu = -1.0
-        evaluate = True
-        for _ in range(_POLISH_ITERATIONS):
-            if evaluate:
-                fk_jacobian(chain, q, T, J)
-                E = _task_error(T_d, T, J, task, e, R, errs)
-                if mu < 0.0:
-                    mu = scale * E + bias
-            if iterations >= max_iterations:
-                break
-            if _monotonic_ns() - start_ns > budget_ns:
-                reason = TIME_BUDGET
-                break
-            if not _lm_step(J, e, mu, A, g, dq):
-                break
-            for j in range(n):
-                qw[j] = min(max(q[j] + dq[j], limits[0, j]), limits[1, j])
-            iterations += 1
-            fk_jacobian(chain, qw, T, J)
-            E_trial = _task_error(T_d, T, J, task, e, R, errs)
-            if E_trial < E:
-                gain = E - E_trial
-                for j in range(n):
-                    q[j] = qw[j]
-                E = E_trial
-                evaluate = False  # e, J and errs already belong to the accepted point
-                mu *= 0.3
-                if E < best_E:
-                    best_E = E
-                    best_p = errs[0]
-                    best_o = errs[1]
-                    for j in range(n):
-                        q_best[j] = q[j]
-                if errs[0] <= tol_p and errs[1] <= tol_o:
-                    reason = CONVERGED
-                    break
-                if gain <= 1e-12 * E:
-                    break
-            else:
-                evaluate = True
-                mu *= 10.0
-                if mu > 1e12:
-                    break
-    stats[S_POSITION_ERROR] = best_p
-    stats[S_ORIENTATION_ERROR] = best_o
+    if reason != CONVERGED and reason != TIME_BUDGET and iterations < params[P_MAX_ITERATIONS]:
+        reason, iterations = _polish(chain, T_d, limits, task, params, q, q_best, best, iterations, reason,
+                                     start_ns, ws)
+    stats[S_POSITION_ERROR] = best[1]
+    stats[S_ORIENTATION_ERROR] = best[2]
     stats[S_ITERATIONS] = iterations
     stats[S_RESTARTS] = attempt
     stats[S_REASON] = reason
-    stats[S_TIME] = (_monotonic_ns() - start_ns) * 1e-9
-
+    stats[S_TIME] = (clock_ns() - start_ns) * 1e-9
 
 @njit(**_OPTIONS)
 def solve_single(chain, T_d, q0, seed, limits, task, params, q_out, stats):
@@ -512,21 +315,16 @@ def solve_chunk(chain, targets, q0, seeds, limits, task, params, q_out, stats_ou
                 v = q0[k, j]
                 if not (limits[0, j] <= v <= limits[1, j]) or v == math.inf or v == -math.inf:
                     return k
-    T = np.empty((4, 4))
-    J = np.empty((6, n))
-    A = np.empty((n, n))
-    R = np.empty((3, 3))
-    e = np.empty(6)
-    g = np.empty(n)
-    dq = np.empty(n)
+    # Scratch, allocated once per chunk: T, J, A, R, e, g, dq, qw, errs.
+    ws = (np.empty((4, 4)), np.empty((6, n)), np.empty((n, n)), np.empty((3, 3)), np.empty(6), np.empty(n),
+          np.empty(n), np.empty(n), np.empty(2))
     q = np.empty(n)
-    qw = np.empty(n)
+    best = np.empty(3)
     prismatic = np.empty(n, dtype=np.bool_)
     for j in range(n):
         prismatic[j] = chain[j, 3, 3] != 0.0
-    errs = np.empty(2)
     for k in range(targets.shape[0]):
         start = q0[k] if q0.shape[0] > 1 else q0[0]
         _solve_one(chain, targets[k], start, seeds[k], limits, task, params, q_out[k], stats_out[k],
-                   T, J, A, R, e, g, dq, q, qw, errs, prismatic)
+                   prismatic, q, best, ws)
     return -1

@@ -1,0 +1,208 @@
+"""Many targets: :func:`solve_batch`, compiled chunks on a pool of threads (see :mod:`kinverse.solve`)."""
+
+from __future__ import annotations
+
+import os
+import time
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from kinverse._validate import ROTATION_TOLERANCE, as_pose, real_array
+from kinverse.clik.tasks import Task
+from kinverse.exceptions import InputError, SolverError
+from kinverse.model.robot import Robot
+from kinverse.solve import _lm
+from kinverse.solve._checks import check_method, check_q0, check_robot, check_seed, task_for
+from kinverse.solve._clik import solve_clik
+from kinverse.solve.results import REASONS, BatchResult
+from kinverse.solve.settings import ATTEMPT_ITERATIONS, JointLimitMode, Method, settings_for
+
+__all__ = ["solve_batch"]
+
+FloatArray = NDArray[np.float64]
+
+
+def solve_batch(
+    robot: Robot,
+    targets: ArrayLike,
+    q0: ArrayLike | None = None,
+    *,
+    task: Task | None = None,
+    method: Method = "lm",
+    seeds: ArrayLike | None = None,
+    seed: int = 0,
+    workers: int | None = None,
+    chunk_size: int | None = None,
+    position_tolerance: float = 1e-6,
+    orientation_tolerance: float = 1e-5,
+    max_iterations: int = 5000,
+    max_restarts: int = 500,
+    attempt_iterations: int | None = None,
+    time_budget: float | None = None,
+    joint_limits: JointLimitMode = "reject",
+) -> BatchResult:
+    """Solve many targets: row i is what :func:`solve` gives for ``targets[i]`` with ``seeds[i]``.
+
+    The throughput path: chunks of targets are solved by one compiled kernel that
+    releases the GIL, on a pool of threads; memory beyond the results is a few arrays
+    of size n^2 per thread, so a million targets fit. Results do not depend on
+    ``workers`` or ``chunk_size``. Methods other than ``"lm"`` run :func:`solve` per
+    target on the same pool.
+
+    Args:
+        robot: The robot.
+        targets: Tool poses (N, 4, 4) or tool positions (N, 3) [m].
+        q0: Start configurations (N, n), or one (n,) for all; ``robot.home`` when None.
+        task: As in :func:`solve`.
+        method: One of :data:`METHODS`.
+        seeds: Per-target seeds (N,) of non-negative integers; ``seed + i`` when None.
+        seed: Base seed when ``seeds`` is None.
+        workers: Threads; ``os.cpu_count()`` when None.
+        chunk_size: Targets per task of the pool; when None about a quarter of
+            N / workers, at most 1024.
+        position_tolerance, orientation_tolerance, max_iterations, max_restarts,
+        attempt_iterations, time_budget, joint_limits: As in :func:`solve`, per target
+            (the time budget applies to each target) [m], [rad], [s].
+
+    Returns:
+        A :class:`BatchResult`.
+
+    Raises:
+        InputError: for a target (named by index) that is not a rigid transform or a finite
+            position, or bad q0 rows.
+        SolverError: as :func:`solve`, and for bad seeds, workers or chunk size.
+    """
+    start = time.perf_counter()
+    check_robot(robot)
+    check_method(method)
+    arr = real_array(targets, "targets (an (N, 4, 4) or (N, 3) array)", finite=False)
+    if arr.ndim == 3 and arr.shape[1:] == (4, 4):
+        is_pose = True
+        arr = np.ascontiguousarray(arr)
+        bad = _lm.first_bad_pose(arr, ROTATION_TOLERANCE)
+        if bad >= 0:
+            as_pose(arr[bad], f"targets[{bad}]")
+            raise InputError(f"targets[{bad}] is not a rigid transform")
+    elif arr.ndim == 2 and arr.shape[1] == 3:
+        is_pose = False
+        arr = np.ascontiguousarray(arr)
+        finite = np.isfinite(arr).all(axis=1)
+        if not finite.all():
+            raise InputError(f"targets[{int(np.argmin(finite))}] contains NaN or infinite values")
+    else:
+        raise InputError(f"targets must be an (N, 4, 4) pose or (N, 3) position array, got shape {arr.shape}")
+    task = task_for(task, is_pose)
+    N = arr.shape[0]
+    n = robot.dof
+    Q0 = _batch_q0(robot, q0, N)
+    if attempt_iterations is None:
+        attempt_iterations = ATTEMPT_ITERATIONS[method]
+    settings = settings_for(position_tolerance, orientation_tolerance, max_iterations, max_restarts,
+                            attempt_iterations, time_budget, joint_limits)
+    seed_array = _batch_seeds(seeds, seed, N)
+    workers, chunk_size = _pool_shape(workers, chunk_size, N)
+
+    q_out = np.empty((N, n))
+    stats = np.empty((N, _lm.N_STATS))
+    limits = robot._limit_pairs
+    task_array = task._kernel_array
+
+    def run(lo: int) -> None:
+        hi = min(N, lo + chunk_size)
+        block = arr[lo:hi]
+        if not block.flags.writeable:
+            block = block.copy()  # numba dispatches read-only arrays far more slowly
+        if not is_pose:
+            poses = np.zeros((hi - lo, 4, 4))
+            poses[:, 0, 0] = poses[:, 1, 1] = poses[:, 2, 2] = poses[:, 3, 3] = 1.0
+            poses[:, :3, 3] = block
+            block = poses
+        starts = Q0 if Q0.shape[0] == 1 else Q0[lo:hi]
+        if method == "lm":
+            bad = _lm.solve_chunk(robot._packed, block, starts, seed_array[lo:hi], limits,  # type: ignore[attr-defined]
+                                  task_array, settings.params, q_out[lo:hi], stats[lo:hi])
+            if bad >= 0:  # checked above already; never leave unsolved rows in the result
+                raise InputError(f"targets[{lo + bad}] or its q0 was rejected by the solver")
+            return
+        for k in range(hi - lo):
+            # The inputs are checked: straight to the CLIK solver, as solve() does after its checks.
+            q_start = np.array(starts[k if starts.shape[0] > 1 else 0])
+            r = solve_clik(robot, np.array(block[k]), q_start, task, method, settings, seed_array[lo + k],
+                           time.perf_counter())
+            q_out[lo + k] = r.q
+            stats[lo + k] = (r.position_error, r.orientation_error, r.iterations, r.restarts,
+                             REASONS.index(r.reason), r.time)
+
+    starts_at = range(0, N, chunk_size)
+    if workers == 1 or N <= chunk_size:
+        for lo in starts_at:
+            run(lo)
+    else:
+        with ThreadPoolExecutor(max_workers=int(workers)) as pool:
+            for f in [pool.submit(run, lo) for lo in starts_at]:
+                f.result()
+
+    reason = stats[:, _lm.S_REASON].astype(np.int8)
+    fields = {
+        "q": q_out,
+        "success": reason == _lm.CONVERGED,
+        "position_error": np.ascontiguousarray(stats[:, _lm.S_POSITION_ERROR]),
+        "orientation_error": np.ascontiguousarray(stats[:, _lm.S_ORIENTATION_ERROR]),
+        "iterations": stats[:, _lm.S_ITERATIONS].astype(np.int64),
+        "restarts": stats[:, _lm.S_RESTARTS].astype(np.int64),
+        "reason": reason,
+        "time": np.ascontiguousarray(stats[:, _lm.S_TIME]),
+        "seeds": seed_array,
+    }
+    for a in fields.values():
+        a.setflags(write=False)
+    return BatchResult(**fields, elapsed=time.perf_counter() - start, method=method, task=task)
+
+
+def _pool_shape(workers: int | None, chunk_size: int | None, N: int) -> tuple[int, int]:
+    """(workers, chunk_size) checked, with their defaults."""
+    if workers is None:
+        workers = os.cpu_count() or 1
+    if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 1:
+        raise SolverError(f"workers must be a positive integer, got {workers!r}")
+    if chunk_size is None:
+        chunk_size = max(1, min(1024, -(-N // (4 * int(workers)))))
+    elif isinstance(chunk_size, bool) or not isinstance(chunk_size, (int, np.integer)) or chunk_size < 1:
+        raise SolverError(f"chunk_size must be a positive integer, got {chunk_size!r}")
+    return int(workers), int(chunk_size)
+
+
+def _batch_q0(robot: Robot, q0: ArrayLike | None, N: int) -> FloatArray:
+    if q0 is None:
+        return np.array(robot.home, dtype=float)[np.newaxis]
+    arr = np.array(robot.check_q(q0, "q0"), order="C")
+    if arr.shape == (robot.dof,):
+        return check_q0(robot, arr)[np.newaxis]
+    if arr.shape != (N, robot.dof):
+        raise InputError(f"q0 must have shape ({robot.dof},) or ({N}, {robot.dof}), got {arr.shape}")
+    outside = (arr < robot.lower) | (arr > robot.upper)
+    if outside.any():
+        row = int(np.flatnonzero(outside.any(axis=1))[0])
+        check_q0(robot, arr[row], f"q0[{row}]")
+    return np.ascontiguousarray(arr)
+
+
+def _batch_seeds(seeds: ArrayLike | None, seed: int, N: int) -> NDArray[np.uint64]:
+    if seeds is None:
+        base = int(check_seed(seed))
+        if base + N > 2**64:
+            raise SolverError(f"seed + N must stay below 2**64, got seed {seed} and N {N}")
+        return np.arange(N, dtype=np.uint64) + np.uint64(base)
+    try:
+        arr = np.asarray(seeds)
+    except (TypeError, ValueError):
+        raise SolverError(f"seeds must be N = {N} non-negative integers, got {type(seeds).__name__}") from None
+    if arr.shape != (N,) or not (np.issubdtype(arr.dtype, np.integer) or arr.dtype == object):
+        raise SolverError(f"seeds must be N = {N} integers, got shape {arr.shape} and dtype {arr.dtype}")
+    if np.issubdtype(arr.dtype, np.signedinteger) and (arr < 0).any():
+        raise SolverError("seeds must be non-negative integers")
+    if arr.dtype == object:
+        return np.array([check_seed(s, "seeds[i]") for s in arr], dtype=np.uint64)
+    return np.ascontiguousarray(arr.astype(np.uint64))

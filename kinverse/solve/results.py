@@ -1,0 +1,110 @@
+"""Results of the positional solver: :class:`SolveResult` (one target) and :class:`BatchResult` (many)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from kinverse.clik.tasks import Task
+
+__all__ = ["REASONS", "BatchResult", "SolveResult"]
+
+FloatArray = NDArray[np.float64]
+
+#: Reason names, indexed by the codes of :attr:`BatchResult.reason`.
+REASONS = ("converged", "unreachable", "joint_limits", "iteration_budget", "time_budget")
+
+
+@dataclass(frozen=True, eq=False)
+class SolveResult:
+    """The outcome of one inverse-kinematics solve.
+
+    Attributes:
+        q: Joint values (n,) [rad] or [m], read-only, always within the joint limits:
+            the solution, or the closest configuration found when ``success`` is False.
+        success: Whether both errors are within the tolerances at ``q``.
+        position_error: Norm of the task's position rows of p_d - p(q) [m] (0 if none).
+        orientation_error: Norm of the task's rows of log(R_d R(q)^T), or the angle
+            between the tool axis and its target for an axis task [rad] (0 if none).
+        iterations: Steps taken, over all attempts (0 when q0 already solves it).
+        restarts: Random restarts used (0 when the first attempt succeeded).
+        time: Wall-clock time of the call [s].
+        reason: ``"converged"``, or why not: ``"unreachable"`` (every attempt stalled at
+            a non-zero error: out of reach, or a local minimum every restart found),
+            ``"joint_limits"`` (the tolerances were met only outside the limits, or the
+            best attempt stalled against one), ``"iteration_budget"`` (``max_iterations``
+            spent, or every attempt hit its step cap while still improving) or
+            ``"time_budget"``.
+        method: The method used.
+        task: The task solved.
+    """
+
+    q: FloatArray
+    success: bool
+    position_error: float
+    orientation_error: float
+    iterations: int
+    restarts: int
+    time: float
+    reason: str
+    method: str
+    task: Task
+
+
+@dataclass(frozen=True, eq=False)
+class BatchResult:
+    """Outcomes of :func:`solve_batch`, one row per target; arrays are read-only.
+
+    Attributes:
+        q: Joint values (N, n), within the limits (see :class:`SolveResult`).
+        success: (N,) bool.
+        position_error: (N,) [m].
+        orientation_error: (N,) [rad].
+        iterations: (N,) int.
+        restarts: (N,) int.
+        reason: (N,) int8 codes into :data:`REASONS`.
+        time: (N,) time per target inside the solver [s].
+        seeds: (N,) uint64 seed of each target: ``solve(robot, targets[i], seed=seeds[i])``
+            reproduces row i.
+        elapsed: Wall-clock time of the whole call [s].
+        method: The method used.
+        task: The task solved.
+    """
+
+    q: FloatArray
+    success: NDArray[np.bool_]
+    position_error: FloatArray
+    orientation_error: FloatArray
+    iterations: NDArray[np.int64]
+    restarts: NDArray[np.int64]
+    reason: NDArray[np.int8]
+    time: FloatArray
+    seeds: NDArray[np.uint64]
+    elapsed: float
+    method: str
+    task: Task
+
+    def __len__(self) -> int:
+        return int(self.success.shape[0])
+
+    @property
+    def reason_names(self) -> tuple[str, ...]:
+        """The reason of each target as a name from :data:`REASONS`."""
+        return tuple(REASONS[c] for c in self.reason)
+
+    @property
+    def success_rate(self) -> float:
+        """Fraction of targets solved, in [0, 1] (1.0 for an empty batch)."""
+        return float(self.success.mean()) if len(self) else 1.0
+
+    def __getitem__(self, i: int) -> SolveResult:
+        """Row i as a :class:`SolveResult` (its ``time`` is the solver time of that row)."""
+        q = self.q[i].copy()
+        q.setflags(write=False)
+        return SolveResult(q, bool(self.success[i]), float(self.position_error[i]),
+                           float(self.orientation_error[i]), int(self.iterations[i]),
+                           int(self.restarts[i]), float(self.time[i]), REASONS[self.reason[i]],
+                           self.method, self.task)
+
