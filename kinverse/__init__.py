@@ -10,7 +10,10 @@ Conventions: SI units ([m], [rad], [s]); poses are (4, 4) homogeneous transforms
 Jacobian rows are [linear; angular] in the world frame; quaternions are ordered wxyz.
 """
 
+# First: numba picks where a kernel's cache lives when the kernel is defined (see _numba_cache).
+from kinverse import _numba_cache  # noqa: F401, I001
 from kinverse import transforms
+from kinverse._version import __version__
 from kinverse.clik import stability, trajectories
 from kinverse.clik.controllers import DampedLeastSquares, JacobianTranspose, PseudoInverse
 from kinverse.clik.loop import ClosedLoop, TrackResult, converge, track
@@ -35,8 +38,6 @@ from kinverse.model import robots
 from kinverse.model.robot import DHRow, Joint, Robot
 from kinverse.reach import ReachabilityMap, reachability
 from kinverse.solve import BatchResult, SolveResult, solve, solve_batch
-
-__version__ = "0.1.0"
 
 __all__ = [
     "__version__",
