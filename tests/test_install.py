@@ -1,0 +1,86 @@
+"""The README's two set-up commands, in order, in a fresh venv, then the CLI from another folder.
+
+The trap this guards against: numba used to write kernel caches into the installed package's
+``__pycache__`` folders, pip did not remove them when ``pip install -e`` replaced the regular
+install, and the left-over ``site-packages/kinverse`` then shadowed the editable install
+(``kinverse robots`` failed in every folder but the checkout). kinverse/_numba_cache.py moves
+those caches to a per-user folder.
+
+To stay fast and offline the venv is made without pip and sees the running interpreter's
+site-packages through a ``.pth`` line (numpy, numba, matplotlib, setuptools, pip are not
+downloaded again); the ``.pth`` line does not run that site-packages' own ``.pth`` files, so
+the shared editable install of kinverse stays invisible. kinverse itself is really built and
+installed by pip, first as a wheel, then editable, from a copy of this checkout.
+"""
+
+from __future__ import annotations
+
+import os
+import pathlib
+import shutil
+import subprocess
+import sys
+import sysconfig
+
+import pytest
+
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+
+
+def _run(command: list[str], cwd: pathlib.Path, env: dict[str, str], timeout: float = 240) -> str:
+    done = subprocess.run(command, cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout,
+                          check=False)
+    assert done.returncode == 0, f"{' '.join(command)} failed in {cwd}:\n{done.stdout[-3000:]}\n{done.stderr[-3000:]}"
+    return done.stdout
+
+
+@pytest.mark.skipif(not (ROOT / "pyproject.toml").is_file(), reason="needs the source checkout")
+def test_readme_commands_in_order_leave_a_working_command(tmp_path):
+    source = tmp_path / "src"
+    source.mkdir()
+    ignore = shutil.ignore_patterns("__pycache__", "*.pyc", "*.egg-info", "build")
+    shutil.copytree(ROOT / "kinverse", source / "kinverse", ignore=ignore)
+    for name in ("pyproject.toml", "README.md"):
+        shutil.copy2(ROOT / name, source / name)
+
+    venv = tmp_path / "venv"
+    subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(venv)], check=True, timeout=60)
+    python = venv / "bin" / "python"
+    site = pathlib.Path(subprocess.run([str(python), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
+                                       capture_output=True, text=True, check=True).stdout.strip())
+    (site / "_outer_site.pth").write_text(sysconfig.get_paths()["purelib"] + "\n")
+    cache = tmp_path / "user-cache"
+    env = {key: value for key, value in os.environ.items() if key not in ("PYTHONPATH", "NUMBA_CACHE_DIR")}
+    env.update(PATH=f"{venv / 'bin'}{os.pathsep}{env.get('PATH', '')}", VIRTUAL_ENV=str(venv),
+               KINVERSE_CACHE_DIR=str(cache), MPLBACKEND="Agg", PIP_NO_INDEX="1",
+               PIP_DISABLE_PIP_VERSION_CHECK="1")
+    pip = [str(python), "-m", "pip", "install", "--quiet", "--no-build-isolation"]
+    kinverse = str(venv / "bin" / "kinverse")
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+
+    # 1. pip install '.[plot]' && kinverse paper  (small options: the same code paths, quickly)
+    _run(pip + [".[plot]"], cwd=source, env=env)
+    installed = site / "kinverse"
+    assert (installed / "__init__.py").is_file()
+    done = subprocess.run([kinverse, "paper", "--no-sweep", "--no-context", "--dt", "0.004", "--speed", "0.4",
+                           "--out", str(elsewhere / "paper")], cwd=source, env=env, capture_output=True,
+                          text=True, timeout=240, check=False)
+    # 1 = a claim of the paper does not hold at these coarse settings; the command itself worked.
+    assert done.returncode in (0, 1), done.stderr[-3000:]
+    assert (elsewhere / "paper" / "summary.json").is_file()
+    compiled = list(cache.rglob("*.nbi"))
+    assert compiled, "the kernels were compiled and cached in the per-user folder"
+    assert not list(installed.rglob("*.nb[ic]")), "no kernel cache inside the installed package"
+
+    # 2. pip install -e '.[test]'  (the test extra's packages are the running interpreter's)
+    _run(pip + ["-e", ".[test]"], cwd=source, env=env)
+    assert not installed.exists(), f"the regular install left {sorted(p.name for p in installed.rglob('*'))[:5]}"
+
+    # 3. the command from another folder, imported from the editable checkout
+    out = _run([kinverse, "robots"], cwd=elsewhere, env=env)
+    assert "panda" in out and "dexter" in out
+    where = _run([str(python), "-c", "import kinverse; print(kinverse.__file__)"], cwd=elsewhere, env=env)
+    assert pathlib.Path(where.strip()).resolve() == (source / "kinverse" / "__init__.py").resolve()
+    out = _run([kinverse, "fk", "puma560", "0", "0.5", "-0.5", "0", "0.3", "0", "--json"], cwd=elsewhere, env=env)
+    assert '"xyz"' in out
