@@ -84,3 +84,34 @@ def test_readme_commands_in_order_leave_a_working_command(tmp_path):
     assert pathlib.Path(where.strip()).resolve() == (source / "kinverse" / "__init__.py").resolve()
     out = _run([kinverse, "fk", "puma560", "0", "0.5", "-0.5", "0", "0.3", "0", "--json"], cwd=elsewhere, env=env)
     assert '"xyz"' in out
+
+
+def test_kernel_caches_live_outside_the_package_and_only_for_kinverse(tmp_path):
+    import numba
+
+    import kinverse
+    from kinverse import _numba_cache
+    from kinverse.model import _kernels
+
+    package = pathlib.Path(kinverse.__file__).resolve().parent
+    dispatchers = [f for f in vars(_kernels).values() if isinstance(f, numba.core.registry.CPUDispatcher)]
+    assert dispatchers
+    for function in dispatchers:
+        path = pathlib.Path(function._cache._cache_path).resolve()
+        assert not path.is_relative_to(package), path
+        assert path.is_relative_to(_numba_cache.cache_root().resolve()), path
+    # A function of another package keeps numba's own locator (beside its source here).
+    module = tmp_path / "other_module.py"
+    module.write_text("import numba\n@numba.njit(cache=True)\ndef f(x):\n    return x + 1\n")
+    sys.path.insert(0, str(tmp_path))
+    try:
+        import other_module
+
+        assert other_module.f(1) == 2
+        assert pathlib.Path(other_module.f._cache._cache_path) == tmp_path / "__pycache__"
+    finally:
+        sys.path.remove(str(tmp_path))
+        sys.modules.pop("other_module", None)
+    _numba_cache.register()  # idempotent
+    impl = getattr(numba.core.caching, "CacheImpl", None) or numba.core.caching._CacheImpl
+    assert impl._locator_classes.count(_numba_cache.KinverseCacheLocator) == 1
