@@ -38,6 +38,7 @@ from kinverse.model import robots
 from kinverse.model.robot import DHRow, Joint, Robot
 from kinverse.reach import ReachabilityMap, reachability
 from kinverse.solve import BatchResult, SolveResult, solve, solve_batch
+from kinverse.solve.starts import solve_multistart
 
 __all__ = [
     "__version__",
@@ -68,6 +69,7 @@ __all__ = [
     # positional IK
     "solve",
     "solve_batch",
+    "solve_multistart",
     "SolveResult",
     "BatchResult",
     # workspace maps

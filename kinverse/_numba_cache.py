@@ -51,7 +51,7 @@ def _inside_package(py_file: str) -> bool:
         return False
 
 
-class KinverseCacheLocator(caching._SourceFileBackedLocatorMixin, caching._CacheLocator):  # type: ignore[misc]
+class KinverseCacheLocator(caching._SourceFileBackedLocatorMixin, caching._CacheLocator):
     """numba cache locator for functions defined in kinverse's own source files."""
 
     def __init__(self, py_func: object, py_file: str) -> None:

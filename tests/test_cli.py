@@ -2,11 +2,16 @@
 
 from __future__ import annotations
 
+import argparse
+import csv
+import errno
+import importlib
 import json
 import os
 import pathlib
 import subprocess
 import sys
+import types
 
 import numpy as np
 import pytest
@@ -14,7 +19,12 @@ from helpers import numeric_jacobian
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from kinverse import cli, robots
+from kinverse import Robot, cli, robots
+from kinverse._outputs import check_outputs
+from kinverse.cli import _common as common
+from kinverse.cli import bench as cli_bench
+from kinverse.cli import robots as cli_robots
+from kinverse.cli import track as cli_track
 from kinverse.exceptions import ModelError
 from kinverse.transforms import quaternion_to_matrix, rpy_to_matrix
 
@@ -181,7 +191,49 @@ def test_jacobian_bad_rows(capsys):
 
 
 # ---------------------------------------------------------------------------- conventions
-SUBCOMMANDS = ["robots", "fk", "jacobian", "ik", "track", "paper", "bench"]
+SUBCOMMANDS = list(cli.COMMANDS)
+
+
+def test_docstring_lists_every_subcommand_and_the_parser_has_them():
+    listed = [line.split("``")[1] for line in cli.__doc__.splitlines() if line.startswith("- ``")]
+    assert listed == list(cli.COMMANDS)
+    sub = next(a for a in cli.build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+    assert list(sub.choices) == list(cli.COMMANDS)
+    for name in cli.COMMANDS:
+        assert importlib.import_module(f"kinverse.cli.{name}").__doc__.startswith(f"``kinverse {name}``")
+
+
+def test_a_new_subcommand_is_one_module_and_one_line(capsys, monkeypatch):
+    module = types.ModuleType("kinverse.cli.hello")
+    module.__doc__ = "``kinverse hello``: say hello."
+
+    def register(sub):
+        p = common.add_command(sub, "hello", "say hello", "examples:\n  kinverse hello Ada", hello)
+        p.add_argument("name")
+
+    def hello(args):
+        if args.json:
+            common.print_json({"hello": args.name})
+        else:
+            print(f"hello {args.name}")
+        return 0
+
+    module.register = register
+    monkeypatch.setitem(sys.modules, "kinverse.cli.hello", module)
+    monkeypatch.setattr(cli, "COMMANDS", (*cli.COMMANDS, "hello"))
+    code, out, _ = run(capsys, "hello", "Ada", "--json")
+    assert code == 0 and json.loads(out) == {"hello": "Ada"}
+    code, out, _ = run(capsys, "hello", "--help")
+    assert "--json" in out and "--debug" in out and "kinverse hello Ada" in out
+
+
+def test_a_module_that_registers_nothing_is_a_bug_found_at_once(monkeypatch):
+    module = types.ModuleType("kinverse.cli.broken")
+    module.register = lambda sub: None
+    monkeypatch.setitem(sys.modules, "kinverse.cli.broken", module)
+    monkeypatch.setattr(cli, "COMMANDS", (*cli.COMMANDS, "broken"))
+    with pytest.raises(RuntimeError, match="did not add the subcommand 'broken'"):
+        cli.build_parser()
 
 
 @pytest.mark.parametrize("command", SUBCOMMANDS)
@@ -210,18 +262,12 @@ def test_internal_errors_are_one_line_with_exit_3(capsys, monkeypatch):
     def broken(args):
         raise ZeroDivisionError("oops")
 
-    monkeypatch.setattr(cli, "_cmd_robots", broken)
+    monkeypatch.setattr(cli_robots, "run", broken)
     code, _, err = run(capsys, "robots")
     assert code == 3 and err.count("\n") == 1 and "ZeroDivisionError: oops" in err and "--debug" in err
 
 
 # ---------------------------------------------------------------------------- paper, bench
-def test_paper_without_its_module_says_so(capsys, monkeypatch):
-    monkeypatch.setitem(sys.modules, "kinverse.paper", None)  # a build without kinverse/paper.py
-    code, _, err = run(capsys, "paper")
-    assert_one_line_error(code, err, "paper subcommand is not in this build")
-
-
 def test_bench_lists_the_checkout_benchmarks(capsys):
     code, out, _ = run(capsys, "bench", "--list")
     assert code == 0 and "kinematics" in out
@@ -235,7 +281,7 @@ def test_bench_runs_a_script_and_passes_its_status(capsys, monkeypatch, tmp_path
     (tmp_path / "benchmarks").mkdir()
     (tmp_path / "benchmarks" / "bench_echo.py").write_text(
         "import sys\nprint('echo', *sys.argv[1:])\nsys.exit(int(sys.argv[1]))\n")
-    monkeypatch.setattr(cli, "_source_root", lambda: tmp_path)
+    monkeypatch.setattr(cli_bench, "_source_root", lambda: tmp_path)
     # Everything after the benchmark name goes to the script, --json included.
     code, out, _ = run(capsys, "bench", "--json", "echo", "0", "--quick", "--json")
     data = json.loads(out)
@@ -245,7 +291,7 @@ def test_bench_runs_a_script_and_passes_its_status(capsys, monkeypatch, tmp_path
 
 
 def test_bench_outside_a_checkout(capsys, monkeypatch):
-    monkeypatch.setattr(cli, "_source_root", lambda: None)
+    monkeypatch.setattr(cli_bench, "_source_root", lambda: None)
     code, _, err = run(capsys, "bench")
     assert_one_line_error(code, err, "not installed", "not in the wheel")
 
@@ -288,7 +334,7 @@ def test_track_refuses_to_overwrite_without_force(capsys, tmp_path):
     assert_one_line_error(code, err, "already exist", "--force")
     assert (tmp_path / "q.csv").stat().st_mtime_ns == before
     assert run(capsys, *args, "--force")[0] == 0
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["q.csv", "summary.json"]  # no temporaries
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["manifest.json", "q.csv", "summary.json"]  # no temporaries
 
 
 def test_track_exit_1_when_diverged_or_outside_tolerance(capsys, tmp_path):
@@ -575,3 +621,74 @@ def test_planar_arm_with_rows(capsys, tmp_path):
     code, summary = run_json(capsys, "track", "planar2r", "--circle", 1, 0.5, 0, 0.2, "--rows", 0, 1,
                              "--controller", "pinv", "--out", tmp_path / "b", "--no-plots")
     assert code == 0 and summary["rows"] == [0, 1] and summary["max_error"] < 1e-4
+
+
+# ---------------------------------------------------------------------------- output integrity
+ODD_NAMES_URDF = """<robot name="odd">
+  <link name="base"/><link name="l1"/><link name="l2"/><link name="tool"/>
+  <joint name="shoulder, left" type="revolute"><parent link="base"/><child link="l1"/>
+    <origin xyz="0 0 0.1"/><axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="1" velocity="2"/></joint>
+  <joint name="elbow&#10;&quot;2&quot;" type="revolute"><parent link="l1"/><child link="l2"/>
+    <origin xyz="0.3 0 0"/><axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="1" velocity="2"/></joint>
+  <joint name="tip" type="fixed"><parent link="l2"/><child link="tool"/><origin xyz="0.25 0 0"/></joint>
+</robot>
+"""
+
+
+def test_q_csv_reads_back_with_joint_names_holding_a_comma_a_quote_and_a_newline(capsys, tmp_path):
+    urdf = tmp_path / "odd.urdf"
+    urdf.write_text(ODD_NAMES_URDF)
+    robot = Robot.from_urdf(urdf)
+    assert robot.joint_names == ("shoulder, left", 'elbow\n"2"')
+    code, _, err = run(capsys, "track", urdf, "--line", 0.3, 0.2, 0.1, 0.2, 0.3, 0.1, "--duration", 0.5,
+                       "--rows", 0, 1, "--q0", 0.2, 0.5, "--no-plots", "--out", tmp_path / "o")
+    assert code in (0, 1), err
+    with open(tmp_path / "o" / "q.csv", newline="") as handle:
+        rows = list(csv.reader(handle))
+    header = rows[0]
+    assert header[:5] == ["t", "q_shoulder, left", 'q_elbow\n"2"', "qdot_shoulder, left", 'qdot_elbow\n"2"']
+    assert all(len(row) == len(header) == 12 for row in rows)
+    table = np.array(rows[1:], dtype=float)
+    np.testing.assert_allclose(table[0, 1:3], [0.2, 0.5])
+
+
+def _track_args(folder):
+    return ["track", "dexter", *LINE, "--out", folder, "--no-plots"]
+
+
+def test_a_disk_full_track_names_the_file_and_keeps_the_old_run(capsys, tmp_path, monkeypatch):
+    assert run(capsys, *_track_args(tmp_path))[0] == 0
+    before = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
+
+    def full(path, robot, result):
+        with open(path, "w") as handle:
+            handle.write("t,q")
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(cli_track, "_write_q_csv", full)
+    code, _, err = run(capsys, *_track_args(tmp_path), "--force")
+    assert_one_line_error(code, err, "No space left on device", str(tmp_path / "q.csv"))
+    assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before
+
+
+def test_an_interrupted_track_keeps_the_old_run(capsys, tmp_path, monkeypatch):
+    folder = tmp_path / "run"
+    assert run(capsys, "track", "dexter", *LINE, "--out", folder)[0] == 0
+    before = {p.name: p.read_bytes() for p in folder.iterdir()}
+    from kinverse import plotting
+
+    calls = []
+
+    def interrupted(fig, path, dpi=100):
+        calls.append(path)
+        if len(calls) == 3:
+            raise KeyboardInterrupt
+        return real(fig, path, dpi)
+
+    real = plotting.save_figure
+    monkeypatch.setattr(plotting, "save_figure", interrupted)
+    code, _, err = run(capsys, "track", "dexter", *LINE, "--out", folder, "--force", "--gain", 80)
+    assert code == 130 and "interrupted" in err
+    assert {p.name: p.read_bytes() for p in folder.iterdir()} == before
+    assert check_outputs(folder) == ["q.csv", "error.png", "joints.png", "conditioning.png", "arm.png",
+                                     "summary.json"]

@@ -105,3 +105,28 @@ def test_cli(tmp_path, capsys):
     assert main(["paper", "--distance", "-1", "--out", str(tmp_path / "q")]) == 2
     assert "distance" in capsys.readouterr().err
     assert not (tmp_path / "q").exists()
+
+
+def test_an_interrupted_rewrite_keeps_the_old_run(tmp_path, report, monkeypatch):
+    pytest.importorskip("matplotlib")
+    from kinverse._outputs import check_outputs
+    from kinverse.paper import report as paper_report
+
+    folder = tmp_path / "out"
+    paper.write_outputs(report, folder)
+    before = {p.name: p.read_bytes() for p in folder.iterdir()}
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(paper_report, "figure_context", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        paper.write_outputs(report, folder, force=True)
+    assert {p.name: p.read_bytes() for p in folder.iterdir()} == before
+    assert "summary.json" in check_outputs(folder)
+
+
+def test_settings_messages_show_plain_numbers():
+    with pytest.raises(InputError) as caught:
+        paper.Settings(dt=np.float64(-0.5))
+    assert "got -0.5" in str(caught.value) and "np.float64" not in str(caught.value)

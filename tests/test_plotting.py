@@ -7,12 +7,12 @@ import sys
 import numpy as np
 import pytest
 
-matplotlib = pytest.importorskip("matplotlib")
-matplotlib.use("Agg")
-import matplotlib.image
-
 from kinverse import KinverseError, MissingDependencyError, manipulability, plotting, robots, singular_values
 from kinverse.exceptions import InputError
+
+matplotlib = pytest.importorskip("matplotlib")
+matplotlib.use("Agg")
+pytest.importorskip("matplotlib.image")
 
 
 def _pixels(path):

@@ -1,0 +1,167 @@
+"""``kinverse ik``: joint values that put the tool at a target."""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from kinverse._validate import as_pose
+from kinverse.cli._common import (
+    add_command,
+    add_robot_arguments,
+    check_rows,
+    count,
+    finite,
+    joint_values,
+    load_robot,
+    pose_fields,
+    positive,
+    print_json,
+)
+from kinverse.clik.tasks import Task
+from kinverse.exceptions import InputError
+from kinverse.solve import solve
+from kinverse.transforms import quaternion_to_matrix, rpy_to_matrix
+
+__all__ = ["register", "run"]
+
+
+def register(sub: Any) -> None:
+    """Add ``kinverse ik`` to the CLI's subcommands."""
+    p = add_command(sub, "ik", "joint values that put the tool at a target (exit 1 when not solved)",
+                    "examples:\n  kinverse ik panda --xyz 0.4 0.1 0.5 --rpy 3.14159 0 0 --seed 1\n"
+                    "  kinverse ik puma560 --xyz 0.45 -0.15 0.43              # position only\n"
+                    "  kinverse ik dexter --xyz 0 0.5 0.6 --method transpose-robust --json\n"
+                    "  kinverse ik ur5 --matrix 1 0 0 0.3  0 -1 0 0.2  0 0 -1 0.3  0 0 0 1", run)
+    add_robot_arguments(p, with_q=False)
+    p.add_argument("--xyz", type=finite, nargs=3, metavar=("X", "Y", "Z"), help="target position [m]")
+    orientation = p.add_mutually_exclusive_group()
+    orientation.add_argument("--rpy", type=finite, nargs=3, metavar=("R", "P", "Y"),
+                             help="target orientation, R = Rz(yaw) Ry(pitch) Rx(roll), [rad] (or --deg)")
+    orientation.add_argument("--quat", type=finite, nargs=4, metavar=("W", "X", "Y", "Z"),
+                             help="target orientation as a unit quaternion, order w x y z")
+    orientation.add_argument("--matrix", type=finite, nargs=16, metavar="T",
+                             help="the target pose as 16 numbers, a 4x4 matrix row by row (instead of --xyz)")
+    p.add_argument("--position-only", action="store_true",
+                   help="solve for the position only (the default when no orientation is given)")
+    p.add_argument("--rows", type=int, nargs="+", metavar="ROW",
+                   help="solve for these rows of [x y z rx ry rz] only, e.g. --rows 0 1 for a planar arm")
+    p.add_argument("--q0", type=finite, nargs="+", metavar="Q", help="initial guess (default: the solver's)")
+    p.add_argument("--method", default="lm",
+                   help="solver: lm (default), transpose, transpose-robust, pinv, dls")
+    p.add_argument("--seed", type=count, default=0, help="seed of the random restarts (default 0)")
+    p.add_argument("--tolerance", type=positive, nargs="+", metavar="TOL",
+                   help="position tolerance [m], and optionally orientation tolerance [rad]")
+    p.add_argument("--max-iterations", type=count, help="iterations per attempt")
+    p.add_argument("--max-restarts", type=count, help="random restarts after the first attempt")
+    p.add_argument("--time-budget", type=positive, help="wall-clock budget [s]")
+    p.add_argument("--joint-limits", choices=("reject", "project"),
+                   help="reject solutions outside the limits (default) or project every step onto them")
+
+
+def _unit_quaternion(values: Sequence[float]) -> np.ndarray:
+    qv = np.array(values, dtype=float)
+    norm = float(np.linalg.norm(qv))
+    # Quaternions typed at a shell carry 3-4 decimals; accept those, reject the rest.
+    if not abs(norm - 1.0) <= 1e-3:
+        raise InputError(f"--quat W X Y Z must have unit norm (within 1e-3), got norm {norm:.6g}")
+    return qv / norm
+
+
+def _target(args: argparse.Namespace) -> tuple[np.ndarray, bool]:
+    """The target pose (4, 4) and whether an orientation was given."""
+    if args.matrix is not None:
+        if args.xyz is not None:
+            raise InputError("give the target either as --xyz [with --rpy/--quat] or as --matrix, not both")
+        return as_pose(np.array(args.matrix, dtype=float).reshape(4, 4), "--matrix"), True
+    if args.xyz is None:
+        raise InputError("a target is needed: --xyz X Y Z [--rpy R P Y | --quat W X Y Z], or --matrix")
+    T = np.eye(4)
+    T[:3, 3] = args.xyz
+    if args.rpy is not None:
+        rpy = np.radians(args.rpy) if args.deg else np.array(args.rpy)
+        T[:3, :3] = rpy_to_matrix(*rpy)
+        return T, True
+    if args.quat is not None:
+        T[:3, :3] = quaternion_to_matrix(_unit_quaternion(args.quat))
+        return T, True
+    return T, False
+
+
+def _task(args: argparse.Namespace, oriented: bool) -> tuple[Task, bool]:
+    """The task and whether it is position only."""
+    check_rows(args.rows)
+    if args.rows is None:
+        position_only = args.position_only or not oriented
+        return (Task.position() if position_only else Task.pose()), position_only
+    if args.position_only:
+        raise InputError("give either --rows or --position-only")
+    if any(r >= 3 for r in args.rows) and not oriented:
+        raise InputError(f"--rows {args.rows} include orientation rows: give --rpy, --quat or --matrix")
+    return Task.select(args.rows), all(r < 3 for r in args.rows)
+
+
+def _options(args: argparse.Namespace, task: Task) -> dict[str, Any]:
+    options: dict[str, Any] = {"task": task, "method": args.method, "seed": args.seed}
+    if args.tolerance is not None:
+        if len(args.tolerance) > 2:
+            raise InputError(f"--tolerance takes a position [m] and optionally an orientation [rad] "
+                             f"tolerance, got {len(args.tolerance)} numbers")
+        options["position_tolerance"] = args.tolerance[0]
+        if len(args.tolerance) == 2:
+            options["orientation_tolerance"] = args.tolerance[1]
+    for key in ("max_iterations", "max_restarts", "time_budget", "joint_limits"):
+        if getattr(args, key) is not None:
+            options[key] = getattr(args, key)
+    return options
+
+
+def run(args: argparse.Namespace) -> int:
+    """Solve and print; 0 when solved, 1 when not."""
+    robot = load_robot(args)
+    T, oriented = _target(args)
+    task, position_only = _task(args, oriented)
+    options = _options(args, task)
+    q0 = None if args.q0 is None else joint_values(args.q0, robot, args.deg, "--q0")
+    result = solve(robot, T[:3, 3] if position_only else T, q0, **options)
+    q = np.asarray(result.q, dtype=float)
+    data = {
+        "robot": robot.name,
+        "success": bool(result.success),
+        "reason": result.reason,
+        "q": q.tolist(),
+        "joint_names": list(robot.joint_names),
+        "task": task.name,
+        "rows": list(task.rows),
+        "position_error": float(result.position_error),
+        "orientation_error": None if position_only else float(result.orientation_error),
+        "iterations": int(result.iterations),
+        "restarts": int(result.restarts),
+        "time": float(result.time),
+        "method": result.method,
+        "seed": args.seed,
+        "target": pose_fields(T) if not position_only else {"xyz": T[:3, 3].tolist()},
+        "reached": pose_fields(robot.fk(q)),
+    }
+    if args.json:
+        print_json(data)
+        return 0 if result.success else 1
+    state = "solved" if result.success else "NOT solved"
+    print(f"{state} ({result.reason}) with {result.method} for a {data['task']} target on {robot.name}"
+          f" (rows {list(task.rows)})")
+    scale = np.where(robot.prismatic, 1.0, 180.0 / np.pi) if args.deg else np.ones(robot.dof)
+    unit = "deg" if args.deg else "rad"
+    width = max(len(name) for name in robot.joint_names)
+    for name, value, kind, s in zip(robot.joint_names, q, robot.joint_kinds, scale):
+        print(f"  {name:{width}s} {value * s:12.6f} {'m' if kind == 'prismatic' else unit}")
+    line = f"position error {data['position_error']:.3e} m"
+    if not position_only:
+        line += f", orientation error {data['orientation_error']:.3e} rad"
+    print(line)
+    print(f"{data['iterations']} iterations, {data['restarts']} restarts, {data['time'] * 1e3:.3f} ms, "
+          f"seed {args.seed}")
+    print("q as a line: " + " ".join(f"{v:.9g}" for v in q * scale))
+    return 0 if result.success else 1

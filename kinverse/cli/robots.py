@@ -1,0 +1,70 @@
+"""``kinverse robots``: the built-in robots, or one robot's joints, limits and home pose."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+import numpy as np
+
+from kinverse.cli._common import add_command, finite_or_none, pose_fields, print_json
+from kinverse.model import robots
+
+__all__ = ["register", "run"]
+
+
+def register(sub: Any) -> None:
+    """Add ``kinverse robots`` to the CLI's subcommands."""
+    p = add_command(sub, "robots", "list the built-in robots, or show one's joints, limits and home pose",
+                    "examples:\n  kinverse robots\n  kinverse robots puma560 --json", run)
+    p.add_argument("name", nargs="?", help="a built-in robot")
+
+
+def _table() -> list[dict[str, Any]]:
+    rows = []
+    for name in robots.names():
+        robot = robots.load(name)
+        info = robots.info(name)
+        kinds = "".join("P" if k == "prismatic" else "R" for k in robot.joint_kinds)
+        rows.append({"name": name, "dof": robot.dof, "joints": kinds, "description": info.description,
+                     "source": info.source})
+    return rows
+
+
+def run(args: argparse.Namespace) -> int:
+    """Print the list, or one robot; 0."""
+    if args.name is None:
+        rows = _table()
+        if args.json:
+            print_json(rows)
+            return 0
+        print(f"{'name':10s} {'dof':>3s}  {'joints':8s} source")
+        for row in rows:
+            print(f"{row['name']:10s} {row['dof']:3d}  {row['joints']:8s} {row['source'][:70]}")
+        print("\nkinverse robots NAME shows a robot's joints, limits and home pose "
+              "(R revolute, P prismatic)")
+        return 0
+    robot = robots.load(args.name)
+    info = robots.info(args.name)
+    home = np.asarray(robot.home, dtype=float)
+    joints = [
+        {"name": j.name, "kind": j.kind, "lower": finite_or_none(j.lower), "upper": finite_or_none(j.upper),
+         "velocity": finite_or_none(j.velocity)}
+        for j in robot.joints
+    ]
+    data = {"name": robot.name, "dof": robot.dof, "description": info.description, "source": info.source,
+            "assumed": dict(info.assumed), "joints": joints, "home": home.tolist(),
+            "home_pose": pose_fields(robot.fk(home))}
+    if args.json:
+        print_json(data)
+        return 0
+    print(f"{robot.name}: {info.description}\nsource: {info.source}")
+    for key, value in info.assumed:
+        print(f"  assumed {key}: {value}")
+    print(f"{'joint':16s} {'kind':9s} {'lower':>10s} {'upper':>10s} {'velocity':>9s} {'home':>9s}")
+    for j, h in zip(robot.joints, home):
+        print(f"{j.name:16s} {j.kind:9s} {j.lower:10.4f} {j.upper:10.4f} {j.velocity:9.3f} {h:9.4f}")
+    print("units: [rad] and [rad/s] for revolute joints, [m] and [m/s] for prismatic ones")
+    tool = robot.fk(home)
+    print(f"home tool position [m]: {np.array2string(tool[:3, 3], precision=4, suppress_small=True)}")
+    return 0
