@@ -10,6 +10,8 @@ nav:
   - Closed-loop IK: clik.md
   - Reachability: reachability.md
   - Reliability: reliability.md
+  - The paper's experiments: paper.md
+  - Installing: install.md
   - API reference:
       - kinverse: api/kinverse.md
       - Robots and models: api/model.md

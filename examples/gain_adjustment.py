@@ -1,6 +1,6 @@
 """The paper's gain adjustment: plain against singularity-robust Jacobian transpose.
 
-Set 1 of Section 3 (with the geometry kinverse assumes for DEXTER, NOTES section 3): the
+Set 1 of Section 3 (with the geometry kinverse assumes for DEXTER, docs/paper.md): the
 rail q1 is locked, and the tool follows a horizontal line 0.15 m from the shoulder axis q2,
 where the column j2 shrinks to ||j2|| = 0.15 m. With constant gains (Fig. 2.1) joint 2 lags
 and the error grows; with k_i / max(||j_i||, eps) (Eq. 2.3) it stays small (Fig. 3.2).

@@ -90,7 +90,7 @@ def test_unknown_robot_lists_the_valid_names(capsys):
 
 # ---------------------------------------------------------------------------- fk
 def test_fk_matches_the_closed_form_of_dexter(capsys):
-    # NOTES section 3: q = (0.2, 0.3, 0.4, -0.8) -> p = (-0.0178, 0.7039, 0.5).
+    # docs/paper.md: q = (0.2, 0.3, 0.4, -0.8) -> p = (-0.0178, 0.7039, 0.5).
     code, data = run_json(capsys, "fk", "dexter", 0.2, 0.3, 0.4, -0.8)
     assert code == 0
     q1, q2, q3, q4 = 0.2, 0.3, 0.4, -0.8
@@ -176,7 +176,7 @@ def test_jacobian_against_finite_differences(capsys):
 
 
 def test_jacobian_reports_the_shoulder_singularity(capsys):
-    # q3 = pi/2, q4 = 0 puts DEXTER's tool on the q2 axis: ||j2|| = 0 (NOTES section 3).
+    # q3 = pi/2, q4 = 0 puts DEXTER's tool on the q2 axis: ||j2|| = 0 (docs/paper.md).
     code, data = run_json(capsys, "jacobian", "dexter", 0, 0, np.pi / 2, 0, "--rows", 0, 1, 2)
     assert code == 0
     assert data["singular"] is True and data["null_columns"] == ["q2_waist"]
@@ -608,7 +608,7 @@ def test_fk_json_equals_the_library_for_any_configuration(capsys, name, data):
 
 
 def test_planar_arm_with_rows(capsys, tmp_path):
-    # Planar 2R, a1 = a2 = 1, target (1, 1): solutions (0, pi/2) and (pi/2, -pi/2) (NOTES section 7).
+    # Planar 2R, a1 = a2 = 1, target (1, 1): solutions (0, pi/2) and (pi/2, -pi/2): the elbow up and down.
     code, data = run_json(capsys, "ik", "planar2r", "--xyz", 1, 1, 0, "--rows", 0, 1)
     assert code == 0 and data["rows"] == [0, 1]
     q = np.array(data["q"])
