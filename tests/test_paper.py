@@ -130,3 +130,75 @@ def test_settings_messages_show_plain_numbers():
     with pytest.raises(InputError) as caught:
         paper.Settings(dt=np.float64(-0.5))
     assert "got -0.5" in str(caught.value) and "np.float64" not in str(caught.value)
+
+
+# ---------------------------------------------------------------------------- beyond the figures
+def test_gain_bound_along_the_line_against_numpy(report):
+    design = report.gain_bound
+    s = report.settings
+    arm = robots.load("dexter").lock({"q1_rail": 0.0})
+    q0 = paper.arm_configuration([-s.half_length, s.distance, s.height])
+    shared = s.gain * np.maximum(np.linalg.norm(arm.jacobian(q0)[:3], axis=0), s.threshold)
+    for i in (0, len(design.x) // 3, len(design.x) // 2, len(design.x) - 1):
+        q = paper.arm_configuration([design.x[i], s.distance, s.height])
+        J = arm.jacobian(q)[:3]
+        plain = 2.0 / (s.dt * np.linalg.eigvalsh(J @ J.T).max())  # k* of K = k I
+        normalized = shared / np.maximum(np.linalg.norm(J, axis=0), s.threshold)
+        adjusted = 2.0 / (s.dt * np.abs(np.linalg.eigvals((J * normalized) @ J.T)).max()) * s.gain
+        assert design.plain[i] == pytest.approx(plain, rel=1e-9)
+        assert design.adjusted[i] == pytest.approx(adjusted, rel=1e-9)
+    # The design-tool argument: the adjusted bound varies less along the line.
+    assert design.adjusted.max() / design.adjusted.min() < design.plain.max() / design.plain.min()
+
+
+def test_runs_below_the_bound_converge_and_above_it_oscillate(report):
+    for scheme in ("plain", "adjusted"):
+        below = report.gain_bound.runs[scheme, 0.9].error_norm
+        above = report.gain_bound.runs[scheme, 1.1].error_norm
+        assert np.nanmax(below) < 5e-3  # metres: tracks the line
+        assert np.nanmax(above) > 100 * np.nanmax(below)
+
+
+def test_set2_rail_run_is_free_of_the_stop_and_the_original_is_not(report):
+    for scheme in ("plain", "adjusted"):
+        original, free = report.get("set2", scheme), report.get("set2_rail", scheme)
+        assert any(e.kind == "clamped" and e.joint == 0 for e in original.result.events)
+        assert not any(e.kind == "clamped" for e in free.result.events)
+        assert np.abs(free.result.q[:, 0]).max() <= report.settings.rail_range
+        assert np.abs(free.result.q[:, 0]).max() > 0.5  # it would have passed the assumed stop
+        assert free.result.robot.upper[0] == report.settings.rail_range
+    assert all(c["holds"] for c in report.claims if c["set"] == "set2_rail")
+
+
+def test_feed_forward_like_for_like_and_an_active_dls(report):
+    for set_name in ("set1", "set2"):
+        names = {r.scheme for r in report.runs if r.set == set_name}
+        assert {"plain", "adjusted", "plain_ff", "adjusted_ff", "pinv", "dls", "dls_active"} <= names
+    # The feed-forward lowers the transpose schemes' error; the adjustment still helps with it.
+    assert report.get("set1", "adjusted_ff").max_error < report.get("set1", "plain_ff").max_error
+    # The active DLS damps where sigma_min of the position Jacobian drops below its threshold.
+    run = report.get("set1", "dls_active")
+    J = run.result.robot.fk_jacobian(run.result.q)[1][:, :3, :]
+    sigma_min = np.linalg.svd(J, compute_uv=False)[:, -1]
+    assert 0.1 < np.mean(sigma_min < 0.2) < 0.9
+    assert run.max_error > 10 * report.get("set1", "dls").max_error  # damping costs accuracy
+
+
+def test_summary_has_the_gain_bound_and_the_vocabulary(report):
+    data = json.loads(json.dumps(paper.summary(report)))
+    bound = data["gain_bound"]
+    assert bound["plain"]["min"] == pytest.approx(report.gain_bound.plain.min())
+    assert [r["multiplier"] for r in bound["adjusted"]["runs"]] == [0.9, 1.1]
+    assert data["joint_vocabulary"]["q2_waist"] == "shoulder joint q2"
+    assert "read as its peak" in " ".join(c["claim"] for c in data["claims"])
+    assert "mean" in data["claims"][3]["measure"]
+
+
+def test_the_sweep_says_worse_when_adjusting_makes_it_worse(report):
+    import dataclasses
+
+    worse = dataclasses.replace(report, sweep=(paper.SweepPoint(0.03, 100.0, 0.01, 0.02),
+                                               paper.SweepPoint(0.2, 100.0, 0.02, 0.01)))
+    text = paper.describe(worse)
+    assert "Worse with adjusting (ratio below 1) at 3 cm with k = 100 (0.50x)" in text
+    assert "no help" not in text.lower()

@@ -32,13 +32,18 @@ def register(sub: Any) -> None:
     p.add_argument("--distance", type=positive, default=d.distance,
                    help=f"set 1: line distance from the q2 axis [m] (default {d.distance})")
     p.add_argument("--no-sweep", action="store_true", help="skip the distance x gain sweep")
-    p.add_argument("--no-context", action="store_true", help="skip the pseudo-inverse and DLS runs")
+    p.add_argument("--no-context", action="store_true",
+                   help="skip the context runs (pseudo-inverse, DLS, transpose with feed-forward)")
+    p.add_argument("--no-gain-bound", action="store_true", help="skip the gain-bound (design tool) experiment")
+    p.add_argument("--rail-range", type=positive, default=d.rail_range,
+                   help=f"set 2, second run: the rail travel [-R, R] [m] stated free of the stop (default {d.rail_range})")
 
 
 def run(args: argparse.Namespace) -> int:
     """Run the experiments and write their files; 0 when every claim holds, 1 otherwise."""
     settings = Settings(dt=args.dt, gain=args.gain, threshold=args.threshold, speed=args.speed,
-                        distance=args.distance, sweep=not args.no_sweep, context=not args.no_context)
+                        distance=args.distance, sweep=not args.no_sweep, context=not args.no_context,
+                        gain_bound=not args.no_gain_bound, rail_range=args.rail_range)
     require("matplotlib.figure", "plot")  # fail before running, not after
     outputs = OutputSet(args.out, output_names(settings), force=args.force)
     report = run_experiments(settings)

@@ -11,9 +11,10 @@ from typing import Any
 
 from kinverse._outputs import OutputSet
 from kinverse.exceptions import require
-from kinverse.paper.runs import Report, Run
-from kinverse.paper.settings import OUTPUTS, Settings
-from kinverse.plotting.paper import figure_context, figure_pair, figure_sweep
+from kinverse.paper.design import gain_bound_summary
+from kinverse.paper.runs import RAIL_SET, Report, Run
+from kinverse.paper.settings import JOINT_VOCABULARY, OUTPUTS, Settings
+from kinverse.plotting.paper import figure_context, figure_gain_bound, figure_pair, figure_sweep
 
 __all__ = ["describe", "output_names", "summary", "write_outputs"]
 
@@ -54,6 +55,8 @@ def summary(report: Report) -> dict[str, Any]:
         "sweep": [{"distance_m": p.distance, "gain": p.gain, "plain_max_error_m": p.plain,
                    "adjusted_max_error_m": p.adjusted, "ratio": p.ratio} for p in report.sweep],
         "claims": list(report.claims),
+        "joint_vocabulary": {model: paper for model, paper in JOINT_VOCABULARY},
+        "gain_bound": None if report.gain_bound is None else gain_bound_summary(report.gain_bound),
     }
 
 
@@ -62,20 +65,24 @@ def describe(report: Report) -> str:
     s = report.settings
     lines = [
         "kinverse paper: Chiacchio and Siciliano, Section 3 (DEXTER), Figs. 3.2 and 3.3",
-        "Robot: DEXTER-like arm, sliding q1 (rail along x) + PUMA-like q2 (waist), q3 (shoulder), q4 (elbow).",
+        "Robot: DEXTER-like arm, sliding joint q1 (rail along x) + PUMA-like q2, q3, q4. Joint names, the "
+        "paper's against the model's: " + "; ".join(f"{paper} = {model}" for model, paper in JOINT_VOCABULARY)
+        + " (the paper's shoulder joint q2 turns about the vertical axis a PUMA manual calls the waist).",
         "ASSUMED dimensions (the paper gives none): " + "; ".join(f"{k} = {v}" for k, v in report.assumed),
         f"Set 1: q1 blocked at 0; line x = {-s.half_length:g} -> {s.half_length:g} m at y = {s.distance:g} m, "
         f"z = {s.height:g} m ({s.distance * 100:g} cm from the q2 axis), {s.speed:g} m/s.",
-        f"Set 2: q1 free; line (-0.3, 0.3, {s.height:g}) -> (0.3, -0.3, {s.height:g}) m, crossing the q1-q2 plane.",
+        f"Set 2: q1 free; line (-0.3, 0.3, {s.height:g}) -> (0.3, -0.3, {s.height:g}) m, crossing the q1-q2 plane; "
+        f"run twice: with the assumed rail travel +-0.5 m (set2, the rail reaches its stop near the end) and with "
+        f"the rail travel stated as +-{s.rail_range:g} m ({RAIL_SET}, free of the stop).",
         f"Scheme: Jacobian transpose (Fig. 2.1), Euler, T = {s.dt:g} s; curve 1 without, curve 2 with the "
         f"gain adjustment k_i / max(||j_i||, eps) of Eq. (2.3).",
         f"Gains: {report.gain_rule}.",
         "",
-        f"{'set':5s} {'scheme':9s} {'max err [mm]':>12s} {'rms [mm]':>9s} {'t peak [s]':>10s} "
+        f"{'set':9s} {'scheme':11s} {'max err [mm]':>12s} {'rms [mm]':>9s} {'t peak [s]':>10s} "
         f"{'vs plain':>9s}  {'peak |qdot_i| [m/s, rad/s]':28s} clamped at a limit",
     ]
     for row in _table_rows(report):
-        lines.append(f"{row[0]:5s} {row[1]:9s} {float(row[2]) * 1e3:12.3f} {float(row[3]) * 1e3:9.3f} "
+        lines.append(f"{row[0]:9s} {row[1]:11s} {float(row[2]) * 1e3:12.3f} {float(row[3]) * 1e3:9.3f} "
                      f"{float(row[4]):10.3f} {float(row[6]):8.2f}x  {row[5]:28s} {row[7] or '-'}")
     lines.append("")
     lines.append("The paper's claims:")
@@ -95,14 +102,34 @@ def describe(report: Report) -> str:
         helps = sorted({p.distance for p in report.sweep if p.ratio >= 2.0})
         if helps:
             lines.append(f"  At least 2x for some gain at distances {', '.join(f'{d * 100:g}' for d in helps)} cm.")
+        worse = sorted((p for p in report.sweep if p.ratio < 1.0), key=lambda p: p.ratio)
+        if worse:
+            lines.append("  Worse with adjusting (ratio below 1) at " + ", ".join(
+                f"{p.distance * 100:g} cm with k = {p.gain:g} ({p.ratio:.2f}x)" for p in worse) + ".")
         lost = sorted({p.distance for p in report.sweep if p.ratio < 1.1 and min(p.plain, p.adjusted) > p.distance})
         if lost:
-            lines.append(f"  No help (ratio < 1.1) at {', '.join(f'{d * 100:g}' for d in lost)} cm for some gains: "
-                         "there both schemes lose the line (peak error larger than the distance itself), as "
-                         "the waist would have to turn half a revolution while the tool passes the axis.")
+            lines.append(f"  Where the ratio is below 1.1 and both peak errors exceed the line's distance from the "
+                         f"axis ({', '.join(f'{d * 100:g}' for d in lost)} cm for some gains) both schemes lose the "
+                         "line: the waist would have to turn half a revolution while the tool passes the axis. "
+                         "Inside eps of the axis the adjusted gain saturates at k_i / eps, and which scheme is "
+                         "thrown farther off then depends on the gain: the ratio there measures two failures, "
+                         "and a ratio below 1 means the adjustment made it worse.")
         far = max(report.sweep, key=lambda p: (p.distance, -p.ratio))
         lines.append(f"  Far from the axis ({far.distance * 100:g} cm) the ratio falls to {far.ratio:.2f}: the column "
                      "norms change little along the line, so the normalization changes little.")
+    if report.gain_bound is not None:
+        design = gain_bound_summary(report.gain_bound)
+        lines.append("")
+        lines.append(f"The gain bound as a design tool (set 1 line, T = {s.dt:g} s): largest stable base gain k* along "
+                     "the line")
+        for scheme in ("plain", "adjusted"):
+            b = design[scheme]
+            runs = "; ".join(f"{r['multiplier']:g}x min = {r['gain']:.0f} 1/s: "
+                             + ("diverged" if r["diverged"] else f"max error {r['max_error_m'] * 1e3:.3g} mm")
+                             + (" (oscillates where the bound is violated)" if r["multiplier"] > 1 else "")
+                             for r in b["runs"])
+            lines.append(f"  {scheme:9s} k* from {b['min']:.0f} to {b['max']:.0f} 1/s (max/min {b['max_over_min']:.2f}, "
+                         f"smallest at x = {b['at_x_m']:.2f} m); {runs}")
     return "\n".join(lines)
 
 
@@ -110,7 +137,8 @@ def describe(report: Report) -> str:
 def output_names(settings: Settings) -> list[str]:
     """The files a run with these settings writes (``manifest.json`` aside)."""
     return [n for n in OUTPUTS if (settings.sweep or not n.startswith("sweep"))
-            and (settings.context or not n.startswith("context"))]
+            and (settings.context or not n.startswith("context"))
+            and (settings.gain_bound or not n.startswith("gain_bound"))]
 
 
 def write_outputs(report: Report, folder: str | os.PathLike[str] = "kinverse-paper", force: bool = False,
@@ -145,8 +173,12 @@ def write_outputs(report: Report, folder: str | os.PathLike[str] = "kinverse-pap
                     fig.savefig(tmp, format=e, dpi=120)
                 outputs.write(f"{stem}.{ext}", fill)
 
-        save(figure_pair(report, "set1", 0, "shoulder joint velocity qdot2 [rad/s]", "Fig. 3.2"), "fig3_2")
-        save(figure_pair(report, "set2", 0, "sliding joint velocity qdot1 [m/s]", "Fig. 3.3"), "fig3_3")
+        save(figure_pair(report, "set1", 0, "shoulder joint velocity qdot2 (q2_waist) [rad/s]", "Fig. 3.2"), "fig3_2")
+        save(figure_pair(report, "set2", 0, "sliding joint velocity qdot1 (q1_rail) [m/s]", "Fig. 3.3"), "fig3_3")
+        save(figure_pair(report, RAIL_SET, 0, "sliding joint velocity qdot1 (q1_rail) [m/s]",
+                         f"Fig. 3.3, rail +-{report.settings.rail_range:g} m,"), "fig3_3_rail")
+        if "gain_bound.png" in names and report.gain_bound is not None:
+            save(figure_gain_bound(report), "gain_bound")
         if "sweep.png" in names:
             save(figure_sweep(report), "sweep")
         if "context.png" in names:

@@ -6,6 +6,7 @@ assumed dimensions, the closed-form start configuration and the two lines.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -14,8 +15,12 @@ from numpy.typing import ArrayLike, NDArray
 
 from kinverse.clik import trajectories
 from kinverse.exceptions import InputError
+from kinverse.kinematics import column_norms
+from kinverse.model import robots
+from kinverse.model.robot import Robot
 
-__all__ = ["OUTPUTS", "Settings", "arm_configuration"]
+__all__ = ["JOINT_VOCABULARY", "OUTPUTS", "Settings", "arm_configuration", "dexter", "set1", "set2",
+           "shared_gains"]
 
 FloatArray = NDArray[np.float64]
 
@@ -24,16 +29,20 @@ _HEIGHT = 0.5  # h, shoulder height [m]
 _L2 = 0.4  # upper arm [m]
 _L3 = 0.4  # forearm to the tool point [m]
 _BLEND = 0.1  # trapezoidal profile: accelerate over the first and last 10 % of the time
-OUTPUTS = ("fig3_2.png", "fig3_2.svg", "fig3_3.png", "fig3_3.svg", "sweep.png", "sweep.svg",
-            "context.png", "context.svg", "table.csv", "sweep.csv", "summary.json")
+OUTPUTS = ("fig3_2.png", "fig3_2.svg", "fig3_3.png", "fig3_3.svg", "fig3_3_rail.png", "fig3_3_rail.svg",
+           "gain_bound.png", "gain_bound.svg", "sweep.png", "sweep.svg", "context.png", "context.svg",
+           "table.csv", "sweep.csv", "summary.json")
 
+#: The paper's names of the joints (Section 3) against the model's (``robots.load("dexter")``).
+#: The paper calls q2 the "shoulder joint" (its axis holds the shoulder singularity); the
+#: model, like a PUMA's manual, calls that vertical axis the waist.
+JOINT_VOCABULARY = (("q1_rail", "sliding joint q1"), ("q2_waist", "shoulder joint q2"),
+                    ("q3_shoulder", "joint q3"), ("q4_elbow", "joint q4"))
 
 
 def _is_number(value: object) -> bool:
     """A real number (numpy's too), not a bool: True would pass as 1 m."""
     return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, (bool, np.bool_))
-
-
 
 def _shown(value: object) -> str:
     """A value as a message shows it: numpy scalars as plain numbers, not ``np.float64(...)``."""
@@ -55,7 +64,14 @@ class Settings:
         sweep_distances: Line distances [m] of the sweep (beyond the paper).
         sweep_gains: Base gains [1/s] of the sweep.
         sweep: Run the sweep.
-        context: Run the pseudo-inverse and damped least-squares schemes too.
+        context: Run the context schemes too: the pseudo-inverse and damped least squares
+            (both always feed the desired velocity forward), the transpose schemes with that
+            feed-forward (like for like), and a damped least squares whose damping is active
+            where the line passes the singularity.
+        rail_range: Set 2 is run a second time ("set2_rail") with the rail travel stated as
+            [-rail_range, rail_range] [m], so that no scheme reaches the rail's stop; the
+            original run ("set2") keeps the assumed +-0.5 m.
+        gain_bound: Run the design-tool experiment (:mod:`kinverse.paper.design`).
     """
 
     dt: float = 1e-3
@@ -69,9 +85,11 @@ class Settings:
     sweep_gains: tuple[float, ...] = (25.0, 50.0, 100.0, 200.0)
     sweep: bool = True
     context: bool = True
+    rail_range: float = 0.6
+    gain_bound: bool = True
 
     def __post_init__(self) -> None:
-        for name in ("dt", "gain", "threshold", "speed", "distance", "half_length"):
+        for name in ("dt", "gain", "threshold", "speed", "distance", "half_length", "rail_range"):
             value = getattr(self, name)
             if not (_is_number(value) and math.isfinite(value) and value > 0):
                 raise InputError(f"{name} must be a positive finite number, got {_shown(value)}")
@@ -140,3 +158,38 @@ def line(start: FloatArray, end: FloatArray, settings: Settings) -> trajectories
     twists = np.zeros((t.size, 6))
     twists[:, :3] = (ds / duration)[:, None] * (end - start)
     return trajectories.Trajectory(t=t, poses=poses, twists=twists)
+
+
+# ---------------------------------------------------------------------------- the sets
+def dexter(rail_range: float | None = None) -> Robot:
+    """The DEXTER-like arm; with ``rail_range`` [m] its rail travels [-rail_range, rail_range]."""
+    robot = robots.load("dexter")
+    if rail_range is None:
+        return robot
+    rail = dataclasses.replace(robot.joints[0], lower=-float(rail_range), upper=float(rail_range))
+    return Robot(joints=(rail, *robot.joints[1:]), base=robot.base, tool=robot.tool, name=robot.name,
+                 source=robot.source, home=robot.home)
+
+
+def shared_gains(robot: Robot, q0: FloatArray, settings: Settings) -> FloatArray:
+    """Adjusted-scheme gains k max(||j_i(q0)||, eps): equal to the plain gains at the start."""
+    norms = column_norms(robot.jacobian(q0), rows=(0, 1, 2))
+    return settings.gain * np.maximum(norms, settings.threshold)
+
+
+def set1(settings: Settings, distance: float) -> tuple[Robot, trajectories.Trajectory, FloatArray, float]:
+    """Set 1: the arm with the rail locked, the line, q0 on it, the time of closest approach [s]."""
+    arm = robots.load("dexter").lock({"q1_rail": 0.0})
+    start, end = set1_points(distance, settings.height, settings.half_length)
+    trajectory = line(start, end, settings)
+    return arm, trajectory, arm_configuration(start), 0.5 * trajectory.duration
+
+
+def set2(settings: Settings, rail_range: float | None = None) -> tuple[Robot, trajectories.Trajectory,
+                                                                      FloatArray, float]:
+    """Set 2: the arm with the rail free, the line, q0 on it, the time of the plane crossing [s]."""
+    robot = dexter(rail_range)
+    start, end = set2_points(settings.height)
+    trajectory = line(start, end, settings)
+    q0 = np.concatenate([[0.0], arm_configuration(start)])
+    return robot, trajectory, q0, 0.5 * trajectory.duration
