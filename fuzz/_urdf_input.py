@@ -1,9 +1,9 @@
-"""How one fuzzing input becomes calls of parse_urdf, shared by the fuzzer and the corpus tools."""
+"""How one fuzzing input becomes calls of Robot.from_urdf, shared by the fuzzer and the corpus tools."""
 
 from __future__ import annotations
 
 from kinverse.exceptions import KinverseError
-from kinverse.model.urdf import parse_urdf
+from kinverse.model.robot import Robot
 
 _LINK_CHOICES = (None, "base_link", "world", "l0", "l1", "tool0", "link1", "")
 
@@ -13,7 +13,7 @@ def run_input(data: bytes) -> None:
 
     Raises:
         AssertionError: when an accepted URDF gives NaN forward kinematics at home.
-        Anything but a KinverseError from parse_urdf: that is a finding.
+        Anything but a KinverseError from Robot.from_urdf: that is a finding.
     """
     if not data:
         return
@@ -30,7 +30,7 @@ def run_input(data: bytes) -> None:
             inputs.append(text)  # a string not starting with "<" would be read as a path
     for urdf in inputs:
         try:
-            robot = parse_urdf(urdf, base_link=base_link, tip_link=tip_link)
+            robot = Robot.from_urdf(urdf, base_link=base_link, tip_link=tip_link)
         except KinverseError:
             continue
         # An accepted robot must be usable: finite home and forward kinematics.

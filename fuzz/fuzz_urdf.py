@@ -1,6 +1,6 @@
-"""Coverage-guided fuzzing of :func:`kinverse.model.urdf.parse_urdf` with atheris (libFuzzer).
+"""Coverage-guided fuzzing of :meth:`kinverse.Robot.from_urdf` with atheris (libFuzzer).
 
-The only exceptions allowed out of ``parse_urdf`` are kinverse's own
+The only exceptions allowed out of ``Robot.from_urdf`` are kinverse's own
 (:class:`kinverse.KinverseError`); anything else, a crash, a timeout (``-timeout``) or
 running out of memory (``-rss_limit_mb``) is a finding, written by libFuzzer to
 ``crash-*`` / ``timeout-*`` / ``oom-*`` files in the working directory.
@@ -11,7 +11,7 @@ Run (see fuzz/README.md)::
         -max_total_time=300 -timeout=5 -rss_limit_mb=2048
 
 Each input is tried twice: as bytes and, when it decodes, as the text of a URDF
-(``parse_urdf`` takes both, and they take different paths before the XML parser). A
+(``Robot.from_urdf`` takes both, and they take different paths before the XML parser). A
 leading byte picks ``base_link`` / ``tip_link`` values so that those paths are fuzzed too.
 """
 
@@ -26,13 +26,15 @@ import atheris
 # instrumented bytecode, so kinverse is imported plainly and the pure-Python functions of
 # the modules a URDF goes through are instrumented in place afterwards.
 with atheris.instrument_imports(include=["defusedxml", "xml.etree"]):
-    import defusedxml.ElementTree  # noqa: F401
     import xml.etree.ElementTree  # noqa: F401
 
-import kinverse.model.robot
-import kinverse.transforms
-import kinverse.model.urdf
+    import defusedxml.ElementTree  # noqa: F401
+
 from _urdf_input import run_input
+
+import kinverse.model.robot
+import kinverse.model.urdf
+import kinverse.transforms
 
 
 def _instrument_module(module) -> int:

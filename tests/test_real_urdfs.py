@@ -6,13 +6,13 @@ joints is built by kinverse and compared, at random joint values, with pinocchio
 placement of the leaf frame relative to the root frame, and with its Jacobian.
 """
 
-import ast
 import importlib.metadata
 
 import numpy as np
 import pytest
 
 from kinverse import Robot, URDFError
+from kinverse.model.urdf import read_urdf
 
 pin = pytest.importorskip("pinocchio")
 
@@ -33,18 +33,28 @@ def test_the_package_ships_urdfs():
 
 
 def _tips(path):
-    try:
-        return [Robot.from_urdf(path).tip_link]
-    except URDFError as exc:
-        message = str(exc)
-        if "several leaf links" not in message:
-            raise
-        return ast.literal_eval(message[message.index("["):message.index("]") + 1])
+    description = read_urdf(path)
+    leaves = description.leaves(description.root())
+    if len(leaves) == 1:
+        Robot.from_urdf(path)  # the error a single leaf behind fixed joints gets
+    return leaves
+
+
+def _followers(robot):
+    """(joint name, coordinate index, multiplier, offset) of every moving joint of the chain
+    and of its sources: pinocchio (without mimic support) takes each as its own joint."""
+    index = {name: i for i, name in enumerate(robot.joint_names)}
+    c = robot.compiled
+    rows = [(j.name, int(k), float(m), float(o)) for j, k, m, o in
+            zip(robot.joints, c.coordinate, c.multiplier, c.offset)]
+    return rows + [(name, index[name], 1.0, 0.0) for name in robot.joint_names
+                   if name not in {r[0] for r in rows}]
 
 
 def _pinocchio_q(model, robot, q):
     full = pin.neutral(model)
-    for name, value in zip(robot.joint_names, q):
+    for name, k, m, o in _followers(robot):
+        value = m * q[k] + o
         joint = model.joints[model.getJointId(name)]
         if joint.nq == 1:
             full[joint.idx_q] = value
@@ -102,9 +112,11 @@ def test_chain_matches_pinocchio(path, rng):
             T, J = robot.fk_jacobian(q)
             np.testing.assert_allclose(T, expected, atol=1e-12)
             J_pin = pin.getFrameJacobian(model, data, frame, pin.LOCAL_WORLD_ALIGNED)
-            columns = [model.joints[model.getJointId(n)].idx_v for n in robot.joint_names]
+            J_sum = np.zeros((6, robot.dof))
+            for name, k, m, _ in _followers(robot):
+                J_sum[:, k] += m * J_pin[:, model.joints[model.getJointId(name)].idx_v]
             R = T_base[:3, :3].T  # both rows into the base-link frame
-            J_ref = np.vstack([R @ J_pin[:3, columns], R @ J_pin[3:, columns]])
+            J_ref = np.vstack([R @ J_sum[:3], R @ J_sum[3:]])
             np.testing.assert_allclose(J, J_ref, atol=1e-12)
         checked += 1
     assert checked >= 1 or model.nq == 0  # drones with rotors on fixed joints move nothing

@@ -148,7 +148,7 @@ BAD_URDFS = [
     (chain().replace('<limit lower="-1" upper="1" velocity="2" effort="1"/>', "", 1), "needs a <limit>"),
     (chain(t1="floating"), "floating"),
     (chain(t1="planar"), "planar"),
-    (chain().replace("</joint>", '<mimic joint="j2"/></joint>', 1), "mimic"),
+    (chain().replace("</joint>", '<mimic joint="j9"/></joint>', 1), "mimic"),
     (urdf('<link name="a"/><link name="b"/><joint name="f" type="fixed"><parent link="a"/><child link="b"/></joint>'), "no moving joints"),
     (urdf(LINKS + REVOLUTE.format(n="j1", t="revolute", p="a", c="b")), r"2 root links \['a', 'c'\]"),
 ]

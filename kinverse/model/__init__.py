@@ -1,9 +1,12 @@
-"""The kinematic model: joints, serial chains from DH tables and URDF, compiled FK and Jacobians.
+"""The kinematic model: joints, serial chains from DH tables, URDF and MJCF, compiled FK and Jacobians.
 
 Everything above this package reads a robot through :class:`Robot`; nothing here imports
-from the algorithms that use it.
+from the algorithms that use it. Imports inside the package flow one way:
+``robot -> urdf, mjcf -> description -> joints``, ``robot -> dh, compiled -> joints``.
 """
 
-from kinverse.model.robot import MAX_OFFSET, DHRow, Joint, Robot
+from kinverse.model.dh import DHRow
+from kinverse.model.joints import MAX_OFFSET, Joint, Mimic
+from kinverse.model.robot import Robot
 
-__all__ = ["MAX_OFFSET", "DHRow", "Joint", "Robot"]
+__all__ = ["MAX_OFFSET", "DHRow", "Joint", "Mimic", "Robot"]

@@ -1,10 +1,18 @@
 """Compiled kernels of forward kinematics and the geometric Jacobian.
 
 Private: the public entry points are the methods of :class:`kinverse.Robot`. The chain
-arrives packed in one array ``chain`` of shape (n + 2, 4, 4), because each array
-argument costs numba's dispatcher about 0.1 us: ``chain[i]`` for i < n is joint i's
-origin with its last row replaced by (axis x, axis y, axis z, 1.0 if prismatic else
-0.0); ``chain[n]`` is the base and ``chain[n + 1]`` the tool transform. Every kernel is compiled with
+arrives packed in one array ``chain``, because each array argument costs numba's
+dispatcher about 0.1 us. Two layouts, told apart by ``chain[0, 3, 3]``:
+
+- *plain* (every joint is its own coordinate), shape (n + 2, 4, 4): ``chain[i]`` for i < n is
+  joint i's origin with its last row replaced by (axis x, axis y, axis z, 1.0 if prismatic
+  else 0.0); ``chain[n]`` is the base and ``chain[n + 1]`` the tool transform.
+- *coupled* (some joints mimic others), shape (2 m + 2, 4, 4) for m moving joints: rows
+  i < m as above with the flag 2.0 (revolute) or 3.0 (prismatic); row m + i holds joint i's
+  coupling ``value = multiplier * q[index] + offset`` as ``[0, 0] = index``,
+  ``[0, 1] = multiplier``, ``[0, 2] = offset``, and ``[1, 0]`` = n, the number of
+  coordinates; ``chain[2 m]`` is the base and ``chain[2 m + 1]`` the tool. A coupled joint's
+  motion enters column ``index`` of the Jacobian, scaled by its multiplier. Every kernel is compiled with
 ``nogil`` so batches can run on several threads, and with ``cache`` so that a new process
 loads the machine code instead of compiling it again.
 
@@ -164,29 +172,127 @@ def _chain_walk(chain, q, T_out, J_out, frames_out, mode):
 
 
 @njit(inline="always", **_OPTIONS)
+def chain_dof(chain):
+    """Number of coordinates n of a packed chain, either layout."""
+    if chain[0, 3, 3] >= 2.0:
+        return int(chain[(chain.shape[0] - 2) // 2, 1, 0])
+    return chain.shape[0] - 2
+
+
+@njit(inline="always", **_OPTIONS)
+def _coupled_walk(chain, q, T_out, J_out, frames_out, mode):
+    """The walk of :func:`_chain_walk` for the coupled layout (mimic joints).
+
+    Joint i moves by ``multiplier_i * q[index_i] + offset_i``; its Jacobian column is added,
+    times the multiplier, to column ``index_i``.
+    """
+    m = (chain.shape[0] - 2) // 2
+    base = chain[2 * m]
+    tool = chain[2 * m + 1]
+    R = np.empty((3, 3))
+    A = np.empty((3, 3))
+    M = np.empty((3, 3))
+    p = np.empty(3)
+    for r in range(3):
+        p[r] = base[r, 3]
+        for c in range(3):
+            R[r, c] = base[r, c]
+    points = np.empty((m, 6))
+    for i in range(m):
+        o = chain[i]
+        coupling = chain[m + i]
+        value = coupling[0, 1] * q[int(coupling[0, 0])] + coupling[0, 2]
+        ux, uy, uz = o[3, 0], o[3, 1], o[3, 2]
+        for r in range(3):
+            for c in range(3):
+                A[r, c] = R[r, 0] * o[0, c] + R[r, 1] * o[1, c] + R[r, 2] * o[2, c]
+            points[i, r] = p[r] + R[r, 0] * o[0, 3] + R[r, 1] * o[1, 3] + R[r, 2] * o[2, 3]
+            points[i, 3 + r] = A[r, 0] * ux + A[r, 1] * uy + A[r, 2] * uz
+        if o[3, 3] == 3.0:
+            for r in range(3):
+                p[r] = points[i, r] + points[i, 3 + r] * value
+                for c in range(3):
+                    R[r, c] = A[r, c]
+        else:
+            cs = math.cos(value)
+            sn = math.sin(value)
+            v = 1.0 - cs
+            M[0, 0], M[0, 1], M[0, 2] = cs + v * ux * ux, v * ux * uy - sn * uz, v * ux * uz + sn * uy
+            M[1, 0], M[1, 1], M[1, 2] = v * uy * ux + sn * uz, cs + v * uy * uy, v * uy * uz - sn * ux
+            M[2, 0], M[2, 1], M[2, 2] = v * uz * ux - sn * uy, v * uz * uy + sn * ux, cs + v * uz * uz
+            for r in range(3):
+                p[r] = points[i, r]
+                for c in range(3):
+                    R[r, c] = A[r, 0] * M[0, c] + A[r, 1] * M[1, c] + A[r, 2] * M[2, c]
+        if mode == 2:
+            f = frames_out[i]
+            for r in range(3):
+                f[r, 3] = p[r]
+                f[3, r] = 0.0
+                for c in range(3):
+                    f[r, c] = R[r, c]
+            f[3, 3] = 1.0
+    for r in range(3):
+        for c in range(4):
+            T_out[r, c] = R[r, 0] * tool[0, c] + R[r, 1] * tool[1, c] + R[r, 2] * tool[2, c]
+        T_out[r, 3] += p[r]
+        T_out[3, r] = 0.0
+    T_out[3, 3] = 1.0
+    if mode == 1:
+        for r in range(6):
+            for c in range(J_out.shape[1]):
+                J_out[r, c] = 0.0
+        ex, ey, ez = T_out[0, 3], T_out[1, 3], T_out[2, 3]
+        for i in range(m):
+            k = int(chain[m + i, 0, 0])
+            f = chain[m + i, 0, 1]
+            zx, zy, zz = points[i, 3], points[i, 4], points[i, 5]
+            if chain[i, 3, 3] == 3.0:
+                J_out[0, k] += f * zx
+                J_out[1, k] += f * zy
+                J_out[2, k] += f * zz
+            else:
+                dx, dy, dz = ex - points[i, 0], ey - points[i, 1], ez - points[i, 2]
+                J_out[0, k] += f * (zy * dz - zz * dy)
+                J_out[1, k] += f * (zz * dx - zx * dz)
+                J_out[2, k] += f * (zx * dy - zy * dx)
+                J_out[3, k] += f * zx
+                J_out[4, k] += f * zy
+                J_out[5, k] += f * zz
+
+
+@njit(inline="always", **_OPTIONS)
+def _walk(chain, q, T_out, J_out, frames_out, mode):
+    if chain[0, 3, 3] >= 2.0:
+        _coupled_walk(chain, q, T_out, J_out, frames_out, mode)
+    else:
+        _chain_walk(chain, q, T_out, J_out, frames_out, mode)
+
+
+@njit(inline="always", **_OPTIONS)
 def fk(chain, q, T_out):
     """Tool pose into T_out (4, 4); False when q has the wrong length or NaN or infinity."""
-    if q.shape[0] != chain.shape[0] - 2 or not all_finite(q):
+    if q.shape[0] != chain_dof(chain) or not all_finite(q):
         return False
-    _chain_walk(chain, q, T_out, T_out, T_out[np.newaxis], 0)
+    _walk(chain, q, T_out, T_out, T_out[np.newaxis], 0)
     return True
 
 
 @njit(inline="always", **_OPTIONS)
 def fk_jacobian(chain, q, T_out, J_out):
     """Tool pose into T_out (4, 4) and Jacobian into J_out (6, n); False on a bad q."""
-    if q.shape[0] != chain.shape[0] - 2 or J_out.shape[1] != q.shape[0] or not all_finite(q):
+    if q.shape[0] != chain_dof(chain) or J_out.shape[1] != q.shape[0] or not all_finite(q):
         return False
-    _chain_walk(chain, q, T_out, J_out, T_out[np.newaxis], 1)
+    _walk(chain, q, T_out, J_out, T_out[np.newaxis], 1)
     return True
 
 
 @njit(**_OPTIONS)
 def frames(chain, q, T_out, frames_out):
-    """Joint frames after each joint's motion into frames_out (n, 4, 4), tool pose into T_out."""
-    if q.shape[0] != chain.shape[0] - 2 or not all_finite(q):
+    """Joint frames after each joint's motion into frames_out (m, 4, 4), tool pose into T_out."""
+    if q.shape[0] != chain_dof(chain) or not all_finite(q):
         return False
-    _chain_walk(chain, q, T_out, T_out, frames_out, 2)
+    _walk(chain, q, T_out, T_out, frames_out, 2)
     return True
 
 
@@ -196,8 +302,7 @@ def fk_batch(chain, Q, T_out):
     for k in range(Q.shape[0]):
         if not all_finite(Q[k]):
             return k
-        _chain_walk(chain, Q[k], T_out[k], T_out[k],
-                    T_out[k:k + 1], 0)
+        _walk(chain, Q[k], T_out[k], T_out[k], T_out[k:k + 1], 0)
     return -1
 
 
@@ -207,8 +312,7 @@ def fk_jacobian_batch(chain, Q, T_out, J_out):
     for k in range(Q.shape[0]):
         if not all_finite(Q[k]):
             return k
-        _chain_walk(chain, Q[k], T_out[k], J_out[k],
-                    T_out[k:k + 1], 1)
+        _walk(chain, Q[k], T_out[k], J_out[k], T_out[k:k + 1], 1)
     return -1
 
 

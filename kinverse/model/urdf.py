@@ -1,34 +1,43 @@
-"""Serial chains from URDF.
+"""URDF files read into a :class:`~kinverse.model.description.Description` (plain data).
 
-Only the kinematic tree is read: links, and joints with their ``origin``, ``axis`` and
-``limit``. Visuals, collisions, inertials, transmissions and simulator extensions are
+Only the kinematic tree is read: links, and joints with their ``origin``, ``axis``,
+``limit`` and ``mimic``. Visuals, collisions, inertials, transmissions and simulator extensions are
 ignored. The XML comes through :mod:`defusedxml` with DTDs, entities and external
 references forbidden, so a hostile file is refused before anything is expanded.
 
 URDF semantics: a joint's frame is its parent link's frame moved by ``origin``
 (``xyz`` [m], then ``rpy`` [rad], fixed-axis roll-pitch-yaw); the child link's frame is
 the joint frame moved by the joint's motion about or along ``axis`` (default (1, 0, 0)).
-``continuous`` joints are revolute joints without position limits; ``fixed`` joints fold
-into the next moving joint's origin, or into the tool transform after the last one.
+``continuous`` joints are revolute joints without position limits, and so is a revolute or
+prismatic joint whose ``<limit>`` gives neither ``lower`` nor ``upper`` (the specification's
+defaults, 0 and 0, would hold it still), or that writes all of lower, upper and velocity as 0
+(a placeholder); other equal limits lock the joint; ``fixed`` joints fold
+into the next moving joint's origin, or into the tool transform after the last one. A
+``<mimic joint multiplier offset>`` couples a joint to another: ``q = multiplier q_joint +
+offset`` (defaults 1 and 0).
+
+Numbers are read strictly: Python's ``float`` also takes ``"1_0"`` (as 10), ``"nan"`` and
+``"infinity"``; only decimal numbers (and ``inf`` in limits) are accepted.
 """
 
 from __future__ import annotations
 
 import math
 import os
+import re
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
-from dataclasses import dataclass
 
 import defusedxml.ElementTree as SafeET
 import numpy as np
 from defusedxml import DefusedXmlException
 
 from kinverse.exceptions import URDFError
-from kinverse.model.robot import Joint, Robot
+from kinverse.model.description import Description, JointSpec
+from kinverse.model.joints import Mimic, plain
 from kinverse.transforms import rpy_to_matrix, transform
 
-__all__ = ["MAX_URDF_BYTES", "parse_urdf"]
+__all__ = ["MAX_URDF_BYTES", "read_urdf"]
 
 #: Largest URDF accepted [bytes]; real robot descriptions are far below it.
 MAX_URDF_BYTES = 16 * 1024 * 1024
@@ -36,18 +45,16 @@ MAX_URDF_BYTES = 16 * 1024 * 1024
 _SPEC_TYPES = ("revolute", "continuous", "prismatic", "fixed", "floating", "planar")
 
 
-@dataclass(frozen=True)
-class _UrdfJoint:
-    name: str
-    kind: str
-    parent: str
-    child: str
-    origin: np.ndarray
-    axis: np.ndarray
-    lower: float
-    upper: float
-    velocity: float
-    mimic: bool
+#: A decimal number as URDF (and XML Schema) writes it; no "1_0", "nan" or hexadecimal.
+_NUMBER = re.compile(r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?|[+-]?inf(?:inity)?", re.IGNORECASE)
+
+
+def number(text: str) -> float:
+    """A decimal number, strictly; ValueError otherwise (``float`` alone takes ``"1_0"``)."""
+    stripped = text.strip()
+    if not _NUMBER.fullmatch(stripped):
+        raise ValueError(text)
+    return float(stripped)
 
 
 def _read_source(urdf: str | os.PathLike[str] | bytes) -> str | bytes:
@@ -102,9 +109,9 @@ def _floats(text: str | None, count: int, what: str, default: Sequence[float]) -
         return np.array(default, dtype=float)
     parts = text.split()
     try:
-        values = np.array([float(p) for p in parts], dtype=float)
+        values = np.array([number(p) for p in parts], dtype=float)
     except ValueError:
-        raise URDFError(f"{what} must be {count} numbers, got {text!r}") from None
+        raise URDFError(f"{what} must be {count} finite decimal numbers, got {text!r}") from None
     if values.shape != (count,) or not np.all(np.isfinite(values)):
         raise URDFError(f"{what} must be {count} finite numbers, got {text!r}")
     return values
@@ -115,15 +122,13 @@ def _float_attr(element: ET.Element, key: str, what: str, default: float) -> flo
     if text is None:
         return default
     try:
-        value = float(text)
+        return number(text)
     except ValueError:
-        raise URDFError(f"{what}: attribute {key!r} must be a number, got {text!r}") from None
-    if math.isnan(value):
-        raise URDFError(f"{what}: attribute {key!r} is NaN")
-    return value
+        kind = " (NaN)" if text.strip().lower() == "nan" else ""
+        raise URDFError(f"{what}: attribute {key!r} must be a number (decimal notation), got {text!r}{kind}") from None
 
 
-def _joint_from_element(element: ET.Element, links: set[str]) -> _UrdfJoint:
+def _joint_from_element(element: ET.Element, links: set[str]) -> JointSpec:
     name = element.get("name")
     if not name:
         raise URDFError("a <joint> element has no 'name' attribute")
@@ -164,157 +169,61 @@ def _joint_from_element(element: ET.Element, links: set[str]) -> _UrdfJoint:
         if limit is not None:
             what = f"limit of joint {name!r}"
             if kind != "continuous":
-                lower = _float_attr(limit, "lower", what, 0.0)
-                upper = _float_attr(limit, "upper", what, 0.0)
+                # The spec's defaults (0, 0) would hold the joint still; files that give
+                # neither bound mean an unlimited joint, and a joint with equal bounds is locked.
+                given = limit.get("lower") is not None or limit.get("upper") is not None
+                lower = _float_attr(limit, "lower", what, 0.0 if given else -math.inf)
+                upper = _float_attr(limit, "upper", what, 0.0 if given else math.inf)
                 if lower > upper:
-                    raise URDFError(f"joint {name!r}: lower limit {lower} exceeds upper limit {upper}")
+                    raise URDFError(f"joint {name!r}: lower limit {plain(lower)} exceeds upper limit {plain(upper)}")
                 if lower == math.inf or upper == -math.inf:
-                    raise URDFError(f"joint {name!r}: limits [{lower}, {upper}] leave no finite position")
+                    raise URDFError(f"joint {name!r}: limits [{plain(lower)}, {plain(upper)}] leave no "
+                                    "finite position")
             velocity = _float_attr(limit, "velocity", what, math.inf)
             if velocity <= 0:
                 velocity = math.inf  # zero in many files means "not given"
-    return _UrdfJoint(name, kind, ends["parent"], ends["child"], origin, axis, lower, upper,
-                      velocity, element.find("mimic") is not None)
+                if lower == upper == 0.0:
+                    # lower = upper = velocity = 0: a placeholder <limit>, not a locked joint.
+                    lower, upper = -math.inf, math.inf
+    mimic = None
+    mimic_el = element.find("mimic")
+    if mimic_el is not None and kind != "fixed":
+        source = mimic_el.get("joint")
+        if not source:
+            raise URDFError(f"the <mimic> of joint {name!r} has no 'joint' attribute")
+        what = f"mimic of joint {name!r}"
+        multiplier = _float_attr(mimic_el, "multiplier", what, 1.0)
+        offset = _float_attr(mimic_el, "offset", what, 0.0)
+        if not (math.isfinite(multiplier) and math.isfinite(offset)):
+            raise URDFError(f"{what}: multiplier and offset must be finite")
+        if source == name:
+            raise URDFError(f"mimic cycle: joint {name!r} mimics itself")
+        mimic = Mimic(source, multiplier, offset)
+    return JointSpec(name, kind, ends["parent"], ends["child"], origin, axis, lower, upper, velocity, mimic)
 
 
-def _tree(root: ET.Element) -> tuple[list[str], dict[str, _UrdfJoint]]:
-    """Links in document order and, per child link, the joint that moves it."""
+def read_urdf(urdf: str | os.PathLike[str] | bytes) -> Description:
+    """Read the kinematic tree of a URDF.
+
+    Args:
+        urdf: Path of a URDF file, or the URDF text (a string starting with ``<``, or bytes).
+
+    Returns:
+        The links and joints, checked to form a tree (see :class:`Description`).
+
+    Raises:
+        URDFError: for unsafe or malformed XML, missing or bad attributes, unknown links
+            or joint types, two parents, cycles, or a mimic of an unknown joint or in a cycle.
+    """
+    root = _parse_xml(_read_source(urdf))
     links: list[str] = []
-    link_set: set[str] = set()  # membership in the list would make large files quadratic
     for element in root.findall("link"):
         name = element.get("name")
         if not name:
             raise URDFError("a <link> element has no 'name' attribute")
-        if name in link_set:
-            raise URDFError(f"link {name!r} is defined twice")
         links.append(name)
-        link_set.add(name)
     if not links:
         raise URDFError("the URDF has no <link> elements")
-    by_child: dict[str, _UrdfJoint] = {}
-    names: set[str] = set()
-    for element in root.findall("joint"):
-        joint = _joint_from_element(element, link_set)
-        if joint.name in names:
-            raise URDFError(f"joint {joint.name!r} is defined twice")
-        names.add(joint.name)
-        if joint.child in by_child:
-            raise URDFError(f"link {joint.child!r} has two parents: joints "
-                            f"{by_child[joint.child].name!r} and {joint.name!r}")
-        by_child[joint.child] = joint
-    # With one parent per link, a cycle shows as links no root reaches. Links already
-    # known to reach a root end the walk, so the check is linear in the number of links.
-    rooted: set[str] = set()
-    for link in links:
-        seen = {link}
-        walk = [link]
-        current = link
-        while current in by_child and current not in rooted:
-            current = by_child[current].parent
-            if current in seen:
-                raise URDFError(f"the joints form a cycle through link {current!r}")
-            seen.add(current)
-            walk.append(current)
-        rooted.update(walk)
-    return links, by_child
-
-
-def parse_urdf(
-    urdf: str | os.PathLike[str] | bytes,
-    *,
-    base_link: str | None = None,
-    tip_link: str | None = None,
-) -> Robot:
-    """Build a :class:`~kinverse.Robot` from the chain of a URDF.
-
-    Args:
-        urdf: Path of a URDF file, or the URDF text (a string starting with ``<``, or bytes).
-        base_link: The link the chain starts from; the root of the tree by default.
-        tip_link: The tool link; by default the single leaf of the tree below ``base_link``.
-
-    Returns:
-        The robot whose joints are the moving joints from ``base_link`` to ``tip_link``,
-        with ``base`` = identity (the base link's frame is the world frame) and the fixed
-        joints after the last moving joint in ``tool``.
-
-    Raises:
-        URDFError: for unsafe or malformed XML, missing or bad attributes, unknown links
-            or joint types, two parents, cycles, an ambiguous root or tip (the message
-            lists the candidates), or a ``mimic``, ``floating`` or ``planar`` joint on
-            the chain.
-    """
-    for key, value in (("base_link", base_link), ("tip_link", tip_link)):
-        if value is not None and not isinstance(value, str):
-            raise URDFError(f"{key} must be a link name (str) or None, got {type(value).__name__}")
-    root = _parse_xml(_read_source(urdf))
-    robot_name = root.get("name") or "robot"
-    links, by_child = _tree(root)
-    children: dict[str, list[str]] = {link: [] for link in links}
-    for joint in by_child.values():
-        children[joint.parent].append(joint.child)
-    if base_link is None:
-        roots = [link for link in links if link not in by_child]
-        if len(roots) != 1:
-            raise URDFError(f"the URDF has {len(roots)} root links {roots}; choose one with base_link")
-        base_link = roots[0]
-    elif base_link not in children:
-        raise URDFError(f"base_link {base_link!r} is not a link of the robot; links are {links}")
-    if tip_link is None:
-        leaves = []
-        stack = [base_link]
-        while stack:
-            link = stack.pop()
-            stack.extend(children[link])
-            if not children[link]:
-                leaves.append(link)
-        if len(leaves) != 1:
-            order = {name: i for i, name in enumerate(links)}
-            leaves.sort(key=order.__getitem__)
-            raise URDFError(f"several leaf links below {base_link!r}: {leaves}; choose one with tip_link")
-        tip_link = leaves[0]
-    elif tip_link not in children:
-        raise URDFError(f"tip_link {tip_link!r} is not a link of the robot; links are {links}")
-    path: list[_UrdfJoint] = []
-    link = tip_link
-    while link != base_link:
-        if link not in by_child:
-            raise URDFError(f"link {tip_link!r} does not descend from base_link {base_link!r}")
-        path.append(by_child[link])
-        link = by_child[link].parent
-    path.reverse()
-
-    joints: list[Joint] = []
-    carried = np.eye(4)
-    for uj in path:
-        if uj.kind == "fixed":
-            carried = carried @ uj.origin
-            continue
-        if uj.kind in ("floating", "planar"):
-            raise URDFError(f"joint {uj.name!r} is {uj.kind}; only revolute, continuous, prismatic "
-                            "and fixed joints are supported on the chain")
-        if uj.mimic:
-            raise URDFError(f"joint {uj.name!r} mimics another joint; mimic joints on the chain are "
-                            "not supported (lock it or remove the <mimic> element)")
-        joints.append(
-            Joint(
-                name=uj.name,
-                kind="prismatic" if uj.kind == "prismatic" else "revolute",
-                origin=carried @ uj.origin,
-                axis=uj.axis,
-                lower=uj.lower,
-                upper=uj.upper,
-                velocity=uj.velocity,
-                child=uj.child,
-            )
-        )
-        carried = np.eye(4)
-    if not joints:
-        raise URDFError(f"the chain from {base_link!r} to {tip_link!r} has no moving joints")
-    return Robot(
-        joints=tuple(joints),
-        tool=carried,
-        name=robot_name,
-        base_link=base_link,
-        tip_link=tip_link,
-        source="URDF",
-    )
+    link_set = set(links)
+    joints = tuple(_joint_from_element(element, link_set) for element in root.findall("joint"))
+    return Description(root.get("name") or "robot", tuple(links), joints, "URDF", URDFError)

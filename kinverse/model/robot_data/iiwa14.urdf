@@ -7,7 +7,12 @@
     generated from rtkg/lbr_iiwa lbr_iiwa.urdf.xacro and carries the BSD-2-Clause
     notice reproduced below).
   kinematics only: visuals, collisions and inertials removed
-  Numbers copied verbatim.
+  Numbers copied verbatim, except the position limits: upstream writes them rounded to
+  11 decimals (2.96705972839 rad), just inside the datasheet's +-170 deg, so a
+  configuration at the datasheet's stop was refused. They are written here as the
+  datasheet's degrees converted exactly (float64 of deg * pi / 180): A1, A3, A5 +-170 deg,
+  A2, A4, A6 +-120 deg, A7 +-175 deg (KUKA, "LBR iiwa 7 R800, LBR iiwa 14 R820
+  Specification", Spez LBR iiwa V7, section "Axis data": range of motion).
 
   Upstream license notice (retained as required; BSD-2-Clause):
   Copyright (c) 2015, Robert Krug & Todor Stoyanov, AASS Research Center,
@@ -44,7 +49,7 @@
     <child link="lbr_iiwa_link_1"/>
     <origin xyz="0 0 0.1575" rpy="0 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-2.96705972839" upper="2.96705972839" velocity="10" effort="300"/>
+    <limit lower="-2.9670597283903604" upper="2.9670597283903604" velocity="10" effort="300"/>
   </joint>
   <link name="lbr_iiwa_link_1"/>
   <joint name="lbr_iiwa_joint_2" type="revolute">
@@ -52,7 +57,7 @@
     <child link="lbr_iiwa_link_2"/>
     <origin xyz="0 0 0.2025" rpy="1.57079632679 0 3.14159265359"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-2.09439510239" upper="2.09439510239" velocity="10" effort="300"/>
+    <limit lower="-2.0943951023931953" upper="2.0943951023931953" velocity="10" effort="300"/>
   </joint>
   <link name="lbr_iiwa_link_2"/>
   <joint name="lbr_iiwa_joint_3" type="revolute">
@@ -60,7 +65,7 @@
     <child link="lbr_iiwa_link_3"/>
     <origin xyz="0 0.2045 0" rpy="1.57079632679 0 3.14159265359"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-2.96705972839" upper="2.96705972839" velocity="10" effort="300"/>
+    <limit lower="-2.9670597283903604" upper="2.9670597283903604" velocity="10" effort="300"/>
   </joint>
   <link name="lbr_iiwa_link_3"/>
   <joint name="lbr_iiwa_joint_4" type="revolute">
@@ -68,7 +73,7 @@
     <child link="lbr_iiwa_link_4"/>
     <origin xyz="0 0 0.2155" rpy="1.57079632679 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-2.09439510239" upper="2.09439510239" velocity="10" effort="300"/>
+    <limit lower="-2.0943951023931953" upper="2.0943951023931953" velocity="10" effort="300"/>
   </joint>
   <link name="lbr_iiwa_link_4"/>
   <joint name="lbr_iiwa_joint_5" type="revolute">
@@ -76,7 +81,7 @@
     <child link="lbr_iiwa_link_5"/>
     <origin xyz="0 0.1845 0" rpy="-1.57079632679 3.14159265359 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-2.96705972839" upper="2.96705972839" velocity="10" effort="300"/>
+    <limit lower="-2.9670597283903604" upper="2.9670597283903604" velocity="10" effort="300"/>
   </joint>
   <link name="lbr_iiwa_link_5"/>
   <joint name="lbr_iiwa_joint_6" type="revolute">
@@ -84,7 +89,7 @@
     <child link="lbr_iiwa_link_6"/>
     <origin xyz="0 0 0.2155" rpy="1.57079632679 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-2.09439510239" upper="2.09439510239" velocity="10" effort="300"/>
+    <limit lower="-2.0943951023931953" upper="2.0943951023931953" velocity="10" effort="300"/>
   </joint>
   <link name="lbr_iiwa_link_6"/>
   <joint name="lbr_iiwa_joint_7" type="revolute">
@@ -92,7 +97,7 @@
     <child link="lbr_iiwa_link_7"/>
     <origin xyz="0 0.081 0" rpy="-1.57079632679 3.14159265359 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-3.05432619099" upper="3.05432619099" velocity="10" effort="300"/>
+    <limit lower="-3.0543261909900767" upper="3.0543261909900767" velocity="10" effort="300"/>
   </joint>
   <link name="lbr_iiwa_link_7"/>
 </robot>
