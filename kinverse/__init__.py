@@ -22,6 +22,7 @@ from kinverse.exceptions import (
     InputError,
     KinverseError,
     MissingDependencyError,
+    MJCFError,
     ModelError,
     SolverError,
     URDFError,
@@ -35,7 +36,8 @@ from kinverse.kinematics import (
     singularity_report,
 )
 from kinverse.model import robots
-from kinverse.model.robot import DHRow, Joint, Robot
+from kinverse.model.robot import DHRow, Joint, Mimic, Robot
+from kinverse.model.tree import Model
 from kinverse.reach import ReachabilityMap, reachability
 from kinverse.solve import BatchResult, SolveResult, solve, solve_batch
 from kinverse.solve.starts import solve_multistart
@@ -44,7 +46,9 @@ __all__ = [
     "__version__",
     # model
     "Robot",
+    "Model",
     "Joint",
+    "Mimic",
     "DHRow",
     "robots",
     "transforms",
@@ -79,6 +83,7 @@ __all__ = [
     "KinverseError",
     "ModelError",
     "URDFError",
+    "MJCFError",
     "InputError",
     "SolverError",
     "MissingDependencyError",

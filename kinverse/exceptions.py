@@ -10,6 +10,7 @@ from __future__ import annotations
 __all__ = [
     "InputError",
     "KinverseError",
+    "MJCFError",
     "MissingDependencyError",
     "ModelError",
     "SolverError",
@@ -27,6 +28,11 @@ class ModelError(KinverseError, ValueError):
 
 class URDFError(ModelError):
     """URDF text that cannot be turned into a serial chain, or unsafe XML."""
+
+
+class MJCFError(ModelError):
+    """An MJCF model that cannot be read (unsafe XML, files outside its folder, MuJoCo's refusal,
+    joints kinverse does not model)."""
 
 
 class InputError(KinverseError, ValueError):

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from kinverse import Robot, URDFError
+from kinverse.model.tree import Model
 from kinverse.model.urdf import read_urdf
 
 pin = pytest.importorskip("pinocchio")
@@ -120,3 +121,76 @@ def test_chain_matches_pinocchio(path, rng):
             np.testing.assert_allclose(J, J_ref, atol=1e-12)
         checked += 1
     assert checked >= 1 or model.nq == 0  # drones with rotors on fixed joints move nothing
+
+
+# ---------------------------------------------------------------------- whole trees
+def _model_or_error(path):
+    try:
+        return Model.from_urdf(path)
+    except URDFError as exc:
+        # Files with a broken mimic coupling (a source that is not a joint) are refused whole.
+        assert "mimic" in str(exc) or "no links" in str(exc), str(exc)
+        return None
+
+
+def _pinocchio_tree_q(pmodel, model, q):
+    """pinocchio's q (it reads no mimic tags: every joint is its own) for kinverse's q, and the
+    list (pinocchio velocity index, kinverse column, multiplier) that maps its Jacobian."""
+    full = pin.neutral(pmodel)
+    columns = []
+    index = {name: i for i, name in enumerate(model.joint_names)}
+    locked = dict(model.locked)
+    for joint_id in range(1, pmodel.njoints):
+        name = pmodel.names[joint_id]
+        joint = pmodel.joints[joint_id]
+        if name in index:
+            value, column, m = q[index[name]], index[name], 1.0
+        elif name in model.mimic:
+            source, m, o = model.mimic[name]
+            value, column = m * q[index[source]] + o, index[source]
+        else:
+            value, column, m = locked[name], None, 0.0
+        if joint.nq == 1:
+            full[joint.idx_q] = value
+        else:  # continuous joints are (cos, sin) in pinocchio
+            full[joint.idx_q:joint.idx_q + 2] = np.cos(value), np.sin(value)
+        if column is not None:
+            columns.append((joint.idx_v, column, m))
+    return full, columns
+
+
+TREES = [p for p in FILES if _pinocchio_parses(p)]
+
+
+@pytest.mark.parametrize("path", TREES, ids=lambda p: p.split("/robots/")[-1])
+def test_whole_tree_matches_pinocchio_at_every_frame(path, rng):
+    model = _model_or_error(path)
+    if model is None:
+        return
+    pmodel = pin.buildModelFromUrdf(path)
+    data = pmodel.createData()
+    assert set(model.frames) == {f.name for f in pmodel.frames if f.type == pin.FrameType.BODY}
+    assert model.dof + len(model.mimic) + len(model.locked) == sum(1 for j in pmodel.joints[1:] if j.nv == 1)
+    lower = np.where(np.isfinite(model.lower), model.lower, -np.pi)
+    upper = np.where(np.isfinite(model.upper), model.upper, np.pi)
+    for q in rng.uniform(lower, upper, (2, model.dof)):
+        full, columns = _pinocchio_tree_q(pmodel, model, q)
+        pin.framesForwardKinematics(pmodel, data, full)
+        T, J = model.fk_jacobian(q, list(model.frames))
+        np.testing.assert_allclose(model.fk(q), T, atol=0)
+        for k, name in enumerate(model.frames):
+            frame = pmodel.getFrameId(name, pin.FrameType.BODY)
+            np.testing.assert_allclose(T[k], data.oMf[frame].homogeneous, atol=1e-12, err_msg=name)
+            J_pin = pin.computeFrameJacobian(pmodel, data, full, frame, pin.LOCAL_WORLD_ALIGNED)
+            J_ref = np.zeros((6, model.dof))
+            for v, column, m in columns:
+                J_ref[:, column] += m * J_pin[:, v]
+            np.testing.assert_allclose(J[k], J_ref, atol=1e-12, err_msg=name)
+
+
+def test_every_example_robot_tree_is_read():
+    """The trees the issue names are among those compared (none skipped)."""
+    read = [p for p in TREES if _model_or_error(p) is not None]
+    for name in ("talos_full", "baxter_description", "romeo_description", "solo_description",
+                 "anymal_b_simple_description", "pr2_description"):
+        assert any(name in p for p in read), name
