@@ -125,8 +125,8 @@ class Model:
                     coords.append((spec.name, spec.lower, spec.upper, spec.velocity))
         coordinate = {name: i for i, (name, _, _, _) in enumerate(coords)}
         links = []
-        for name, origin, axis, kind, parent, coord in rows:
-            links.append((parent, coordinate.get(coord, -1), 1.0, 0.0))
+        for row in rows:
+            links.append((row[4], coordinate.get(row[5], -1), 1.0, 0.0))
         for spec in order:
             parent = position[spec.parent]
             if spec in free_root:
