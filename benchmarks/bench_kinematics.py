@@ -23,7 +23,7 @@ sys.path.insert(0, str(pathlib.Path(__file__).parent))
 from _machine import machine_lines  # noqa: E402
 
 HERE = pathlib.Path(__file__).parent
-URDF = {"panda": HERE.parent / "kinverse" / "robot_data" / "panda.urdf",
+URDF = {"panda": HERE.parent / "kinverse" / "model" / "robot_data" / "panda.urdf",
         "puma560": HERE.parent / "tests" / "data" / "puma560.urdf"}
 TIP = {"panda": "panda_link8", "puma560": "tool"}
 

@@ -24,47 +24,66 @@ _OPTIONS = {"cache": True, "nogil": True, "fastmath": False, "error_model": "num
 
 
 @njit(inline="always", **_OPTIONS)
-def _poses(frames, links, q, out):
+def _poses(frames, links, q, out, needed):
+    # Scalars rather than small arrays, as in _kernels._chain_walk: numba keeps them in registers.
+    # needed (m,) bool: frames whose poses are wanted (ancestors included); others are skipped.
     for k in range(frames.shape[0]):
+        if not needed[k]:
+            continue
         o = frames[k]
-        f = out[k]
         parent = int(links[k, 0])
         if parent < 0:
-            for r in range(3):
-                for c in range(4):
-                    f[r, c] = o[r, c]
+            a00, a01, a02, px = o[0, 0], o[0, 1], o[0, 2], o[0, 3]
+            a10, a11, a12, py = o[1, 0], o[1, 1], o[1, 2], o[1, 3]
+            a20, a21, a22, pz = o[2, 0], o[2, 1], o[2, 2], o[2, 3]
         else:
             P = out[parent]
-            for r in range(3):
-                for c in range(4):
-                    f[r, c] = P[r, 0] * o[0, c] + P[r, 1] * o[1, c] + P[r, 2] * o[2, c]
-                f[r, 3] += P[r, 3]
-        f[3, 0], f[3, 1], f[3, 2], f[3, 3] = 0.0, 0.0, 0.0, 1.0
+            r00, r01, r02 = P[0, 0], P[0, 1], P[0, 2]
+            r10, r11, r12 = P[1, 0], P[1, 1], P[1, 2]
+            r20, r21, r22 = P[2, 0], P[2, 1], P[2, 2]
+            a00 = r00 * o[0, 0] + r01 * o[1, 0] + r02 * o[2, 0]
+            a01 = r00 * o[0, 1] + r01 * o[1, 1] + r02 * o[2, 1]
+            a02 = r00 * o[0, 2] + r01 * o[1, 2] + r02 * o[2, 2]
+            a10 = r10 * o[0, 0] + r11 * o[1, 0] + r12 * o[2, 0]
+            a11 = r10 * o[0, 1] + r11 * o[1, 1] + r12 * o[2, 1]
+            a12 = r10 * o[0, 2] + r11 * o[1, 2] + r12 * o[2, 2]
+            a20 = r20 * o[0, 0] + r21 * o[1, 0] + r22 * o[2, 0]
+            a21 = r20 * o[0, 1] + r21 * o[1, 1] + r22 * o[2, 1]
+            a22 = r20 * o[0, 2] + r21 * o[1, 2] + r22 * o[2, 2]
+            px = P[0, 3] + r00 * o[0, 3] + r01 * o[1, 3] + r02 * o[2, 3]
+            py = P[1, 3] + r10 * o[0, 3] + r11 * o[1, 3] + r12 * o[2, 3]
+            pz = P[2, 3] + r20 * o[0, 3] + r21 * o[1, 3] + r22 * o[2, 3]
         kind = o[3, 3]
-        if kind == 0.0:
-            continue
-        value = links[k, 2] * q[int(links[k, 1])] + links[k, 3]
-        ux, uy, uz = o[3, 0], o[3, 1], o[3, 2]
-        if kind == 2.0:
-            for r in range(3):
-                f[r, 3] += (f[r, 0] * ux + f[r, 1] * uy + f[r, 2] * uz) * value
-            continue
-        cs = math.cos(value)
-        sn = math.sin(value)
-        if ux == 0.0 and uy == 0.0 and uz == 1.0:
-            for r in range(3):
-                a0, a1 = f[r, 0], f[r, 1]
-                f[r, 0], f[r, 1] = a0 * cs + a1 * sn, a1 * cs - a0 * sn
-            continue
-        v = 1.0 - cs
-        m00, m01, m02 = cs + v * ux * ux, v * ux * uy - sn * uz, v * ux * uz + sn * uy
-        m10, m11, m12 = v * uy * ux + sn * uz, cs + v * uy * uy, v * uy * uz - sn * ux
-        m20, m21, m22 = v * uz * ux - sn * uy, v * uz * uy + sn * ux, cs + v * uz * uz
-        for r in range(3):
-            a0, a1, a2 = f[r, 0], f[r, 1], f[r, 2]
-            f[r, 0] = a0 * m00 + a1 * m10 + a2 * m20
-            f[r, 1] = a0 * m01 + a1 * m11 + a2 * m21
-            f[r, 2] = a0 * m02 + a1 * m12 + a2 * m22
+        if kind != 0.0:
+            value = links[k, 2] * q[int(links[k, 1])] + links[k, 3]
+            ux, uy, uz = o[3, 0], o[3, 1], o[3, 2]
+            if kind == 2.0:
+                px += (a00 * ux + a01 * uy + a02 * uz) * value
+                py += (a10 * ux + a11 * uy + a12 * uz) * value
+                pz += (a20 * ux + a21 * uy + a22 * uz) * value
+            else:
+                cs = math.cos(value)
+                sn = math.sin(value)
+                if ux == 0.0 and uy == 0.0 and uz == 1.0:
+                    a00, a01 = a00 * cs + a01 * sn, a01 * cs - a00 * sn
+                    a10, a11 = a10 * cs + a11 * sn, a11 * cs - a10 * sn
+                    a20, a21 = a20 * cs + a21 * sn, a21 * cs - a20 * sn
+                else:
+                    v = 1.0 - cs
+                    m00, m01, m02 = cs + v * ux * ux, v * ux * uy - sn * uz, v * ux * uz + sn * uy
+                    m10, m11, m12 = v * uy * ux + sn * uz, cs + v * uy * uy, v * uy * uz - sn * ux
+                    m20, m21, m22 = v * uz * ux - sn * uy, v * uz * uy + sn * ux, cs + v * uz * uz
+                    a00, a01, a02 = (a00 * m00 + a01 * m10 + a02 * m20, a00 * m01 + a01 * m11 + a02 * m21,
+                                     a00 * m02 + a01 * m12 + a02 * m22)
+                    a10, a11, a12 = (a10 * m00 + a11 * m10 + a12 * m20, a10 * m01 + a11 * m11 + a12 * m21,
+                                     a10 * m02 + a11 * m12 + a12 * m22)
+                    a20, a21, a22 = (a20 * m00 + a21 * m10 + a22 * m20, a20 * m01 + a21 * m11 + a22 * m21,
+                                     a20 * m02 + a21 * m12 + a22 * m22)
+        f = out[k]
+        f[0, 0], f[0, 1], f[0, 2], f[0, 3] = a00, a01, a02, px
+        f[1, 0], f[1, 1], f[1, 2], f[1, 3] = a10, a11, a12, py
+        f[2, 0], f[2, 1], f[2, 2], f[2, 3] = a20, a21, a22, pz
+        f[3, 0], f[3, 1], f[3, 2], f[3, 3] = 0.0, 0.0, 0.0, 1.0
 
 
 @njit(inline="always", **_OPTIONS)
@@ -100,16 +119,45 @@ def _jacobian(frames, links, poses, target, J):
 
 
 @njit(**_OPTIONS)
-def poses_batch(frames, links, Q, out):
-    """World poses out (N, m, 4, 4) of every frame for configurations Q (N, n)."""
+def poses_batch(frames, links, Q, out, needed):
+    """World poses out (N, m, 4, 4) of the needed frames for configurations Q (N, n)."""
     for i in range(Q.shape[0]):
-        _poses(frames, links, Q[i], out[i])
+        _poses(frames, links, Q[i], out[i], needed)
 
 
 @njit(**_OPTIONS)
-def poses_jacobians_batch(frames, links, Q, targets, out, J):
+def poses_jacobians_batch(frames, links, Q, targets, out, J, needed):
     """Poses out (N, m, 4, 4) and Jacobians J (N, k, 6, n) of the frames ``targets`` (k,)."""
     for i in range(Q.shape[0]):
-        _poses(frames, links, Q[i], out[i])
+        _poses(frames, links, Q[i], out[i], needed)
         for t in range(targets.shape[0]):
             _jacobian(frames, links, out[i], targets[t], J[i, t])
+
+
+@njit(inline="always", **_OPTIONS)
+def _finite(q):
+    for i in range(q.shape[0]):
+        v = q[i]
+        if v - v != 0.0:  # NaN or infinite
+            return False
+    return True
+
+
+@njit(**_OPTIONS)
+def poses_one(frames, links, q, out, needed):
+    """World poses out (m, 4, 4) of the needed frames for one q (n,); False if q is not finite."""
+    if not _finite(q):
+        return False
+    _poses(frames, links, q, out, needed)
+    return True
+
+
+@njit(**_OPTIONS)
+def jacobians_one(frames, links, q, targets, scratch, J, needed):
+    """Jacobians J (k, 6, n) of the frames ``targets`` for one q; poses into scratch (m, 4, 4)."""
+    if not _finite(q):
+        return False
+    _poses(frames, links, q, scratch, needed)
+    for t in range(targets.shape[0]):
+        _jacobian(frames, links, scratch, targets[t], J[t])
+    return True

@@ -36,6 +36,7 @@ from kinverse.model.urdf import read_urdf
 __all__ = ["FLOATING", "Model"]
 
 FloatArray = NDArray[np.float64]
+_F64 = np.dtype(np.float64)
 #: The floating base's coordinates: name, kind, axis.
 FLOATING = (("floating_x", 2.0, (1, 0, 0)), ("floating_y", 2.0, (0, 1, 0)), ("floating_z", 2.0, (0, 0, 1)),
             ("floating_yaw", 1.0, (0, 0, 1)), ("floating_pitch", 1.0, (0, 1, 0)),
@@ -75,6 +76,9 @@ class Model:
     links: FloatArray = field(init=False, repr=False)
     index: dict[str, int] = field(init=False, repr=False)
     public: NDArray[np.intp] = field(init=False, repr=False)
+    every: NDArray[np.bool_] = field(init=False, repr=False)
+    _selections: dict[object, tuple[NDArray[np.intp], NDArray[np.bool_]]] = field(
+        init=False, repr=False, default_factory=dict)
 
     def __post_init__(self) -> None:
         d = self.description
@@ -157,6 +161,7 @@ class Model:
         set_ = object.__setattr__  # normalizing its own fields, as dataclasses do
         set_(self, "frames", tuple(names[k] for k in public))
         set_(self, "public", np.array(public, dtype=np.intp))
+        set_(self, "every", np.ones(len(rows), dtype=np.bool_))
         set_(self, "index", {names[k]: k for k in public})
         set_(self, "frame_data", frame_data)
         set_(self, "links", np.array(links, dtype=float).reshape(-1, 4))
@@ -209,6 +214,17 @@ class Model:
 
     def frame_indices(self, frames: str | Sequence[str]) -> NDArray[np.intp]:
         """Internal indices of frame names; an unknown name lists the nearest ones."""
+        return self._select(frames)[0]
+
+    def _select(self, frames: str | Sequence[str]) -> tuple[NDArray[np.intp], NDArray[np.bool_]]:
+        """Indices of the named frames, and the mask of them and their ancestors (cached)."""
+        key = frames if isinstance(frames, str) else tuple(frames) if isinstance(frames, (list, tuple)) else None
+        try:
+            cached = self._selections.get(key)  # type: ignore[arg-type]
+        except TypeError:  # unhashable names
+            cached = None
+        if cached is not None:
+            return cached
         names = [frames] if isinstance(frames, str) else frames
         if isinstance(names, (bytes, dict)) or not isinstance(names, Sequence) or not names:
             raise InputError(f"frames must be a frame name or a non-empty list of names, got {frames!r}")
@@ -218,7 +234,16 @@ class Model:
             if k is None:
                 raise InputError(f"frame {near_matches(name, self.frames, 'frame')}")
             out[i] = k
-        return out
+        needed = np.zeros(len(self.links), dtype=np.bool_)
+        for k in out:
+            while k >= 0 and not needed[k]:
+                needed[k] = True
+                k = int(self.links[k, 0])
+        out.setflags(write=False)
+        needed.setflags(write=False)
+        if key is not None and len(self._selections) < 256:
+            self._selections[key] = (out, needed)
+        return out, needed
 
     def check_q(self, q: ArrayLike, name: str = "q") -> FloatArray:
         """``q`` as a C-contiguous float64 array (..., n), or an InputError."""
@@ -243,11 +268,19 @@ class Model:
         Raises:
             InputError: for a bad ``q`` or an unknown frame (the message lists near matches).
         """
+        if type(q) is np.ndarray and q.dtype is _F64 and q.shape == (self.dof,) and q.flags.carray:
+            # One configuration, the form loops pass: one compiled call, no reshaping.
+            poses = np.empty(self.frame_data.shape)
+            select, needed = (self.public, self.every) if frame is None else self._select(frame)
+            if _tree_kernels.poses_one(self.frame_data, self.links, q, poses, needed):
+                if frame is None:
+                    return poses if len(self.public) == len(poses) else poses[self.public]
+                return poses[select[0]] if isinstance(frame, str) else poses[select]
         arr = self.check_q(q)
-        select = self.public if frame is None else self.frame_indices(frame)
+        select, needed = (self.public, self.every) if frame is None else self._select(frame)
         flat = arr.reshape(math.prod(arr.shape[:-1]), self.dof)
         out = np.empty((flat.shape[0], self.frame_data.shape[0], 4, 4))
-        _tree_kernels.poses_batch(self.frame_data, self.links, flat, out)
+        _tree_kernels.poses_batch(self.frame_data, self.links, flat, out, needed)
         if frame is None and len(self.public) == out.shape[1]:
             chosen = out
         else:
@@ -267,12 +300,20 @@ class Model:
             (..., k, 6, n) for a list. J is the geometric Jacobian of the frame origin in the
             world frame, rows [linear; angular]; mimic joints add to their source's column.
         """
+        if type(q) is np.ndarray and q.dtype is _F64 and q.shape == (self.dof,) and q.flags.carray:
+            targets, needed = self._select(frame)
+            poses = np.empty(self.frame_data.shape)
+            J = np.empty((len(targets), 6, self.dof))
+            if _tree_kernels.jacobians_one(self.frame_data, self.links, q, targets, poses, J, needed):
+                if isinstance(frame, str):
+                    return poses[targets[0]], J[0]
+                return poses[targets], J
         arr = self.check_q(q)
-        targets = self.frame_indices(frame)
+        targets, needed = self._select(frame)
         flat = arr.reshape(math.prod(arr.shape[:-1]), self.dof)
         poses = np.empty((flat.shape[0], self.frame_data.shape[0], 4, 4))
         J = np.empty((flat.shape[0], len(targets), 6, self.dof))
-        _tree_kernels.poses_jacobians_batch(self.frame_data, self.links, flat, targets, poses, J)
+        _tree_kernels.poses_jacobians_batch(self.frame_data, self.links, flat, targets, poses, J, needed)
         T = poses[:, targets]
         lead = arr.shape[:-1]
         if isinstance(frame, str):
@@ -282,6 +323,12 @@ class Model:
     def jacobian(self, q: ArrayLike, frame: str | Sequence[str]) -> FloatArray:
         """Geometric Jacobian (..., 6, n) of a frame origin in the world frame, or (..., k, 6, n)
         for a list of k frames (see :meth:`fk_jacobian`)."""
+        if type(q) is np.ndarray and q.dtype is _F64 and q.shape == (self.dof,) and q.flags.carray:
+            targets, needed = self._select(frame)
+            J = np.empty((len(targets), 6, self.dof))
+            if _tree_kernels.jacobians_one(self.frame_data, self.links, q, targets,
+                                           np.empty(self.frame_data.shape), J, needed):
+                return J[0] if isinstance(frame, str) else J
         return self.fk_jacobian(q, frame)[1]
 
     def chain(self, tip: str, base: str | None = None) -> Robot:
