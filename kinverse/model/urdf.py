@@ -151,7 +151,7 @@ def _joint_from_element(element: ET.Element, links: set[str]) -> JointSpec:
                   f"origin xyz of joint {name!r}", (0, 0, 0))
     rpy = _floats(origin_el.get("rpy") if origin_el is not None else None, 3,
                   f"origin rpy of joint {name!r}", (0, 0, 0))
-    origin = transform(rpy_to_matrix(*rpy), xyz)
+    origin = transform(rpy_to_matrix(*rpy), xyz) if rpy.any() or xyz.any() else np.eye(4)
     axis_el = element.find("axis")
     axis = _floats(axis_el.get("xyz") if axis_el is not None else None, 3,
                    f"axis of joint {name!r}", (1, 0, 0))
