@@ -34,6 +34,15 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from _machine import machine_lines
+from _pinned import (
+    for_peers,
+    kinverse_default,
+    load_arm,
+    pinned_configurations,
+    real_arms,
+    sampling_box,
+    time_solves,
+)
 from peers import (
     RobotSpec,
     ikpy_peer,
@@ -161,6 +170,62 @@ def startup_cost(cold):
     return float(imp), float(first), ok == "True"
 
 
+
+# ---------------------------------------------------------------------- limit-pinned targets
+def pinned_section(emit, verdicts, names, N):
+    """Uniform vs limit-pinned targets on the benchmark arms and the real arms of example-robot-data."""
+    specs = {name: SPECS[name] for name in names}
+    specs.update(real_arms())
+    emit("## Targets on the joint stops (limit-pinned) vs uniform targets")
+    emit()
+    emit(f"{N} targets per arm and set. Uniform: configurations uniform within the limits; pinned: the same, then "
+         "each joint on its lower or upper limit with probability 0.4 (`benchmarks/_pinned.py`); target = FK; one "
+         "uniform random start per target, the same for both libraries. kinverse: `solve(robot, T, q0, seed=i)` "
+         "with its defaults (`joint_limits=\"reject\"`, no time budget); rtb: ik_LM [C++] as above. Success by the "
+         "common FK check. Times [ms] per call. The extra arms are the 7-joint arms of example-robot-data "
+         "(talos, tiago, baxter, pr2), never used to tune the solver.")
+    emit()
+    emit("| arm | DOF | set | kinverse success | median | p99 | rtb ik_LM success | median | p99 | "
+         "median ratio kinverse/rtb | p99 ratio |")
+    emit("|---|---|---|---|---|---|---|---|---|---|---|")
+    tmp = tempfile.mkdtemp(prefix="kinverse-bench-")
+    for name, spec in specs.items():
+        robot = robots.load(name) if name in SPECS else load_arm(spec)
+        rng = np.random.default_rng(42)
+        lo, hi = sampling_box(robot)
+        sets = {"uniform": rng.uniform(lo, hi, (N, robot.dof)), "pinned": pinned_configurations(robot, rng, N)}
+        starts = rng.uniform(lo, hi, (N, robot.dof))
+        # rtb's ets(start=L) includes the joint into L: start at the first moving link.
+        rtb_spec = spec if name in SPECS else for_peers(RobotSpec(name, spec.urdf, robot.joints[0].child, spec.tip), tmp)
+        peer, err = safe(lambda rtb_spec=rtb_spec, n=robot.dof: rtb_peers(rtb_spec, n, 0)[0])
+        if peer is not None:
+            T_check = robot.fk(starts[0])
+            q_rtb = peer.solve(T_check, starts[0])[0]
+            if q_rtb is None or not check(robot, T_check, q_rtb)[0]:
+                peer, err = None, "its chain does not reproduce kinverse's FK (a target at its own start failed)"
+        for kind, Q in sets.items():
+            targets = robot.fk(Q)
+            qs, t = time_solves(kinverse_default(robot), targets, starts)
+            ok = np.array([check(robot, targets[k], qs[k])[0] for k in range(N)])
+            t = t * 1e3
+            cells = [f"{100 * ok.mean():.1f}%", f"{np.median(t):.3f}", f"{np.percentile(t, 99):.3f}"]
+            if peer is not None:
+                qp, tp = time_solves(lambda T, q0, peer=peer: peer.solve(T, q0)[0], targets, starts)
+                okp = np.array([check(robot, targets[k], qp[k])[0] for k in range(N)])
+                tp = tp * 1e3
+                cells += [f"{100 * okp.mean():.1f}%", f"{np.median(tp):.3f}", f"{np.percentile(tp, 99):.3f}",
+                          f"{np.median(t) / np.median(tp):.2f}", f"{np.percentile(t, 99) / np.percentile(tp, 99):.2f}"]
+            else:
+                cells += ["n/a"] * 5
+            emit(f"| {name} | {robot.dof} | {kind} | " + " | ".join(cells) + " |")
+            if kind == "pinned":
+                verdicts.append((f"{name} pinned: success >= 99.5 % in the default mode", ok.mean() >= 0.995,
+                                 f"{100 * ok.mean():.1f} %"))
+        if err:
+            emit(f"(rtb not run on {name}: {err})")
+    emit()
+
+
 # ---------------------------------------------------------------------- main
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -169,6 +234,8 @@ def main(argv=None):
     parser.add_argument("--robots", nargs="*", default=list(SPECS), choices=list(SPECS))
     parser.add_argument("--scale", type=int, default=1_000_000,
                         help="targets of the one large batch (full mode; 0 to skip)")
+    parser.add_argument("--pinned-only", action="store_true",
+                        help="only the limit-pinned section (uniform vs pinned targets, kinverse vs rtb ik_LM)")
     parser.add_argument("--out", default=None, help="markdown report (default benchmarks/results/ik.md when full)")
     args = parser.parse_args(argv)
     N = args.targets or (100 if args.quick else 1000)
@@ -177,7 +244,9 @@ def main(argv=None):
     out_path = args.out or (None if args.quick else str(ROOT / "benchmarks" / "results" / "ik.md"))
     warnings.filterwarnings("ignore")
     os.environ.setdefault("OMP_NUM_THREADS", "2")
-    command = "PYTHONPATH=. /tmp/peers/venv/bin/python benchmarks/bench_ik.py" + (" --quick" if args.quick else "")
+    command = f"PYTHONPATH=. {sys.executable} benchmarks/bench_ik.py" + (" --quick" if args.quick else "")
+    if args.pinned_only:
+        command += " --pinned-only"
     if args.targets:
         command += f" --targets {args.targets}"
 
@@ -217,6 +286,9 @@ def main(argv=None):
 
     verdicts = []
     batch_rows = []
+    if args.pinned_only:
+        pinned_section(emit, verdicts, args.robots, N)
+        args.robots = []
     for name in args.robots:
         spec = SPECS[name]
         robot = robots.load(name)
@@ -350,7 +422,7 @@ def main(argv=None):
              "steps: the thread was descheduled.)")
         emit()
 
-    if not args.quick and args.scale:
+    if not args.quick and args.scale and not args.pinned_only:
         import tracemalloc
 
         big = args.scale
@@ -372,6 +444,9 @@ def main(argv=None):
              f"{peak / 2**20:.0f} MB, of which the returned arrays are {results_bytes / 2**20:.0f} MB "
              f"(inputs: {Tb.nbytes / 2**20:.0f} MB of targets): the solver's own scratch is per thread.")
         emit()
+
+    if not args.pinned_only:
+        pinned_section(emit, verdicts, args.robots, N)
 
     # ---------------------------------------------------------------- position only
     emit("## Position only (m = 3)")

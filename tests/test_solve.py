@@ -423,3 +423,50 @@ def test_unlimited_joints():
     far = solve(robot, [2.0, 0.0, 0.0], task=Task.select(["x", "y"]), max_restarts=3)
     assert not far.success and far.reason == "unreachable"
     assert far.position_error == pytest.approx(2.0 - 1.1, abs=1e-6)
+
+
+# ---------------------------------------------------------------------- targets on the joint stops
+def pinned_configurations(robot, rng, N, p=0.4):
+    """Uniform within the limits, then each joint on its lower or upper limit with probability p."""
+    lo, hi = np.maximum(robot.lower, -np.pi), np.minimum(robot.upper, np.pi)
+    Q = rng.uniform(lo, hi, (N, robot.dof))
+    pin = rng.random((N, robot.dof)) < p
+    limit = np.where(rng.random((N, robot.dof)) < 0.5, robot.lower, robot.upper)
+    pin &= np.isfinite(limit)
+    Q[pin] = limit[pin]
+    return Q
+
+
+def _example_robot_data_arm(name):
+    import importlib.metadata
+
+    try:
+        dist = importlib.metadata.distribution("example-robot-data")
+    except importlib.metadata.PackageNotFoundError:
+        pytest.skip("example-robot-data (a test extra) is not installed")
+    d = str(dist.locate_file("cmeel.prefix/share/example-robot-data/robots"))
+    path, base, tip = {"tiago": ("tiago_description/robots/tiago_no_hand.urdf", "torso_lift_link", "arm_7_link"),
+                       "talos_left": ("talos_data/robots/talos_reduced.urdf", "torso_2_link", "arm_left_7_link")}[name]
+    return Robot.from_urdf(f"{d}/{path}", base, tip)
+
+
+@pytest.mark.parametrize("name", ["panda", "iiwa14", "puma560", "tiago", "talos_left"])
+def test_targets_on_the_joint_stops_are_solved_in_the_default_mode(name):
+    """Targets from configurations with joints on their limits: the clip-once-and-reject rule
+    solved 74-93 % of them on the redundant arms; bounded steps must solve >= 99.5 %."""
+    robot = robots.load(name) if name in ROBOT_NAMES else _example_robot_data_arm(name)
+    rng = np.random.default_rng(17)
+    Q = pinned_configurations(robot, rng, 200)
+    assert (Q == robot.lower).any() and (Q == robot.upper).any()
+    targets = robot.fk(Q)
+    batch = solve_batch(robot, targets, rng.uniform(np.maximum(robot.lower, -np.pi),
+                                                    np.minimum(robot.upper, np.pi), Q.shape), seed=5, workers=2)
+    ok = np.zeros(len(Q), dtype=bool)
+    for k in range(len(Q)):  # judged by numpy FK errors, not by the solver's claim
+        p, o = pose_errors(targets[k], robot.fk(batch.q[k]))
+        ok[k] = p < 1e-6 and o < 1e-5 and inside(robot, batch.q[k])
+    assert np.array_equal(ok, batch.success)
+    assert ok.mean() >= 0.995, (name, ok.mean(), batch.reason_names)
+    # Some solutions sit exactly on a stop: the bounded steps hold joints there.
+    on_stop = (batch.q == robot.lower) | (batch.q == robot.upper)
+    assert on_stop.any()

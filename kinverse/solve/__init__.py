@@ -17,11 +17,14 @@ Lyapunov function of Eq. (2.1). The CLIK schemes of the paper run off-line throu
 
 Joint limits: a configuration outside the limits is never a success. With
 ``joint_limits="reject"`` (default) LM steps are free, revolute joints are shifted by
-whole turns into their limits, and a solution that still violates them is rejected (as
-Robotics Toolbox's ``ik_LM``); with ``"project"`` every step is projected onto the limits.
-Attempts that stall are restarted from configurations drawn uniformly within the limits
-([-pi, pi] for unlimited joints) until success, the iteration budget, the restart cap
-or the wall-clock budget, as TRAC-IK does.
+whole turns into their limits, and an attempt that converges outside the limits goes on
+from the nearest point within them: a redundant arm with bounded steps (an active set:
+a joint on a limit that the step would push out is held there and the others compensate),
+a non-redundant arm once clipped, then rejected. With ``"project"`` every step is bounded
+that way from the start. Attempts that stall are restarted from configurations drawn
+uniformly within the limits ([-pi, pi] for unlimited joints) until success, the iteration
+budget, the restart cap or the wall-clock budget, as TRAC-IK does. ``docs/solve.md`` gives
+the reasons and the figures (targets with joints on their stops).
 
 Determinism: the restart configurations come from a counter-based generator keyed on
 (seed, restart), so a given seed gives bitwise identical results across runs, processes

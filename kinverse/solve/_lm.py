@@ -53,7 +53,14 @@ from kinverse.solve._restarts import (
     draw_configuration,
     final_reason,
 )
-from kinverse.solve._steps import first_bad_pose, is_rigid, lm_step, task_error, wrap_into_limits
+from kinverse.solve._steps import (
+    bounded_step,
+    first_bad_pose,
+    is_rigid,
+    lm_step,
+    task_error,
+    wrap_into_limits,
+)
 
 _OPTIONS = OPTIONS
 
@@ -95,6 +102,21 @@ _FAR_OUTSIDE = 0.05
 _POLISH_ITERATIONS = 200
 
 @njit(**_OPTIONS)
+def _task_rows(task):
+    """Task dimension m: rows of non-zero weight (an axis task's angular rows count 2)."""
+    m = 0
+    for r in range(3):
+        if task[r] > 0.0:
+            m += 1
+    if task[6] >= 0.0:
+        return m + 2
+    for r in range(3, 6):
+        if task[r] > 0.0:
+            m += 1
+    return m
+
+
+@njit(**_OPTIONS)
 def _attempt(chain, T_d, limits, task, params, prismatic, q, q_best, best, iterations, start_ns, ws):
     """One LM attempt from q (n,), overwritten; see the module docstring.
 
@@ -115,19 +137,30 @@ def _attempt(chain, T_d, limits, task, params, prismatic, q, q_best, best, itera
     attempt_cap = params[P_ATTEMPT_ITERATIONS]
     budget_ns = params[P_TIME_BUDGET] * 1e9
     bias = params[P_DAMPING_BIAS]
-    project = params[P_PROJECT] != 0.0
     scale = params[P_DAMPING_SCALE]
     abandon_E = params[P_ABANDON]
     ref_E = math.inf
     since = 0
     in_attempt = 0
     clamped = False
+    # Free steps first (default): they may leave the box and come back, and revolute joints
+    # wrap by whole turns, which finds most solutions fastest. Once an attempt of a
+    # redundant arm meets the tolerances outside the limits, or nearly converges well
+    # outside them, it goes on from the nearest point within the limits with bounded steps
+    # (:func:`bounded_step`): on targets whose solutions lie on the stops (the self-motion
+    # leaves the box there) this finds the solution on the limit instead of abandoning the
+    # attempt, as the clip-once-and-reject rule did (70-90 % solved on such targets for
+    # humanoid and mobile-manipulator arms, 99.9-100 % with bounded steps; docs/solve.md).
+    # ``P_PROJECT`` uses bounded steps from the start.
+    bounded = params[P_PROJECT] != 0.0
+    redundant = n > _task_rows(task)
     retried = False
+    met_outside = False
     improved = False
     while True:
         if not fk_jacobian(chain, q, T, J):
             # Unreachable for finite inputs; kept so a NaN can never leak out.
-            return CONTINUE, UNREACHABLE, iterations, improved, False
+            return CONTINUE, UNREACHABLE, iterations, improved, met_outside
         E = task_error(T_d, T, J, task, e, R, errs)
         outside = wrap_into_limits(q, limits, prismatic, qw)
         inside = outside == 0.0
@@ -138,49 +171,54 @@ def _attempt(chain, T_d, limits, task, params, prismatic, q, q_best, best, itera
             improved = True
             for j in range(n):
                 q_best[j] = qw[j]
-        if errs[0] <= tol_p and errs[1] <= tol_o:
-            if inside:
-                best[1] = errs[0]
-                best[2] = errs[1]
-                for j in range(n):
-                    q_best[j] = qw[j]
-                return CONVERGED, UNREACHABLE, iterations, improved, False
-            if not retried:
-                # Solutions on a limit are met from either side: try the nearest
-                # point within the limits once before rejecting the solution.
+        converged = errs[0] <= tol_p and errs[1] <= tol_o
+        if converged and inside:
+            best[1] = errs[0]
+            best[2] = errs[1]
+            for j in range(n):
+                q_best[j] = qw[j]
+            return CONVERGED, UNREACHABLE, iterations, improved, met_outside
+        if converged or retried or (outside > _FAR_OUTSIDE and E < abandon_E):
+            # Converged (or about to) outside the limits. Never here in bounded mode, which
+            # stays within them.
+            met_outside = True
+            if redundant and not bounded:
+                # On with bounded steps from the nearest point within the limits: the
+                # self-motion of a redundant arm can bring it back onto a solution there.
+                bounded = True
+                ref_E = math.inf
+                since = 0
+                in_attempt = 0
+            elif converged and not retried:
+                # A non-redundant arm's solutions are isolated: one on a limit is met from
+                # either side, so try the nearest point within the limits once.
                 retried = True
-                for j in range(n):
-                    q[j] = min(max(qw[j], limits[0, j]), limits[1, j])
-                continue
-            return CONTINUE, JOINT_LIMITS, iterations, improved, True
-        if retried or (outside > _FAR_OUTSIDE and E < abandon_E):
-            # Nearly converged, and well outside the limits: it will not come back.
-            return CONTINUE, JOINT_LIMITS, iterations, improved, True
+            else:
+                return CONTINUE, JOINT_LIMITS, iterations, improved, met_outside
+            for j in range(n):
+                q[j] = min(max(qw[j], limits[0, j]), limits[1, j])
+            continue
         spent = budget_reason(iterations, max_iterations, start_ns, budget_ns)
         if spent != CONTINUE:
-            return spent, UNREACHABLE, iterations, improved, False
+            return spent, UNREACHABLE, iterations, improved, met_outside
         if E < _PROGRESS * ref_E:
             ref_E = E
             since = 0
         else:
             since += 1
         if since >= _PATIENCE:
-            return CONTINUE, JOINT_LIMITS if clamped else UNREACHABLE, iterations, improved, False
+            return CONTINUE, JOINT_LIMITS if clamped else UNREACHABLE, iterations, improved, met_outside
         if in_attempt >= attempt_cap:
-            return CONTINUE, ITERATION_BUDGET, iterations, improved, False
-        if not lm_step(J, e, scale * E + bias, A, g, dq):
-            return CONTINUE, UNREACHABLE, iterations, improved, False
-        clamped = False
-        for j in range(n):
-            v = q[j] + dq[j]
-            if project:
-                if v < limits[0, j]:
-                    v = limits[0, j]
-                    clamped = True
-                elif v > limits[1, j]:
-                    v = limits[1, j]
-                    clamped = True
-            q[j] = v
+            return CONTINUE, ITERATION_BUDGET, iterations, improved, met_outside
+        if bounded:
+            ok, clamped = bounded_step(J, e, scale * E + bias, A, g, dq, q, limits)
+            if not ok:
+                return CONTINUE, UNREACHABLE, iterations, improved, met_outside
+        else:
+            if not lm_step(J, e, scale * E + bias, A, g, dq):
+                return CONTINUE, UNREACHABLE, iterations, improved, met_outside
+            for j in range(n):
+                q[j] += dq[j]
         iterations += 1
         in_attempt += 1
 

@@ -107,8 +107,8 @@ def task_error(T_d, T, J, task, e, R, out2):
 
 
 @njit(**_OPTIONS)
-def lm_step(J, e, damping, A, g, dq):
-    """dq = (J^T J + damping I)^-1 J^T e by Cholesky; False if A is not positive definite."""
+def _normal_equations(J, e, damping, A, g):
+    """g = J^T e (n,) and the lower triangle of A = J^T J + damping I (n, n)."""
     n = J.shape[1]
     for i in range(n):
         s = 0.0
@@ -121,7 +121,12 @@ def lm_step(J, e, damping, A, g, dq):
                 s += J[r, i] * J[r, j]
             A[i, j] = s
         A[i, i] += damping
-    # In-place Cholesky A = L L^T (lower triangle).
+
+
+@njit(**_OPTIONS)
+def _cholesky_solve(A, g, dq):
+    """dq = A^-1 g from the lower triangle of A (n, n), factored in place; False if not positive definite."""
+    n = A.shape[0]
     for j in range(n):
         s = A[j, j]
         for k in range(j):
@@ -146,6 +151,55 @@ def lm_step(J, e, damping, A, g, dq):
             t -= A[k, i] * dq[k]
         dq[i] = t / A[i, i]
     return True
+
+
+@njit(**_OPTIONS)
+def lm_step(J, e, damping, A, g, dq):
+    """dq = (J^T J + damping I)^-1 J^T e by Cholesky; False if A is not positive definite."""
+    _normal_equations(J, e, damping, A, g)
+    return _cholesky_solve(A, g, dq)
+
+
+@njit(**_OPTIONS)
+def bounded_step(J, e, damping, A, g, dq, q, limits):
+    """The LM step restricted to the joints free to move: q + dq stays within the limits.
+
+    An active set in the manner of Bertsekas' (1982) projected Newton method: a joint on
+    a limit whose descent direction g_j = (J^T e)_j points out of the box is held
+    (dq_j = 0) and the step is solved over the others, so they compensate for it instead
+    of the step being cut afterwards; every joint is then clipped into the box (a free
+    joint may still cross a limit within the step). Plain clipping of the free step
+    (what ``P_PROJECT`` did before) lets a joint held on a limit distort every step of
+    the others; holding it keeps them on the Gauss-Newton direction of the reduced problem.
+
+    Returns (ok, clipped): ok False if the reduced A is not positive definite, clipped
+    whether any joint was held or clipped onto a limit (q is updated in place).
+    """
+    n = q.shape[0]
+    _normal_equations(J, e, damping, A, g)
+    held = False
+    for j in range(n):
+        if (q[j] >= limits[1, j] and g[j] > 0.0) or (q[j] <= limits[0, j] and g[j] < 0.0):
+            # Decouple joint j: its row and column become the identity, its right-hand side 0.
+            held = True
+            g[j] = 0.0
+            for k in range(j):
+                A[j, k] = 0.0
+            for i in range(j + 1, n):
+                A[i, j] = 0.0
+            A[j, j] = 1.0
+    if not _cholesky_solve(A, g, dq):
+        return False, held
+    for j in range(n):
+        v = q[j] + dq[j]
+        if v < limits[0, j]:
+            v = limits[0, j]
+            held = True
+        elif v > limits[1, j]:
+            v = limits[1, j]
+            held = True
+        q[j] = v
+    return True, held
 
 
 @njit(**_OPTIONS)
