@@ -470,3 +470,85 @@ def test_targets_on_the_joint_stops_are_solved_in_the_default_mode(name):
     # Some solutions sit exactly on a stop: the bounded steps hold joints there.
     on_stop = (batch.q == robot.lower) | (batch.q == robot.upper)
     assert on_stop.any()
+
+
+# ---------------------------------------------------------------------- closest to the seed: max_jump
+@pytest.mark.parametrize("name", ["panda", "ur5", "stanford"])
+def test_max_jump_is_a_hard_bound(name):
+    robot = robots.load(name)
+    rng = np.random.default_rng(8)
+    lo, hi = np.maximum(robot.lower, -np.pi), np.minimum(robot.upper, np.pi)
+    Q = rng.uniform(lo, hi, (40, robot.dof))
+    ref = np.clip(Q + rng.normal(0.0, 0.15, Q.shape), robot.lower, robot.upper)
+    bound = rng.uniform(0.05, 0.5, robot.dof)  # per joint
+    solved = 0
+    for k, T_d in enumerate(robot.fk(Q)):
+        for jump in (0.3, bound):
+            r = solve(robot, T_d, ref[k], max_jump=jump, seed=k)
+            assert np.all(np.abs(r.q - ref[k]) <= jump), "never beyond the bound, not even by rounding"
+            assert inside(robot, r.q)
+            if r.success:
+                solved += 1
+                p, o = pose_errors(T_d, robot.fk(r.q))
+                assert p < 1e-6 and o < 1e-5
+            else:
+                assert r.reason == "max_jump", r.reason
+    assert solved >= 40  # most of the 80 have a solution within the bound (q_true is 0.15 rad away per joint)
+
+
+def test_max_jump_refuses_a_far_solution_with_its_reason():
+    robot = robots.load("puma560")
+    q_ref = np.array([0.2, -0.5, 0.3, 0.1, 0.4, -0.2])
+    T_d = robot.fk(q_ref + 0.2)
+    free = solve(robot, T_d, q_ref, seed=1)
+    assert free.success and np.abs(free.q - q_ref).max() > 0.1
+    r = solve(robot, T_d, q_ref, max_jump=0.1, seed=1)
+    assert not r.success and r.reason == "max_jump"
+    assert np.abs(r.q - q_ref).max() <= 0.1
+    # Per-joint: loose where the solution needs it, tight elsewhere.
+    ok = solve(robot, T_d, q_ref, max_jump=np.full(6, 0.2 + 1e-9), seed=1)
+    assert ok.success and np.abs(ok.q - q_ref).max() <= 0.2 + 1e-9
+    p, o = pose_errors(T_d, robot.fk(ok.q))
+    assert p < 1e-6 and o < 1e-5
+
+
+def test_max_jump_folds_whole_turns_of_unlimited_joints():
+    robot = Robot.from_dh([DHRow(a=1.0), DHRow(a=0.5)], name="unlimited")
+    q_ref = np.array([3.0, 1.0])
+    q_true = np.array([3.1 - 2 * np.pi, 1.1])  # the same arm as (3.1, 1.1)
+    T_d = robot.fk(q_true)
+    r = solve(robot, T_d, q_ref, max_jump=0.2, task=Task.select(["x", "y"]), seed=0)
+    assert r.success and np.allclose(r.q, [3.1, 1.1], atol=1e-6)
+
+
+@pytest.mark.parametrize("method", ["lm", "pinv"])
+def test_max_jump_in_batch_matches_single_solves(method):
+    robot = robots.load("ur5")
+    rng = np.random.default_rng(4)
+    Q = random_q(robot, rng, 8)
+    ref = np.clip(Q + rng.normal(0.0, 0.08, Q.shape), robot.lower, robot.upper)
+    targets = robot.fk(Q)
+    batch = solve_batch(robot, targets, ref, max_jump=0.25, seed=3, method=method, workers=2, chunk_size=3)
+    for i in range(len(Q)):
+        single = solve(robot, targets[i], ref[i], max_jump=0.25, seed=3 + i, method=method)
+        assert batch.q[i].tobytes() == single.q.tobytes() and batch.reason_names[i] == single.reason
+        if batch.success[i]:
+            assert np.abs(batch.q[i] - ref[i]).max() <= 0.25
+    assert batch.success.sum() >= 5
+
+
+@pytest.mark.parametrize("bad", [0.0, -0.1, float("nan"), [0.1, 0.2], "0.1", True])
+def test_bad_max_jump_is_refused(bad):
+    robot = robots.load("ur5")
+    with pytest.raises(SolverError, match="max_jump"):
+        solve(robot, robot.fk(robot.home), robot.home, max_jump=bad)
+    with pytest.raises(SolverError, match="max_jump"):
+        solve_batch(robot, robot.fk(robot.home)[None], robot.home, max_jump=bad)
+
+
+def test_max_jump_needs_q0_within_the_limits():
+    robot = robots.load("panda")
+    q = robot.home.copy()
+    q[3] = robot.upper[3] + 0.1
+    with pytest.raises(InputError, match="q0"):
+        solve(robot, robot.fk(robot.home), q, max_jump=0.3)

@@ -6,7 +6,7 @@ check values; the full checks here run only to word the error the kernel signall
 
 from __future__ import annotations
 
-from functools import cache
+from functools import cache, lru_cache
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -108,3 +108,40 @@ def check_target(target: ArrayLike, check: bool = True) -> tuple[FloatArray, boo
         as_pose(T, "target")
         raise InputError("target is not a rigid transform")  # as_pose is laxer: never here in practice
     return T, True
+
+
+def check_max_jump(robot: Robot, max_jump: ArrayLike) -> FloatArray:
+    """max_jump as a (n,) array of positive bounds [rad] or [m] (inf: no bound on that joint), else SolverError."""
+    if type(max_jump) is float or type(max_jump) is int:
+        return _scalar_jump(robot.dof, max_jump)  # cached: checking and filling costs microseconds
+    arr = real_array(max_jump, "max_jump [rad or m] (a scalar or one bound per joint)", error=SolverError,
+                     finite=False)
+    if arr.ndim == 0:
+        arr = np.full(robot.dof, float(arr))
+    if arr.shape != (robot.dof,):
+        raise SolverError(f"max_jump must be a scalar or have shape ({robot.dof},) for robot {robot.name!r}, "
+                          f"got shape {arr.shape}")
+    bad = np.flatnonzero(~(arr > 0))  # NaN fails too
+    if bad.size:
+        raise SolverError(f"max_jump must be positive (or inf for no bound), got {arr[bad].tolist()} at joints "
+                          f"{[robot.joint_names[i] for i in bad]}")
+    return np.ascontiguousarray(arr, dtype=float)
+
+
+@lru_cache(maxsize=64)
+def _scalar_jump(n: int, value: float) -> FloatArray:
+    if not value > 0:  # NaN fails too
+        raise SolverError(f"max_jump must be positive (or inf for no bound), got {value!r}")
+    return np.full(n, float(value))  # never written by the kernels; writable for numba's fast dispatch
+
+
+def beyond_jump(q: FloatArray, q_ref: FloatArray, jump: FloatArray) -> bool:
+    """Whether |q - q_ref| > jump on any joint."""
+    return bool(np.any(np.abs(q - q_ref) > jump))
+
+
+def on_jump_face(robot: Robot, q: FloatArray, q_ref: FloatArray, jump: FloatArray) -> bool:
+    """Whether q lies (within 1e-9) on the bound |q - q_ref| = jump at a joint where it is inside the limits."""
+    lower = (q <= q_ref - jump + 1e-9) & (q_ref - jump > robot.lower)
+    upper = (q >= q_ref + jump - 1e-9) & (q_ref + jump < robot.upper)
+    return bool(np.any(lower | upper))

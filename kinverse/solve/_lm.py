@@ -88,7 +88,8 @@ S_REASON = 4
 S_TIME = 5
 N_STATS = 6
 
-__all__ = ["CONVERGED", "draw_configuration", "first_bad_pose", "is_rigid", "solve_chunk", "solve_single"]
+__all__ = ["CONVERGED", "draw_configuration", "first_bad_pose", "is_rigid", "solve_chunk", "solve_chunk_within",
+           "solve_single", "solve_single_within"]
 
 # An attempt that has not cut E by 10 % within this many iterations is abandoned: LM
 # with E-scaled damping creeps at a local minimum or against a limit, and a fresh
@@ -343,6 +344,28 @@ def solve_chunk(chain, targets, q0, seeds, limits, task, params, q_out, stats_ou
     returns -1 when solved, else the first row k whose target is not a rigid transform
     or whose q0 is not finite or outside the limits, without solving anything.
     """
+    return _solve_rows(chain, targets, q0, seeds, limits, None, task, params, q_out, stats_out)
+
+
+@njit(**_OPTIONS)
+def solve_single_within(chain, T_d, q0, seed, limits, jump, task, params, q_out, stats):
+    """:func:`solve_single` confined to |q - q0| <= jump (n,): :func:`solve_chunk_within` for N = 1."""
+    return _solve_rows(chain, T_d.reshape(1, 4, 4), q0.reshape(1, q0.shape[0]), np.full(1, seed, dtype=np.uint64),
+                       limits, jump, task, params, q_out.reshape(1, q0.shape[0]), stats.reshape(1, N_STATS))
+
+
+@njit(**_OPTIONS)
+def solve_chunk_within(chain, targets, q0, seeds, limits, jump, task, params, q_out, stats_out):
+    """:func:`solve_chunk` with every row confined to |q - q0[k]| <= jump (n,) [rad] or [m].
+
+    The bound is a box: row k is solved within the limits intersected with
+    [q0[k] - jump, q0[k] + jump] (restarts drawn in it too), so no q beyond it is returned.
+    """
+    return _solve_rows(chain, targets, q0, seeds, limits, jump, task, params, q_out, stats_out)
+
+
+@njit(**_OPTIONS)
+def _solve_rows(chain, targets, q0, seeds, limits, jump, task, params, q_out, stats_out):
     n = q_out.shape[1]
     tolerance = params[P_ROTATION_TOLERANCE]
     for k in range(max(targets.shape[0], q0.shape[0])):
@@ -358,11 +381,26 @@ def solve_chunk(chain, targets, q0, seeds, limits, task, params, q_out, stats_ou
           np.empty(n), np.empty(n), np.empty(2))
     q = np.empty(n)
     best = np.empty(3)
+    box = np.empty((2, n))
     prismatic = np.empty(n, dtype=np.bool_)
     for j in range(n):
         prismatic[j] = chain[j, 3, 3] != 0.0
     for k in range(targets.shape[0]):
         start = q0[k] if q0.shape[0] > 1 else q0[0]
-        _solve_one(chain, targets[k], start, seeds[k], limits, task, params, q_out[k], stats_out[k],
-                   prismatic, q, best, ws)
+        if jump is None:
+            _solve_one(chain, targets[k], start, seeds[k], limits, task, params, q_out[k], stats_out[k],
+                       prismatic, q, best, ws)
+        else:
+            for j in range(n):
+                lo = start[j] - jump[j]
+                hi = start[j] + jump[j]
+                # Rounded inwards, so that |q - q0| <= jump holds exactly in floating point.
+                while start[j] - lo > jump[j]:
+                    lo = np.nextafter(lo, math.inf)
+                while hi - start[j] > jump[j]:
+                    hi = np.nextafter(hi, -math.inf)
+                box[0, j] = max(limits[0, j], lo)
+                box[1, j] = min(limits[1, j], hi)
+            _solve_one(chain, targets[k], start, seeds[k], box, task, params, q_out[k], stats_out[k],
+                       prismatic, q, best, ws)
     return -1

@@ -27,7 +27,7 @@ from numba.extending import intrinsic
 OPTIONS = {"cache": True, "nogil": True, "fastmath": False, "error_model": "numpy"}
 
 #: Reason codes, in the order of :data:`kinverse.solve.REASONS`.
-CONVERGED, UNREACHABLE, JOINT_LIMITS, ITERATION_BUDGET, TIME_BUDGET = 0, 1, 2, 3, 4
+CONVERGED, UNREACHABLE, JOINT_LIMITS, ITERATION_BUDGET, TIME_BUDGET, MAX_JUMP = 0, 1, 2, 3, 4, 5
 #: "Go on": returned by :func:`budget_reason` and :func:`final_reason` when nothing ends the solve.
 CONTINUE = -1
 

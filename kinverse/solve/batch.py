@@ -14,8 +14,17 @@ from kinverse.clik.tasks import Task
 from kinverse.exceptions import InputError, SolverError
 from kinverse.model.robot import Robot
 from kinverse.solve import _lm
-from kinverse.solve._checks import check_method, check_q0, check_robot, check_seed, task_for
+from kinverse.solve._checks import (
+    beyond_jump,
+    check_max_jump,
+    check_method,
+    check_q0,
+    check_robot,
+    check_seed,
+    task_for,
+)
 from kinverse.solve._clik import solve_clik
+from kinverse.solve._restarts import MAX_JUMP, TIME_BUDGET
 from kinverse.solve.results import REASONS, BatchResult
 from kinverse.solve.settings import ATTEMPT_ITERATIONS, JointLimitMode, Method, settings_for
 
@@ -42,6 +51,7 @@ def solve_batch(
     attempt_iterations: int | None = None,
     time_budget: float | None = None,
     joint_limits: JointLimitMode = "reject",
+    max_jump: ArrayLike | None = None,
 ) -> BatchResult:
     """Solve many targets: row i is what :func:`solve` gives for ``targets[i]`` with ``seeds[i]``.
 
@@ -65,6 +75,8 @@ def solve_batch(
         position_tolerance, orientation_tolerance, max_iterations, max_restarts,
         attempt_iterations, time_budget, joint_limits: As in :func:`solve`, per target
             (the time budget applies to each target) [m], [rad], [s].
+        max_jump: As in :func:`solve`, a scalar or (n,) bound on |q - q0| around each
+            row's q0 (reason code ``REASONS.index("max_jump")`` where none was found).
 
     Returns:
         A :class:`BatchResult`.
@@ -103,6 +115,7 @@ def solve_batch(
                             attempt_iterations, time_budget, joint_limits)
     seed_array = _batch_seeds(seeds, seed, N)
     workers, chunk_size = _pool_shape(workers, chunk_size, N)
+    jump = None if max_jump is None else check_max_jump(robot, max_jump)
 
     q_out = np.empty((N, n))
     stats = np.empty((N, _lm.N_STATS))
@@ -120,9 +133,13 @@ def solve_batch(
             poses[:, :3, 3] = block
             block = poses
         starts = Q0 if Q0.shape[0] == 1 else Q0[lo:hi]
-        if method == "lm":
+        if method == "lm" and jump is not None:
+            bad = _lm.solve_chunk_within(robot._packed, block, starts, seed_array[lo:hi], limits, jump,  # type: ignore[attr-defined]
+                                         task_array, settings.params, q_out[lo:hi], stats[lo:hi])
+        elif method == "lm":
             bad = _lm.solve_chunk(robot._packed, block, starts, seed_array[lo:hi], limits,  # type: ignore[attr-defined]
                                   task_array, settings.params, q_out[lo:hi], stats[lo:hi])
+        if method == "lm":
             if bad >= 0:  # checked above already; never leave unsolved rows in the result
                 raise InputError(f"targets[{lo + bad}] or its q0 was rejected by the solver")
             return
@@ -131,9 +148,12 @@ def solve_batch(
             q_start = np.array(starts[k if starts.shape[0] > 1 else 0])
             r = solve_clik(robot, np.array(block[k]), q_start, task, method, settings, seed_array[lo + k],
                            time.perf_counter())
+            reason = r.reason
+            if jump is not None and r.success and beyond_jump(r.q, q_start, jump):
+                reason = "max_jump"
             q_out[lo + k] = r.q
             stats[lo + k] = (r.position_error, r.orientation_error, r.iterations, r.restarts,
-                             REASONS.index(r.reason), r.time)
+                             REASONS.index(reason), r.time)
 
     starts_at = range(0, N, chunk_size)
     if workers == 1 or N <= chunk_size:
@@ -145,6 +165,12 @@ def solve_batch(
                 f.result()
 
     reason = stats[:, _lm.S_REASON].astype(np.int8)
+    if jump is not None and method == "lm":
+        failed = (reason != _lm.CONVERGED) & (reason != TIME_BUDGET)
+        if failed.any():
+            on_face = ((q_out <= Q0 - jump + 1e-9) & (Q0 - jump > robot.lower)
+                       | (q_out >= Q0 + jump - 1e-9) & (Q0 + jump < robot.upper)).any(axis=1)
+            reason[failed & on_face] = MAX_JUMP
     fields = {
         "q": q_out,
         "success": reason == _lm.CONVERGED,

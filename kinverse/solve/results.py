@@ -14,7 +14,7 @@ __all__ = ["REASONS", "BatchResult", "SolveResult"]
 FloatArray = NDArray[np.float64]
 
 #: Reason names, indexed by the codes of :attr:`BatchResult.reason`.
-REASONS = ("converged", "unreachable", "joint_limits", "iteration_budget", "time_budget")
+REASONS = ("converged", "unreachable", "joint_limits", "iteration_budget", "time_budget", "max_jump")
 
 
 @dataclass(frozen=True, eq=False)
@@ -36,7 +36,8 @@ class SolveResult:
             ``"joint_limits"`` (the tolerances were met only outside the limits, or the
             best attempt stalled against one), ``"iteration_budget"`` (``max_iterations``
             spent, or every attempt hit its step cap while still improving) or
-            ``"time_budget"``.
+            ``"time_budget"``, or ``"max_jump"`` (no solution found within ``max_jump`` of q0:
+            the closest configuration found lies on the bound).
         method: The method used.
         task: The task solved.
     """

@@ -3,28 +3,35 @@
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from kinverse.clik.tasks import Task
 from kinverse.exceptions import InputError
 from kinverse.model.robot import Robot
 from kinverse.solve import _lm
 from kinverse.solve._checks import (
+    beyond_jump,
+    check_max_jump,
     check_method,
     check_q0,
     check_robot,
     check_seed,
     check_target,
+    on_jump_face,
     q0_array,
     task_for,
 )
 from kinverse.solve._clik import solve_clik
+from kinverse.solve._restarts import MAX_JUMP, TIME_BUDGET
 from kinverse.solve.results import REASONS, SolveResult
-from kinverse.solve.settings import ATTEMPT_ITERATIONS, JointLimitMode, Method, settings_for
+from kinverse.solve.settings import ATTEMPT_ITERATIONS, JointLimitMode, Method, SolverSettings, settings_for
 
 __all__ = ["solve"]
+
+FloatArray = NDArray[np.float64]
 
 
 def solve(
@@ -42,6 +49,7 @@ def solve(
     time_budget: float | None = None,
     joint_limits: JointLimitMode = "reject",
     seed: int = 0,
+    max_jump: ArrayLike | None = None,
 ) -> SolveResult:
     """Joint values q that put the tool at ``target``: f(q) = x_d (Eq. 1.1) within the limits.
 
@@ -67,6 +75,15 @@ def solve(
         joint_limits: ``"reject"`` or ``"project"`` for ``"lm"`` (see the module docstring);
             the CLIK methods always clamp each step onto the limits.
         seed: Seed of the restart configurations, an integer in [0, 2**64).
+        max_jump: A bound on |q_i - q0_i| for every joint (L-infinity), a scalar or (n,)
+            [rad] or [m] (inf: no bound on that joint), or None. A hard constraint: the
+            search runs within the limits intersected with q0 -+ max_jump (restarts are
+            drawn there too, and a revolute joint's whole turns are folded into it), so the
+            returned q never lies beyond it; when no solution is found there the result
+            is unsolved with reason ``"max_jump"``. Among solutions, the one found first
+            from q0 is returned: the first attempt starts at q0 (for all solutions sorted
+            by distance to q0, :func:`kinverse.solutions`). The CLIK methods run
+            unconfined and a solution beyond the bound is refused (``"max_jump"``).
 
     Returns:
         A :class:`SolveResult`; not converging is ``success=False`` with a reason.
@@ -75,7 +92,7 @@ def solve(
         InputError: for a target that is not a (4, 4) rigid transform or a finite (3,)
             position, or a q0 of the wrong shape, non-finite or outside the limits.
         SolverError: for an unknown method, a bad task, or non-positive tolerances,
-            negative budgets or a bad seed.
+            negative budgets, a bad seed or a max_jump that is not positive.
 
     Examples:
         >>> from kinverse import robots, solve
@@ -101,6 +118,11 @@ def solve(
     settings = settings_for(position_tolerance, orientation_tolerance, max_iterations, max_restarts,
                             attempt_iterations, time_budget, joint_limits)
     key = check_seed(seed)
+    if max_jump is not None:
+        if method != "lm":
+            q_start = check_q0(robot, q0)
+        return _solve_within(robot, target, T_d, q0, q_start, check_max_jump(robot, max_jump), task, method,
+                             settings, key, start)
     if method != "lm":
         return solve_clik(robot, T_d, q_start, task, method, settings, key, start)
     out = np.empty(robot.dof)
@@ -113,6 +135,32 @@ def solve(
     s = stats.tolist()
     out.setflags(write=False)
     reason = int(s[_lm.S_REASON])
+    return SolveResult(out, reason == _lm.CONVERGED, s[_lm.S_POSITION_ERROR], s[_lm.S_ORIENTATION_ERROR],
+                       int(s[_lm.S_ITERATIONS]), int(s[_lm.S_RESTARTS]), time.perf_counter() - start,
+                       REASONS[reason], method, task)
+
+
+def _solve_within(robot: Robot, target: ArrayLike, T_d: FloatArray, q0: ArrayLike | None, q_ref: FloatArray,
+                  jump: FloatArray, task: Task, method: str, settings: SolverSettings, key: np.uint64,
+                  start: float) -> SolveResult:
+    """:func:`solve` with |q - q_ref| <= jump as a hard constraint (see ``max_jump``)."""
+    if method != "lm":
+        r = solve_clik(robot, T_d, q_ref, task, method, settings, key, start)
+        if r.success and beyond_jump(r.q, q_ref, jump):
+            return replace(r, success=False, reason="max_jump")
+        return r
+    out = np.empty(robot.dof)
+    stats = np.empty(_lm.N_STATS)
+    if _lm.solve_single_within(robot._packed, T_d, q_ref, key, robot._limit_pairs, jump,  # type: ignore[attr-defined]
+                               task._kernel_array, settings.params, out, stats) >= 0:
+        check_target(target)
+        check_q0(robot, q0)
+        raise InputError("target or q0 rejected")  # the checks above name the problem first
+    s = stats.tolist()
+    reason = int(s[_lm.S_REASON])
+    if reason not in (_lm.CONVERGED, TIME_BUDGET) and on_jump_face(robot, out, q_ref, jump):
+        reason = MAX_JUMP
+    out.setflags(write=False)
     return SolveResult(out, reason == _lm.CONVERGED, s[_lm.S_POSITION_ERROR], s[_lm.S_ORIENTATION_ERROR],
                        int(s[_lm.S_ITERATIONS]), int(s[_lm.S_RESTARTS]), time.perf_counter() - start,
                        REASONS[reason], method, task)
