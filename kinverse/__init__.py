@@ -39,7 +39,7 @@ from kinverse.model import robots
 from kinverse.model.robot import DHRow, Joint, Mimic, Robot
 from kinverse.model.tree import Model
 from kinverse.reach import ReachabilityMap, reachability
-from kinverse.solve import BatchResult, SolveResult, solve, solve_batch
+from kinverse.solve import BatchResult, PathResult, SolveResult, solutions, solve, solve_batch, solve_path
 from kinverse.solve.starts import solve_multistart
 
 __all__ = [
@@ -74,6 +74,9 @@ __all__ = [
     "solve",
     "solve_batch",
     "solve_multistart",
+    "solutions",
+    "solve_path",
+    "PathResult",
     "SolveResult",
     "BatchResult",
     # workspace maps

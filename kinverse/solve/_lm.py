@@ -57,6 +57,7 @@ from kinverse.solve._steps import (
     bounded_step,
     first_bad_pose,
     is_rigid,
+    jump_box,
     lm_step,
     task_error,
     wrap_into_limits,
@@ -290,7 +291,7 @@ def _polish(chain, T_d, limits, task, params, q, q_best, best, iterations, reaso
 
 
 @njit(**_OPTIONS)
-def _solve_one(chain, T_d, q_start, seed, limits, task, params, q_best, stats, prismatic, q, best, ws):
+def solve_one(chain, T_d, q_start, seed, limits, task, params, q_best, stats, prismatic, q, best, ws):
     """Solve one target into q_best (n,) and stats (6,): attempts with restarts, then a polish."""
     start_ns = clock_ns()
     n = q_start.shape[0]
@@ -388,19 +389,10 @@ def _solve_rows(chain, targets, q0, seeds, limits, jump, task, params, q_out, st
     for k in range(targets.shape[0]):
         start = q0[k] if q0.shape[0] > 1 else q0[0]
         if jump is None:
-            _solve_one(chain, targets[k], start, seeds[k], limits, task, params, q_out[k], stats_out[k],
+            solve_one(chain, targets[k], start, seeds[k], limits, task, params, q_out[k], stats_out[k],
                        prismatic, q, best, ws)
         else:
-            for j in range(n):
-                lo = start[j] - jump[j]
-                hi = start[j] + jump[j]
-                # Rounded inwards, so that |q - q0| <= jump holds exactly in floating point.
-                while start[j] - lo > jump[j]:
-                    lo = np.nextafter(lo, math.inf)
-                while hi - start[j] > jump[j]:
-                    hi = np.nextafter(hi, -math.inf)
-                box[0, j] = max(limits[0, j], lo)
-                box[1, j] = min(limits[1, j], hi)
-            _solve_one(chain, targets[k], start, seeds[k], box, task, params, q_out[k], stats_out[k],
+            jump_box(start, jump, limits, box)
+            solve_one(chain, targets[k], start, seeds[k], box, task, params, q_out[k], stats_out[k],
                        prismatic, q, best, ws)
     return -1

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
 
 from kinverse.model._kernels import rotation_log
@@ -223,3 +224,17 @@ def wrap_into_limits(q, limits, prismatic, q_out):
             worst = max(worst, v - hi)
         q_out[j] = v
     return worst
+
+
+@njit(**_OPTIONS)
+def jump_box(start, jump, limits, box):
+    """box (2, n) = the limits intersected with start -+ jump, rounded inwards so |q - start| <= jump holds exactly."""
+    for j in range(start.shape[0]):
+        lo = start[j] - jump[j]
+        hi = start[j] + jump[j]
+        while start[j] - lo > jump[j]:
+            lo = np.nextafter(lo, math.inf)
+        while hi - start[j] > jump[j]:
+            hi = np.nextafter(hi, -math.inf)
+        box[0, j] = max(limits[0, j], lo)
+        box[1, j] = min(limits[1, j], hi)
