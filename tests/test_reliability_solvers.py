@@ -361,6 +361,7 @@ def test_time_budget_overrun_is_small(method):
     """Budget 1 ms on unreachable targets; the overrun is measured in the benchmark (docs)."""
     robot = robots.load("panda")
     calls = 40 if method == "lm" else 8
+    solve(robot, [3.0, 0.0, 0.0], method=method, time_budget=1e-3)  # loads the kernels: not the budget's time
     overruns = []
     for i in range(calls):
         start = time.perf_counter()
