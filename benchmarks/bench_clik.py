@@ -28,6 +28,7 @@ import numpy as np
 import kinverse as kv
 from kinverse import robots, stability
 from kinverse import trajectories as tr
+from kinverse.clik.laws import JointLimitAvoidance, ManipulabilityGradient
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -63,10 +64,17 @@ def step_figures() -> dict[str, float]:
         loop = kv.ClosedLoop(robot, law, kv.Task.pose(), dt=1e-3)
         loop.step(q, T_d)
         out[f"step {label}, pose task [us]"] = best_us(lambda loop=loop, T_d=T_d: loop.step(q, T_d), 20000)
-    loop = kv.ClosedLoop(robot, kv.PseudoInverse(5.0, null_space=kv.controllers.JointLimitAvoidance(robot, 10.0)),
-                         kv.Task.pose(), dt=1e-3)
-    out["step pseudo-inverse + joint-limit null space (Python path), pose task [us]"] = best_us(
-        lambda: loop.step(q, T_d), 2000)
+    for label, term in (("joint-limit", JointLimitAvoidance(robot, 10.0)),
+                        ("manipulability-gradient", ManipulabilityGradient(robot, gain=1.0))):
+        loop = kv.ClosedLoop(robot, kv.PseudoInverse(5.0, null_space=term), kv.Task.pose(), dt=1e-3)
+        loop.step(q, T_d)
+        out[f"step pseudo-inverse + {label} null space ({'compiled' if loop.compiled else 'Python'}), "
+            "pose task [us]"] = best_us(lambda loop=loop: loop.step(q, T_d), 20000 if loop.compiled else 2000)
+    axis = kv.Task.position_and_axis("z")
+    loop = kv.ClosedLoop(robot, kv.PseudoInverse(5.0), axis, dt=1e-3)
+    loop.step(q, T_d)
+    out[f"step pseudo-inverse, position+z-axis task ({'compiled' if loop.compiled else 'Python'}) [us]"] = best_us(
+        lambda: loop.step(q, T_d), 20000 if loop.compiled else 2000)
     return out
 
 
@@ -84,9 +92,9 @@ def track_figures() -> dict[str, float]:
     law = kv.PseudoInverse(50.0)
     out["track 10,000 steps, pseudo-inverse, pose task [ms]"] = best_us(
         lambda: kv.track(robot, traj, robot.home, law, task=kv.Task.pose()), 3, 3) / 1e3
-    law = kv.PseudoInverse(50.0, null_space=kv.controllers.JointLimitAvoidance(robot, 10.0))
-    out["track 10,000 steps, pseudo-inverse + null space (Python path), pose task [ms]"] = best_us(
-        lambda: kv.track(robot, traj, robot.home, law, task=kv.Task.pose()), 1, 1) / 1e3
+    law = kv.PseudoInverse(50.0, null_space=JointLimitAvoidance(robot, 10.0))
+    out["track 10,000 steps, pseudo-inverse + joint-limit null space, pose task [ms]"] = best_us(
+        lambda: kv.track(robot, traj, robot.home, law, task=kv.Task.pose()), 3, 3) / 1e3
     target = robot.fk(robot.home + 0.2)
     law = kv.JacobianTranspose(0.5, robust=True)
     res = kv.converge(robot, target, robot.home, law, tolerance=1e-6, max_iterations=5000)
@@ -165,7 +173,12 @@ def main() -> None:
               "numba caches warm).", "",
               "## kinverse", "", "| measurement | value |", "|---|---|"]
     report += [f"| {k} | {v:.2f} |" for k, v in figures.items()]
-    report += ["", "Targets: step < 5 us (7-joint arm), track 10,000 steps < 100 ms.", ""]
+    plain = figures["step pseudo-inverse, pose task [us]"]
+    ratios = {k: v / plain for k, v in figures.items() if k.startswith("step pseudo-inverse +")}
+    report += ["", "Targets: step < 5 us (7-joint arm), track 10,000 steps < 100 ms; a null-space "
+               "pseudo-inverse step at most 2x the plain pseudo-inverse step.", ""]
+    report += [f"- {k.split(' (')[0]}: {r:.2f}x the plain pseudo-inverse step" for k, r in ratios.items()]
+    report += [""]
     if peers:
         agree = np.allclose(peers["pin_q_next"], q_next, atol=1e-12) and np.allclose(peers["rtb_q_next"], q_next,
                                                                                       atol=1e-12)

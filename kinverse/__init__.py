@@ -14,8 +14,15 @@ Jacobian rows are [linear; angular] in the world frame; quaternions are ordered 
 from kinverse import _numba_cache  # noqa: F401, I001
 from kinverse import transforms
 from kinverse._version import __version__
-from kinverse.clik import stability, trajectories
-from kinverse.clik.controllers import DampedLeastSquares, JacobianTranspose, PseudoInverse
+from kinverse.clik import laws, stability, trajectories
+from kinverse.clik.laws import (
+    DampedLeastSquares,
+    JacobianTranspose,
+    JointLimitAvoidance,
+    Law,
+    ManipulabilityGradient,
+    PseudoInverse,
+)
 from kinverse.clik.loop import ClosedLoop, TrackResult, converge, track
 from kinverse.clik.tasks import Task
 from kinverse.exceptions import (
@@ -64,6 +71,10 @@ __all__ = [
     "JacobianTranspose",
     "PseudoInverse",
     "DampedLeastSquares",
+    "JointLimitAvoidance",
+    "Law",
+    "ManipulabilityGradient",
+    "laws",
     "track",
     "converge",
     "ClosedLoop",

@@ -229,7 +229,7 @@ def test_controllers_are_frozen():
 @pytest.mark.parametrize("shape", [(3, 7), (6, 7), (6, 6), (2, 2), (2, 3), (6, 2), (1, 4)])
 def test_compiled_small_svd_matches_numpy(shape, rng):
     """The one-sided Jacobi SVD behind the compiled pseudo-inverse and DLS laws."""
-    from kinverse.clik._laws import small_svd
+    from kinverse.clik.laws._kernels import small_svd
 
     for rank_deficient in (False, True):
         J = rng.normal(size=shape)

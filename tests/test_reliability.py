@@ -274,8 +274,8 @@ ENTRY_POINTS = [
     ("gain_bound.controller", r"controller", lambda v: stability.gain_bound(PUMA, Q0, 1e-3, v)),
     ("gain_bound.task", r"task", lambda v: stability.gain_bound(PUMA, Q0, 1e-3, JT, task=v)),
     ("trace_bound.controller", r"controller", lambda v: stability.trace_bound(PUMA, Q0, 1e-3, v)),
-    ("JacobianTranspose.at_fraction.fraction", r"fraction",
-     lambda v: JacobianTranspose.at_fraction(PUMA, Q0, 1e-3, v)),
+    ("stability.transpose_at_fraction.fraction", r"fraction",
+     lambda v: stability.transpose_at_fraction(PUMA, Q0, 1e-3, v)),
     # paper
     ("paper.Settings.dt", r"\bdt\b", lambda v: paper.Settings(dt=v, sweep=False)),
     ("paper.Settings.gain", r"gain", lambda v: paper.Settings(gain=v, sweep=False)),

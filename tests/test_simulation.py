@@ -30,9 +30,9 @@ def task_for(robot):
 
 def controller(kind, robot, q0, task):
     if kind == "transpose":
-        return kv.JacobianTranspose.at_fraction(robot, q0, 1.0, 0.5, task)
+        return kv.stability.transpose_at_fraction(robot, q0, 1.0, 0.5, task)
     if kind == "robust":
-        return kv.JacobianTranspose.at_fraction(robot, q0, 1.0, 0.5, task, robust=True)
+        return kv.stability.transpose_at_fraction(robot, q0, 1.0, 0.5, task, robust=True)
     if kind == "pinv":
         return kv.PseudoInverse(0.5)
     if kind == "dls":
@@ -211,7 +211,7 @@ def test_pose_task_converges_from_near_half_turn(name, kind, rng):
     angle = np.linalg.norm(so3_log(T_d[:3, :3] @ robot.fk(q0)[:3, :3].T))
     assert angle > np.deg2rad(170)
     task = kv.Task.pose()
-    law = {"robust": kv.JacobianTranspose.at_fraction(robot, q_star, 1.0, 0.5, task, robust=True),
+    law = {"robust": kv.stability.transpose_at_fraction(robot, q_star, 1.0, 0.5, task, robust=True),
            "pinv": kv.PseudoInverse(0.5), "dls": kv.DampedLeastSquares(0.5, damping=1e-3)}[kind]
     res = kv.converge(robot, T_d, q0, law, task=task, tolerance=1e-6,
                       max_iterations=20000 if kind == "robust" else 300)

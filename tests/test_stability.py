@@ -72,7 +72,7 @@ def test_gain_just_below_the_bound_converges_just_above_diverges(name, task, q_s
     def law(fraction):
         if kind == "pinv":
             return kv.PseudoInverse(fraction * stability.gain_bound(robot, q_star, dt, kv.PseudoInverse(1.0), task))
-        return kv.JacobianTranspose.at_fraction(robot, q_star, dt, fraction, task, robust=kind == "robust")
+        return kv.stability.transpose_at_fraction(robot, q_star, dt, fraction, task, robust=kind == "robust")
 
     below = kv.converge(robot, robot.fk(q_star), q0, law(0.95), dt=dt, task=task, tolerance=1e-10,
                         max_iterations=20000, limits="ignore")
@@ -116,6 +116,6 @@ def test_bad_input():
     with pytest.raises(SolverError):
         stability.gain_bound(robot, np.stack([robot.home] * 2), 1e-3, kv.JacobianTranspose(1.0))
     with pytest.raises(SolverError, match="fraction"):
-        kv.JacobianTranspose.at_fraction(robot, robot.home, 1e-3, 0.0)
+        kv.stability.transpose_at_fraction(robot, robot.home, 1e-3, 0.0)
     with pytest.raises(kv.InputError):
         stability.gain_bound(robot, np.zeros(3), 1e-3, kv.JacobianTranspose(1.0))

@@ -22,8 +22,7 @@ from kinverse.cli._common import (
     print_json,
     to_json,
 )
-from kinverse.clik import trajectories
-from kinverse.clik.controllers import DampedLeastSquares, JacobianTranspose, PseudoInverse
+from kinverse.clik import laws, trajectories
 from kinverse.clik.loop import track
 from kinverse.clik.pathfile import read_path_file, resample
 from kinverse.clik.tasks import Task
@@ -33,9 +32,6 @@ from kinverse.solve.starts import solve_multistart
 from kinverse.transforms import quaternion_to_matrix
 
 __all__ = ["register", "run"]
-
-_CONTROLLERS = ("transpose", "transpose-robust", "pinv", "dls")
-
 
 def register(sub: Any) -> None:
     """Add ``kinverse track`` to the CLI's subcommands."""
@@ -61,7 +57,7 @@ def register(sub: Any) -> None:
     shape.add_argument("--path", metavar="FILE", help="timed path, .csv or .json (see below)")
     p.add_argument("--normal", type=finite, nargs=3, metavar=("NX", "NY", "NZ"),
                    help="normal of the circle's plane (default 0 0 1)")
-    p.add_argument("--controller", choices=_CONTROLLERS, default="transpose-robust",
+    p.add_argument("--controller", choices=laws.names(), default="transpose-robust",
                    help="closed-loop law (default transpose-robust, the paper's)")
     p.add_argument("--gain", type=positive, default=50.0, help="gain k [1/s] (default 50)")
     p.add_argument("--threshold", type=positive, help="transpose-robust: column-norm threshold epsilon [m]")
@@ -97,16 +93,13 @@ def _files(args: argparse.Namespace) -> list[str]:
 
 
 def _controller(args: argparse.Namespace) -> Any:
-    if args.controller in ("transpose", "transpose-robust"):
-        extra = {} if args.threshold is None else {"threshold": args.threshold}
-        return JacobianTranspose(args.gain, robust=args.controller == "transpose-robust", **extra)
-    if args.threshold is not None:
-        raise InputError("--threshold applies to --controller transpose or transpose-robust")
-    if args.controller == "pinv":
-        if args.damping is not None:
-            raise InputError("--damping applies to --controller dls")
-        return PseudoInverse(args.gain)
-    return DampedLeastSquares(args.gain, **({} if args.damping is None else {"damping": args.damping}))
+    options = {"threshold": args.threshold, "damping": args.damping}
+    entry = laws.get(args.controller)
+    for name, value in options.items():
+        if value is not None and name not in entry.options:
+            takers = [n for n in laws.names() if name in laws.get(n).options]
+            raise InputError(f"--{name} applies to --controller {' or '.join(takers)}")
+    return entry.make(args.gain, **options)
 
 
 def _trajectory(args: argparse.Namespace, robot: Robot, q0: np.ndarray,

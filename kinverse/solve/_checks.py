@@ -12,11 +12,11 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from kinverse._validate import ROTATION_TOLERANCE, as_pose, real_array
+from kinverse.clik import laws
 from kinverse.clik.tasks import Task
 from kinverse.exceptions import InputError, SolverError
 from kinverse.model.robot import Robot
 from kinverse.solve._steps import is_rigid
-from kinverse.solve.settings import METHODS
 
 FloatArray = NDArray[np.float64]
 
@@ -27,8 +27,9 @@ def check_robot(robot: Robot) -> None:
 
 
 def check_method(method: str) -> str:
-    if not isinstance(method, str) or method not in METHODS:
-        raise SolverError(f"unknown IK method {method!r}; valid methods are {list(METHODS)}")
+    # "lm" and every registered control law (kinverse.clik.laws.register).
+    if not isinstance(method, str) or (method != "lm" and method not in laws.names()):
+        raise SolverError(f"unknown IK method {method!r}; valid methods are {['lm', *laws.names()]}")
     return method
 
 

@@ -13,9 +13,9 @@ import time
 import numpy as np
 from numpy.typing import NDArray
 
-from kinverse.clik.controllers import DampedLeastSquares, JacobianTranspose, PseudoInverse
+from kinverse.clik import laws
+from kinverse.clik.laws import Law
 from kinverse.clik.loop import converge
-from kinverse.clik.stability import trace_bound
 from kinverse.clik.tasks import Task
 from kinverse.model.robot import Robot
 from kinverse.solve import _restarts
@@ -33,23 +33,9 @@ from kinverse.transforms import so3_log
 
 FloatArray = NDArray[np.float64]
 
-# lambda^2 of the "dls" method [task units^2]: 1 cm^2 keeps steps bounded near
-# singularities and barely slows the final Newton-like convergence.
-_CLIK_DAMPING = 1e-4
-
-
-def _controller(robot: Robot, task: Task, method: str, q: FloatArray) -> object:
-    """The CLIK controller of ``method`` for an off-line run with T = 1 starting at q."""
-    if method == "pinv":
-        return PseudoInverse(1.0)  # T k = 1: a Newton step (docs/clik.md, the gain bound)
-    if method == "dls":
-        return DampedLeastSquares(1.0, damping=_CLIK_DAMPING)
-    robust = method == "transpose-robust"
-    # Half the sufficient bound T sum_i k_i |j_i|^2 < 2 (docs/clik.md) at the start of
-    # the attempt; the loop's divergence check ends an attempt that outgrows it.
-    bound = trace_bound(robot, q, 1.0, JacobianTranspose(1.0, robust=robust), task)
-    gain = 0.5 * bound if math.isfinite(bound) else 1.0
-    return JacobianTranspose(gain, robust=robust)
+def _controller(robot: Robot, task: Task, method: str, q: FloatArray) -> Law:
+    """The registered law ``method`` for an off-line run with T = 1 starting at q."""
+    return laws.get(method).for_solve(robot, task, q)
 
 
 def errors(robot: Robot, T_d: FloatArray, q: FloatArray, task: Task) -> tuple[float, float]:

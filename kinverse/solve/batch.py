@@ -26,7 +26,8 @@ from kinverse.solve._checks import (
 from kinverse.solve._clik import solve_clik
 from kinverse.solve._restarts import MAX_JUMP, TIME_BUDGET
 from kinverse.solve.results import REASONS, BatchResult
-from kinverse.solve.settings import ATTEMPT_ITERATIONS, JointLimitMode, Method, settings_for
+from kinverse.solve.settings import JointLimitMode, Method, settings_for
+from kinverse.solve.settings import attempt_iterations as default_attempt_iterations
 
 __all__ = ["solve_batch"]
 
@@ -110,7 +111,7 @@ def solve_batch(
     n = robot.dof
     Q0 = _batch_q0(robot, q0, N)
     if attempt_iterations is None:
-        attempt_iterations = ATTEMPT_ITERATIONS[method]
+        attempt_iterations = default_attempt_iterations(method)
     settings = settings_for(position_tolerance, orientation_tolerance, max_iterations, max_restarts,
                             attempt_iterations, time_budget, joint_limits)
     seed_array = _batch_seeds(seeds, seed, N)

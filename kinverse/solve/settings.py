@@ -12,9 +12,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from kinverse._validate import ROTATION_TOLERANCE, positive_scalar
+from kinverse.clik import laws
 from kinverse.exceptions import SolverError
 
-__all__ = ["ATTEMPT_ITERATIONS", "METHODS", "JointLimitMode", "Method", "SolverSettings", "settings_for"]
+__all__ = ["ATTEMPT_ITERATIONS", "METHODS", "JointLimitMode", "Method", "SolverSettings", "attempt_iterations",
+           "settings_for"]
 
 FloatArray = NDArray[np.float64]
 Method = Literal["lm", "transpose", "transpose-robust", "pinv", "dls"]
@@ -27,6 +29,11 @@ LIMIT_MODES: tuple[str, ...] = get_args(JointLimitMode)
 #: Default steps per attempt of each method (``attempt_iterations=None``).
 ATTEMPT_ITERATIONS = MappingProxyType(
     {"lm": 30, "pinv": 100, "dls": 100, "transpose": 2000, "transpose-robust": 2000})
+
+
+def attempt_iterations(method: str) -> int:
+    """Default steps per attempt: 30 for ``"lm"``, else the registered law's own default."""
+    return ATTEMPT_ITERATIONS["lm"] if method == "lm" else laws.get(method).attempt_iterations
 
 # Sugihara's bias W_bar: 1e-3 l^2 in the paper, but that much damping turns the final
 # Gauss-Newton convergence linear at near-singular targets (sigma_min^2 ~ 1e-4 m^2)

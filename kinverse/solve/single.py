@@ -27,7 +27,8 @@ from kinverse.solve._checks import (
 from kinverse.solve._clik import solve_clik
 from kinverse.solve._restarts import MAX_JUMP, TIME_BUDGET
 from kinverse.solve.results import REASONS, SolveResult
-from kinverse.solve.settings import ATTEMPT_ITERATIONS, JointLimitMode, Method, SolverSettings, settings_for
+from kinverse.solve.settings import JointLimitMode, Method, SolverSettings, settings_for
+from kinverse.solve.settings import attempt_iterations as default_attempt_iterations
 
 __all__ = ["solve"]
 
@@ -114,7 +115,7 @@ def solve(
         q_start = q0_array(robot, q0)
     task = task_for(task, is_pose)
     if attempt_iterations is None:
-        attempt_iterations = ATTEMPT_ITERATIONS[method]
+        attempt_iterations = default_attempt_iterations(method)
     settings = settings_for(position_tolerance, orientation_tolerance, max_iterations, max_restarts,
                             attempt_iterations, time_budget, joint_limits)
     key = check_seed(seed)

@@ -1,29 +1,10 @@
-"""Compiled kernels of the control laws and of the closed loop around them.
+"""Compiled primitives of the control laws and of their null-space terms (private).
 
-Private: the public entry points are :class:`kinverse.JacobianTranspose`,
-:class:`kinverse.PseudoInverse`, :class:`kinverse.DampedLeastSquares`,
-:func:`kinverse.track`, :func:`kinverse.converge` and :class:`kinverse.ClosedLoop`.
-There is one implementation of each law (:func:`transpose_law`, :func:`pinv_law`,
-:func:`dls_law`); the Python controllers call them, and so do the fused step
-(:func:`transpose_step`) and the loops (:func:`transpose_track`,
-:func:`transpose_converge`, which despite their names run any of the three laws), so
-the step API and ``track`` run the same code.
-
-The loop kernels take a row task as a weight per pose row (0 = not controlled): the
-weighted full Jacobian diag(w) J (6, n) has zero rows where the task has none, so
-Jᵀ e, the column norms and J Jᵀ are those of the task Jacobian.
-
-``cfg`` packs the loop parameters into one array, because every array argument costs
-numba's dispatcher about 0.1 us::
-
-    cfg[0]  robust (1.0) or plain (0.0) gains        cfg[1]  threshold eps
-    cfg[2]  feed-forward (1.0) or not                cfg[3]  sampling time T [s]
-    cfg[4]  clamp to the limits (1.0) or not         cfg[5:11]  task row weights (6,)
-    cfg[11:11+n]  gains k_i    cfg[11+n:11+2n]  lower limits    cfg[11+2n:11+3n]  upper limits
-    cfg[11+3n]  law: 0 transpose, 1 pseudo-inverse, 2 damped least squares
-    cfg[12+3n]  damping rule (0 constant, 1 manipulability, 2 singular value)
-    cfg[13+3n]  damping    cfg[14+3n]  rcond (pseudo-inverse) or DLS threshold
-    cfg[15+3n:21+3n]  task-row gains (6,) of the inverse family
+One implementation of each law: the Python steps of :mod:`kinverse.clik.laws` call these
+kernels, and so does the compiled loop (:mod:`kinverse.clik._loop_kernels`), so the step
+API, ``track`` and ``converge`` run the same arithmetic. The parameters each law packs
+for the loop are named in its own module (``transpose.py``, ``pseudo_inverse.py``,
+``damped.py``).
 """
 
 from __future__ import annotations
@@ -36,9 +17,6 @@ from numba import njit
 from kinverse.model import _kernels
 
 _OPTIONS = {"cache": True, "nogil": True, "fastmath": False, "error_model": "numpy"}
-
-#: Offset of the gains in ``cfg``.
-CFG_GAINS = 11
 
 
 @njit(**_OPTIONS)
@@ -256,140 +234,120 @@ def dls_law(J, e, xdot, gains, rule, damping, threshold, m_task, qdot):
     return lam2
 
 
+
 @njit(**_OPTIONS)
-def _core(chain, cfg, q, T_d, twist, dt, T, J, e6, x6, qdot, q_next, applied):
-    """One step of the loop: e = x̂ - f(q), q̇ = law, q_next = q + T q̇ (clamped); False on non-finite."""
+def joint_limit_gradient(q, lower, upper, gain, out):
+    """out += gain * grad w, w = -1/(2n) Σ ((q_i - q̄_i)/(q_iM - q_im))² (Liégeois 1977).
+
+    Joints without two finite limits do not contribute.
+    """
     n = q.shape[0]
-    if not _kernels.fk_jacobian(chain, q, T, J):
-        return False
-    has_orientation = cfg[8] != 0.0 or cfg[9] != 0.0 or cfg[10] != 0.0
-    if has_orientation:
-        _kernels.pose_error(T_d, T, e6)
-    else:
-        e6[0] = T_d[0, 3] - T[0, 3]
-        e6[1] = T_d[1, 3] - T[1, 3]
-        e6[2] = T_d[2, 3] - T[2, 3]
-        e6[3] = 0.0
-        e6[4] = 0.0
-        e6[5] = 0.0
-    for r in range(6):
-        w = cfg[5 + r]
-        e6[r] *= w
-        x6[r] = w * twist[r]
-        for i in range(n):
-            J[r, i] *= w
-    base = CFG_GAINS + 3 * n
-    law = cfg[base]
-    if law == 0.0:
-        transpose_law(J, e6, x6, cfg[0] != 0.0, cfg[1], cfg[2] != 0.0,
-                      cfg[CFG_GAINS:CFG_GAINS + n], qdot, applied)
-    else:
-        task_gains = cfg[base + 4:base + 10]
-        if law == 1.0:
-            pinv_law(J, e6, x6, task_gains, cfg[base + 3], qdot, False, qdot)
-        else:
-            m_task = 0
-            for r in range(6):
-                if cfg[5 + r] != 0.0:
-                    m_task += 1
-            dls_law(J, e6, x6, task_gains, int(cfg[base + 1]), cfg[base + 2], cfg[base + 3], m_task, qdot)
-        for i in range(n):
-            applied[i] = 0.0
-    clamp = cfg[4] != 0.0
-    ok = True
     for i in range(n):
-        v = q[i] + dt * qdot[i]
-        if clamp:
-            lo = cfg[CFG_GAINS + n + i]
-            hi = cfg[CFG_GAINS + 2 * n + i]
-            if v < lo:
-                v = lo
-            elif v > hi:
-                v = hi
-            # The recorded rate is the one applied, so q_next = q + T q̇ holds exactly.
-            qdot[i] = (v - q[i]) / dt
-        q_next[i] = v
-        if not (v == v) or v == math.inf or v == -math.inf:
-            ok = False
-    return ok
+        lo, hi = lower[i], upper[i]
+        if math.isfinite(lo) and math.isfinite(hi):
+            span = hi - lo
+            out[i] += gain * (-(q[i] - 0.5 * (lo + hi)) / (span * span)) / n
 
 
 @njit(**_OPTIONS)
-def transpose_step(chain, cfg, q, T_d, twist, out):
-    """The step API: out[:n] = q̇, out[n:2n] = q_next, out[2n:3n] = applied gains, out[3n:3n+6] = e.
+def _weighted_rows(J, weights, Jt):
+    """Jt (m, n) = the rows of J (6, n) of positive weight, times the weight; returns m."""
+    m = 0
+    for r in range(6):
+        if weights[r] != 0.0:
+            for i in range(J.shape[1]):
+                Jt[m, i] = weights[r] * J[r, i]
+            m += 1
+    return m
 
-    Returns False when q or the result is not finite.
+
+@njit(**_OPTIONS)
+def _manipulability(Jt):
+    m, n = Jt.shape
+    if m > n:
+        return 0.0
+    U, S, V = np.empty((m, m)), np.empty(m), np.empty((n, m))
+    small_svd(Jt, U, S, V)
+    w = 1.0
+    for j in range(m):
+        w *= S[j]
+    return w
+
+
+@njit(**_OPTIONS)
+def manipulability_gradient(chain, q, J, weights, gain, out):
+    """out += gain * ∂w/∂q, w = Π σ_j of the weighted task rows of the geometric Jacobian J (6, n).
+
+    ∂w/∂q_i = w Σ_rk A_rk ∂Jt_rk/∂q_i with A = (Jt Jtᵀ)⁻¹ Jt = U S⁻¹ Vᵀ and ∂J/∂q_i from
+    the cross products of the columns (see ``jacobian_derivative`` in
+    :mod:`kinverse.clik.laws.null_space`); near a singularity, where A does not exist,
+    a central difference of w with step 1e-6.
     """
     n = q.shape[0]
-    T = np.empty((4, 4))
-    J = np.empty((6, n))
-    x6 = np.empty(6)
-    return _core(chain, cfg, q, T_d, twist, cfg[3], T, J, out[3 * n:3 * n + 6], x6,
-                 out[:n], out[n:2 * n], out[2 * n:3 * n])
-
-
-@njit(**_OPTIONS)
-def transpose_track(chain, cfg, T_d, twists, dts, Q, QD, G, E6, bound):
-    """The loop of :func:`kinverse.track` for the transpose family, from Q[0].
-
-    Args:
-        T_d: Desired poses (N, 4, 4); twists (N, 6); dts (N,) the step after each sample.
-        Q, QD, G: Outputs (N, n): q (Q[0] is the start), q̇, applied gains.
-        E6: Output (N, 6), weighted error rows.
-        bound: Error norm beyond which the run has diverged.
-
-    Returns:
-        -1 when every step ran, else the step k at which the run diverged (non-finite
-        values or ‖e_k‖ > bound); rows from k on are not valid.
-    """
-    N, n = Q.shape
-    T = np.empty((4, 4))
-    J = np.empty((6, n))
-    x6 = np.empty(6)
-    q_next = np.empty(n)
-    for k in range(N):
-        ok = _core(chain, cfg, Q[k], T_d[k], twists[k], dts[k], T, J, E6[k], x6, QD[k], q_next, G[k])
-        s = 0.0
-        for r in range(6):
-            s += E6[k, r] * E6[k, r]
-        if not ok or not (math.sqrt(s) <= bound):
-            return k
-        if k + 1 < N:
-            Q[k + 1, :] = q_next
-    return -1
-
-
-@njit(**_OPTIONS)
-def transpose_converge(chain, cfg, T_d, Q, QD, G, E6, start, stop, tolerance, bound):
-    """Iterations start..stop-1 of :func:`kinverse.converge` toward a constant target T_d.
-
-    Q[start] holds the current q. Returns (status, k): status 0 converged at k
-    (‖e_k‖ <= tolerance), 1 ran out of rows (k = stop), 2 diverged at k.
-    """
-    n = Q.shape[1]
-    T = np.empty((4, 4))
-    J = np.empty((6, n))
-    x6 = np.empty(6)
-    zero = np.zeros(6)
-    q_next = np.empty(n)
-    dt = cfg[3]
-    for k in range(start, stop):
-        ok = _core(chain, cfg, Q[k], T_d, zero, dt, T, J, E6[k], x6, QD[k], q_next, G[k])
-        s = 0.0
-        for r in range(6):
-            s += E6[k, r] * E6[k, r]
-        norm = math.sqrt(s)
-        if not ok or not (norm <= bound):
-            return 2, k
-        if norm <= tolerance:
-            return 0, k
-        if k + 1 < Q.shape[0]:
-            Q[k + 1, :] = q_next
-    return 1, stop
-
-
-@njit(**_OPTIONS)
-def rotation_vectors(poses, out):
-    """Rotation vectors (N, 3) of the rotations of poses (N, 4, 4), angle in [0, pi]."""
-    for k in range(poses.shape[0]):
-        _kernels.rotation_log(poses[k, :3, :3], out[k])
+    m = 0
+    for r in range(6):
+        if weights[r] != 0.0:
+            m += 1
+    rows = np.empty(m, np.int64)
+    m = 0
+    for r in range(6):
+        if weights[r] != 0.0:
+            rows[m] = r
+            m += 1
+    Jt = np.empty((m, n))
+    _weighted_rows(J, weights, Jt)
+    singular = m > n
+    if not singular:
+        U, S, V = np.empty((m, m)), np.empty(m), np.empty((n, m))
+        small_svd(Jt, U, S, V)
+        singular = S[m - 1] < 1e-9 * max(S[0], 1e-300)
+    if singular:
+        h = 1e-6
+        T = np.empty((4, 4))
+        Jh = np.empty((6, n))
+        qh = q.copy()
+        for i in range(n):
+            qh[i] = q[i] + h
+            _kernels.fk_jacobian(chain, qh, T, Jh)
+            _weighted_rows(Jh, weights, Jt)
+            wp = _manipulability(Jt)
+            qh[i] = q[i] - h
+            _kernels.fk_jacobian(chain, qh, T, Jh)
+            _weighted_rows(Jh, weights, Jt)
+            wm = _manipulability(Jt)
+            qh[i] = q[i]
+            out[i] += gain * (wp - wm) / (2.0 * h)
+        return
+    w = 1.0
+    for j in range(m):
+        w *= S[j]
+    A = np.zeros((m, n))
+    for j in range(m):
+        for a in range(m):
+            for k in range(n):
+                A[a, k] += U[a, j] * V[k, j] / S[j]
+    d = np.empty(6)
+    for i in range(n):
+        g = 0.0
+        for k in range(n):
+            # dJ[i, :, k]: i < k: [w_i x v_k; w_i x w_k]; i >= k: [w_k x v_i; 0].
+            if i < k:
+                a0, a1, a2 = J[3, i], J[4, i], J[5, i]
+                b0, b1, b2 = J[0, k], J[1, k], J[2, k]
+                c0, c1, c2 = J[3, k], J[4, k], J[5, k]
+                d[3] = a1 * c2 - a2 * c1
+                d[4] = a2 * c0 - a0 * c2
+                d[5] = a0 * c1 - a1 * c0
+            else:
+                a0, a1, a2 = J[3, k], J[4, k], J[5, k]
+                b0, b1, b2 = J[0, i], J[1, i], J[2, i]
+                d[3] = 0.0
+                d[4] = 0.0
+                d[5] = 0.0
+            d[0] = a1 * b2 - a2 * b1
+            d[1] = a2 * b0 - a0 * b2
+            d[2] = a0 * b1 - a1 * b0
+            for a in range(m):
+                r = rows[a]
+                g += A[a, k] * weights[r] * d[r]
+        out[i] += gain * w * g

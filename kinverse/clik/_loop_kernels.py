@@ -1,0 +1,265 @@
+"""Compiled closed loop: one step (:func:`core`) run by the step API and by the loop driver.
+
+Private: the public entry points are :func:`kinverse.track`, :func:`kinverse.converge`
+and :class:`kinverse.ClosedLoop`, whose driver is :mod:`kinverse.clik.loop`.
+
+``cfg`` packs the loop's parameters into one array, because every array argument costs
+numba's dispatcher about 0.1 us. Its layout is named here (``H_*``, the loop's header)
+and, for the law's block, in the law's module (``P_*`` in
+:mod:`kinverse.clik.laws.transpose`, ``pseudo_inverse``, ``damped``, ``two_stage``)::
+
+    cfg[:HEADER]                     the header below
+    cfg[lower_at(n):+n]              lower joint limits
+    cfg[upper_at(n):+n]              upper joint limits
+    cfg[speed_at(n):+n]              joint velocity limits
+    cfg[law_at(n):]                  the law's block
+
+The loop kernels take a row task as a weight per pose row (0 = not controlled): the
+weighted full Jacobian diag(w) J (6, n) has zero rows where the task has none, so
+Jᵀ e, the column norms and J Jᵀ are those of the task Jacobian. An axis task
+(``H_AXIS`` >= 0) replaces the angular rows by the axis error a × a_d and its Jacobian
+-S(a_d) S(a) J_w.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from kinverse.clik.laws import _kernels as law_kernels
+from kinverse.clik.laws import damped, pseudo_inverse, transpose, two_stage
+from kinverse.model import _kernels
+
+_OPTIONS = {"cache": True, "nogil": True, "fastmath": False, "error_model": "numpy"}
+
+# The header of cfg.
+H_DT = 0            # sampling time T [s]
+H_CLAMP = 1         # 1.0: clamp q to the limits
+H_WEIGHTS = 2       # (6,) task row weights
+H_AXIS = 8          # -1 row task, else the tool axis (0, 1, 2) of an axis task
+H_LAW = 9           # the law's code
+H_M = 10            # number of task rows
+H_NS_LIMIT = 11     # gain of the compiled joint-limit null-space term (0: none)
+H_NS_MANIP = 12     # gain of the compiled manipulability-gradient term (0: none)
+H_NS_WEIGHTS = 13   # (6,) row weights of the manipulability's task
+H_SPEED = 19        # joint velocity policy: 0 none, 1 scale, 2 clip
+HEADER = 20
+
+#: Codes of the joint velocity policies (``H_SPEED``).
+SPEED_POLICIES = {None: 0, "scale": 1, "clip": 2}
+
+
+def lower_at(n: int) -> int:
+    """Offset of the lower joint limits (n,)."""
+    return HEADER
+
+
+def upper_at(n: int) -> int:
+    """Offset of the upper joint limits (n,)."""
+    return HEADER + n
+
+
+def speed_at(n: int) -> int:
+    """Offset of the joint velocity limits (n,)."""
+    return HEADER + 2 * n
+
+
+def law_at(n: int) -> int:
+    """Offset of the law's block."""
+    return HEADER + 3 * n
+
+
+@njit(**_OPTIONS)
+def simple_law(code, p, J, e, x, m_task, q0dot, has_null, qdot, applied):
+    """q̇ of the transpose, pseudo-inverse or DLS law with parameter block p; False for another code."""
+    n = J.shape[1]
+    if code == transpose.CODE:
+        law_kernels.transpose_law(J, e, x, p[transpose.P_ROBUST] != 0.0, p[transpose.P_THRESHOLD],
+                                  p[transpose.P_FEEDFORWARD] != 0.0, p[transpose.P_GAINS:transpose.P_GAINS + n],
+                                  qdot, applied)
+        return True
+    if code == pseudo_inverse.CODE:
+        gains = p[pseudo_inverse.P_TASK_GAINS:pseudo_inverse.P_TASK_GAINS + J.shape[0]]
+        law_kernels.pinv_law(J, e, x, gains, p[pseudo_inverse.P_RCOND], q0dot, has_null, qdot)
+    elif code == damped.CODE:
+        gains = p[damped.P_TASK_GAINS:damped.P_TASK_GAINS + J.shape[0]]
+        law_kernels.dls_law(J, e, x, gains, int(p[damped.P_RULE]), p[damped.P_DAMPING], p[damped.P_THRESHOLD],
+                            m_task, qdot)
+    else:
+        return False
+    for i in range(n):
+        applied[i] = 0.0
+    return True
+
+
+@njit(**_OPTIONS)
+def _task_rows(cfg, T_d, T, twist, J, e6, x6):
+    """e6, x6 and J (6, n), in place, weighted by the task: rows [position; orientation or axis]."""
+    n = J.shape[1]
+    axis = int(cfg[H_AXIS])
+    w = cfg[H_WEIGHTS:H_WEIGHTS + 6]
+    e6[0] = T_d[0, 3] - T[0, 3]
+    e6[1] = T_d[1, 3] - T[1, 3]
+    e6[2] = T_d[2, 3] - T[2, 3]
+    for r in range(3):
+        x6[r] = twist[r]
+    if axis >= 0:
+        a0, a1, a2 = T[0, axis], T[1, axis], T[2, axis]
+        d0, d1, d2 = T_d[0, axis], T_d[1, axis], T_d[2, axis]
+        e6[3] = a1 * d2 - a2 * d1
+        e6[4] = a2 * d0 - a0 * d2
+        e6[5] = a0 * d1 - a1 * d0
+        # ẋ of e_a for a fixed a: a × (ω_d × a_d).
+        o0, o1, o2 = twist[3], twist[4], twist[5]
+        c0, c1, c2 = o1 * d2 - o2 * d1, o2 * d0 - o0 * d2, o0 * d1 - o1 * d0
+        x6[3] = a1 * c2 - a2 * c1
+        x6[4] = a2 * c0 - a0 * c2
+        x6[5] = a0 * c1 - a1 * c0
+        for i in range(n):
+            # -S(a_d) S(a) ω = -(a_d × (a × ω)).
+            w0, w1, w2 = J[3, i], J[4, i], J[5, i]
+            b0, b1, b2 = a1 * w2 - a2 * w1, a2 * w0 - a0 * w2, a0 * w1 - a1 * w0
+            J[3, i] = -(d1 * b2 - d2 * b1)
+            J[4, i] = -(d2 * b0 - d0 * b2)
+            J[5, i] = -(d0 * b1 - d1 * b0)
+    elif w[3] != 0.0 or w[4] != 0.0 or w[5] != 0.0:
+        _kernels.pose_error(T_d, T, e6)
+        for r in range(3, 6):
+            x6[r] = twist[r]
+    else:
+        for r in range(3, 6):
+            e6[r] = 0.0
+            x6[r] = 0.0
+    for r in range(6):
+        wr = w[r]
+        e6[r] *= wr
+        x6[r] *= wr
+        for i in range(n):
+            J[r, i] *= wr
+
+
+@njit(**_OPTIONS)
+def core(chain, cfg, q, T_d, twist, dt, T, J, e6, x6, qdot, q_next, applied):
+    """One step: e = x̂ - f(q), q̇ = the law, velocity policy, q_next = q + T q̇ (clamped).
+
+    Returns False on non-finite values or a law code the kernel does not know.
+    """
+    n = q.shape[0]
+    if not _kernels.fk_jacobian(chain, q, T, J):
+        return False
+    has_null = cfg[H_NS_LIMIT] != 0.0 or cfg[H_NS_MANIP] != 0.0
+    q0dot = np.zeros(n) if has_null else qdot
+    if has_null:
+        if cfg[H_NS_LIMIT] != 0.0:
+            law_kernels.joint_limit_gradient(q, cfg[HEADER:HEADER + n], cfg[HEADER + n:HEADER + 2 * n],
+                                             cfg[H_NS_LIMIT], q0dot)
+        if cfg[H_NS_MANIP] != 0.0:
+            law_kernels.manipulability_gradient(chain, q, J, cfg[H_NS_WEIGHTS:H_NS_WEIGHTS + 6], cfg[H_NS_MANIP],
+                                                q0dot)
+    code = int(cfg[H_LAW])
+    p = cfg[HEADER + 3 * n:]
+    if code == two_stage.CODE:
+        # The two stages take the geometric Jacobian as it is; e6 is then the task's error.
+        if not two_stage.step(p, T_d, T, twist, J, qdot, applied):
+            return False
+        _task_rows(cfg, T_d, T, twist, J, e6, x6)
+    else:
+        _task_rows(cfg, T_d, T, twist, J, e6, x6)
+        if not simple_law(code, p, J, e6, x6, int(cfg[H_M]), q0dot, has_null, qdot, applied):
+            return False
+    policy = cfg[H_SPEED]
+    if policy != 0.0:
+        vmax = cfg[HEADER + 2 * n:HEADER + 3 * n]
+        if policy == 1.0:
+            s = 1.0
+            for i in range(n):
+                a = abs(qdot[i])
+                if a > vmax[i]:
+                    s = min(s, vmax[i] / a)
+            if s < 1.0:
+                for i in range(n):
+                    qdot[i] *= s
+        else:
+            for i in range(n):
+                if qdot[i] > vmax[i]:
+                    qdot[i] = vmax[i]
+                elif qdot[i] < -vmax[i]:
+                    qdot[i] = -vmax[i]
+    clamp = cfg[H_CLAMP] != 0.0
+    ok = True
+    for i in range(n):
+        v = q[i] + dt * qdot[i]
+        if clamp:
+            lo = cfg[HEADER + i]
+            hi = cfg[HEADER + n + i]
+            if v < lo:
+                v = lo
+            elif v > hi:
+                v = hi
+            # The recorded rate is the one applied, so q_next = q + T q̇ holds exactly.
+            qdot[i] = (v - q[i]) / dt
+        q_next[i] = v
+        if not math.isfinite(v):
+            ok = False
+    return ok
+
+
+@njit(**_OPTIONS)
+def step(chain, cfg, q, T_d, twist, out):
+    """The step API: out[:n] = q̇, out[n:2n] = q_next, out[2n:3n] = applied gains, out[3n:3n+6] = e.
+
+    Returns False when q or the result is not finite.
+    """
+    n = q.shape[0]
+    T = np.empty((4, 4))
+    J = np.empty((6, n))
+    x6 = np.empty(6)
+    return core(chain, cfg, q, T_d, twist, cfg[H_DT], T, J, out[3 * n:3 * n + 6], x6,
+                out[:n], out[n:2 * n], out[2 * n:3 * n])
+
+
+@njit(**_OPTIONS)
+def run(chain, cfg, T_d, twists, dts, Q, QD, G, E6, start, stop, tolerance, bound):
+    """Steps start..stop-1 of the loop from Q[start]: the compiled half of the loop driver.
+
+    Args:
+        T_d: Desired poses (N, 4, 4), one per step, or (1, 4, 4) for a constant target.
+        twists: Desired twists (N, 6) or (1, 6). dts: (N,) or (1,) the step after each sample.
+        Q, QD, G: Outputs (rows, n): q (Q[start] is the current q), q̇, applied gains.
+        E6: Output (rows, 6), weighted error rows.
+        tolerance: Stop when ‖e_k‖ <= tolerance (negative: never).
+        bound: Error norm beyond which the run has diverged.
+
+    Returns:
+        (status, k): 0 converged at k, 1 ran every step (k = stop), 2 diverged at k
+        (non-finite values or ‖e_k‖ > bound; rows from k on are not valid).
+    """
+    n = Q.shape[1]
+    T = np.empty((4, 4))
+    J = np.empty((6, n))
+    x6 = np.empty(6)
+    q_next = np.empty(n)
+    constant = T_d.shape[0] == 1
+    for k in range(start, stop):
+        i = 0 if constant else k
+        ok = core(chain, cfg, Q[k], T_d[i], twists[i], dts[i], T, J, E6[k], x6, QD[k], q_next, G[k])
+        s = 0.0
+        for r in range(6):
+            s += E6[k, r] * E6[k, r]
+        norm = math.sqrt(s)
+        if not ok or not (norm <= bound):
+            return 2, k
+        if norm <= tolerance:
+            return 0, k
+        if k + 1 < Q.shape[0]:
+            Q[k + 1, :] = q_next
+    return 1, stop
+
+
+@njit(**_OPTIONS)
+def rotation_vectors(poses, out):
+    """Rotation vectors (N, 3) of the rotations of poses (N, 4, 4), angle in [0, pi]."""
+    for k in range(poses.shape[0]):
+        _kernels.rotation_log(poses[k, :3, :3], out[k])
