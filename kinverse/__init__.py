@@ -22,6 +22,7 @@ from kinverse.clik.laws import (
     Law,
     ManipulabilityGradient,
     PseudoInverse,
+    TwoStage,
 )
 from kinverse.clik.loop import ClosedLoop, TrackResult, converge, track
 from kinverse.clik.tasks import Task
@@ -74,6 +75,7 @@ __all__ = [
     "JointLimitAvoidance",
     "Law",
     "ManipulabilityGradient",
+    "TwoStage",
     "laws",
     "track",
     "converge",

@@ -45,7 +45,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from kinverse._validate import as_pose, positive_int, positive_scalar, real_array
 from kinverse.clik import _loop_kernels as lk
-from kinverse.clik.laws.base import Law, as_law
+from kinverse.clik.laws.base import Compiled, Law, as_law
 from kinverse.clik.laws.null_space import Criterion, JointLimitAvoidance
 from kinverse.clik.result import Event, TrackResult, _readonly
 from kinverse.clik.tasks import Task
@@ -126,18 +126,16 @@ class ClosedLoop:
                 JointLimitAvoidance(self.robot, positive_scalar(self.limit_gain, "limit_gain", error=SolverError)))
         set_(self, "_law", law)
         set_(self, "_zero_twist", np.zeros(6))
-        set_(self, "_cfg", self._pack(law))
+        form = law.compiled(self.robot.dof, self.task)
+        set_(self, "_cfg", None if form is None else self._pack(law, form))
         gains = None
-        if self._cfg is not None and int(self._cfg[lk.H_LAW]) != 1:  # the inverse family: constant task gains
+        if self._cfg is not None and form is not None and form.constant_gains:
             gains = np.asarray(law.applied_gains(np.zeros((self.task.m, self.robot.dof))), dtype=float)
         set_(self, "_task_gains", gains)
 
-    def _pack(self, law: Law) -> FloatArray | None:
+    def _pack(self, law: Law, form: Compiled) -> FloatArray | None:
         """The loop's cfg (see :mod:`kinverse.clik._loop_kernels`), or None for the Python step."""
         n = self.robot.dof
-        form = law.compiled(n, self.task)
-        if form is None:
-            return None
         term = law.null_space_term()
         ns = None
         if term is not None:

@@ -9,7 +9,8 @@ whose orientation part is the rotation vector (axis * angle) that turns the curr
 tool orientation R into the desired R_d. It pairs with the rows of the geometric
 Jacobian (for small errors d/dt log(R_d R^T) = -omega), so the Jacobian transpose,
 pseudo-inverse and damped least-squares schemes all converge with it, also from
-errors near 180 degrees (NOTES section 4; Robotics Toolbox uses the same error).
+errors near 180 degrees (docs/clik.md, "The orientation error"; Robotics Toolbox uses
+the same error).
 
 A weighted task multiplies both the selected error rows and the Jacobian rows by the
 weights, so a least-squares scheme minimizes sum_i (w_i e_i)^2.

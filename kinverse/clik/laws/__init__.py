@@ -7,6 +7,7 @@ JacobianTranspose       K Jᵀ e                                               F
   robust=True           k_i -> k_i / max(‖j_i(q)‖, eps)                     Eq. (2.3-2.4)
 PseudoInverse           J†(ẋ̂ + K e) + (I - J†J) q̇0                          Eq. (1.3)
 DampedLeastSquares      J*(ẋ̂ + K e),  J* = Jᵀ(J Jᵀ + λ² I)⁻¹                Nakamura and Hanafusa 1986
+TwoStage                wrist centre with joints 1-3, orientation with 4-6   Section 2.1
 ======================  ==================================================  ==========
 
 Registered names (``solve(method=...)``, ``kinverse track --controller``): ``"transpose"``,
@@ -22,6 +23,7 @@ from kinverse.clik.laws.pseudo_inverse import PseudoInverse
 from kinverse.clik.laws.transpose import JacobianTranspose
 from kinverse.clik.laws.transpose import factory as _transpose_factory
 from kinverse.clik.laws.transpose import offline as _transpose_offline
+from kinverse.clik.laws.two_stage import TwoStage, wrist_centre
 
 __all__ = [
     "Compiled",
@@ -32,6 +34,7 @@ __all__ = [
     "Law",
     "ManipulabilityGradient",
     "PseudoInverse",
+    "TwoStage",
     "base",
     "get",
     "names",
@@ -39,6 +42,7 @@ __all__ = [
     "register",
     "registry",
     "unregister",
+    "wrist_centre",
 ]
 
 # lambda^2 of solve(method="dls") [task units^2]: 1 cm^2 keeps steps bounded near

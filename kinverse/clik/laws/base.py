@@ -47,11 +47,14 @@ class Compiled:
         code: The law's code (its module's ``CODE``), which the loop kernel dispatches on.
         params: The law's parameters (p,), laid out as its module's ``P_*`` offsets say.
         null_space: Whether the law adds the loop's compiled null-space term (pseudo-inverse).
+        constant_gains: Whether the law's gains do not depend on J (the inverse family's task
+            gains): the loop then records ``applied_gains`` once instead of per step.
     """
 
     code: int
     params: FloatArray
     null_space: bool = False
+    constant_gains: bool = False
 
 
 def overrides(law: object, base: type, names: tuple[str, ...] = ("joint_velocity", "applied_gains")) -> bool:

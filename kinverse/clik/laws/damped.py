@@ -122,7 +122,7 @@ class DampedLeastSquares(Law):
         p[P_DAMPING] = self.damping
         p[P_THRESHOLD] = self.threshold
         p[P_TASK_GAINS + np.array(task.rows)] = self.task_gains(task.m)
-        return Compiled(CODE, p)
+        return Compiled(CODE, p, constant_gains=True)
 
     def scaled(self, factor: float) -> DampedLeastSquares:
         """The same law with gains ``factor * k_i``."""

@@ -106,7 +106,7 @@ class PseudoInverse(Law):
         p = np.zeros(P_TASK_GAINS + 6)
         p[P_RCOND] = self.damping_floor
         p[P_TASK_GAINS + np.array(task.rows)] = self.task_gains(task.m)
-        return Compiled(CODE, p, null_space=True)
+        return Compiled(CODE, p, null_space=True, constant_gains=True)
 
     def null_space_term(self) -> Callable[[FloatArray], FloatArray] | None:
         """The criterion q -> q̇0 of Eq. (1.3), or None."""
