@@ -35,7 +35,8 @@ class Event(NamedTuple):
     joint: int
 
 
-def _readonly(*arrays: np.ndarray) -> None:
+def read_only(*arrays: np.ndarray) -> None:
+    """Mark arrays read-only (results are immutable)."""
     for a in arrays:
         a.setflags(write=False)
 

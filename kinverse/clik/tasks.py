@@ -70,6 +70,9 @@ class Task:
     axis: int | None = None
     name: str = "task"
     rows: tuple[int, ...] = field(init=False)
+    _selected: FloatArray = field(init=False, repr=False)
+    _index: NDArray[np.intp] = field(init=False, repr=False)
+    _kernel_array: FloatArray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         w = np.array(real_array(self.weights, "task weights", error=SolverError, finite=False))
@@ -181,7 +184,7 @@ class Task:
         else:
             full[:3] = T_d[:3, 3] - T[:3, 3]
             full[3:] = np.cross(T[:3, self.axis], T_d[:3, self.axis])
-        return full[self._index] * self._selected  # type: ignore[attr-defined,no-any-return]
+        return full[self._index] * self._selected
 
     def linearize(
         self,
@@ -202,8 +205,8 @@ class Task:
             ``(e, J_task, xdot_d)`` of shapes (m,), (m, n), (m,), such that
             de/dt = xdot_d - J_task @ qdot to first order.
         """
-        w = self._selected  # type: ignore[attr-defined]
-        index = self._index  # type: ignore[attr-defined]
+        w = self._selected
+        index = self._index
         T_d = real_array(T_d, "desired pose T_d", (4, 4))
         T = real_array(T, "current pose T", (4, 4))
         J = real_array(J, "Jacobian J", (6, -1))

@@ -23,16 +23,13 @@ from abc import ABC, abstractmethod
 from collections.abc import Callable
 from dataclasses import dataclass
 from types import MappingProxyType
-from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
 
+from kinverse.clik.tasks import Task
 from kinverse.exceptions import SolverError
-
-if TYPE_CHECKING:  # annotations only; the registry never imports a robot or a task at run time
-    from kinverse.clik.tasks import Task
-    from kinverse.model.robot import Robot
+from kinverse.model.robot import Robot
 
 __all__ = ["Adapted", "Compiled", "Entry", "Law", "as_law", "get", "names", "overrides", "register", "registry", "unregister"]
 
@@ -145,11 +142,11 @@ class Adapted(Law):
 
     def joint_velocity(self, q: FloatArray, J: FloatArray, e: FloatArray, xdot_d: FloatArray) -> FloatArray:
         """The wrapped object's step."""
-        return self.inner.joint_velocity(q, J, e, xdot_d)  # type: ignore[attr-defined,no-any-return]
+        return self.inner.joint_velocity(q, J, e, xdot_d)  # type: ignore[attr-defined]
 
     def applied_gains(self, J: FloatArray) -> FloatArray:
         """The wrapped object's gains."""
-        return self.inner.applied_gains(J)  # type: ignore[attr-defined,no-any-return]
+        return self.inner.applied_gains(J)  # type: ignore[attr-defined]
 
     def loop_matrix(self, J: FloatArray, q: FloatArray | None = None) -> FloatArray:
         """Not defined for a plain object.

@@ -106,7 +106,7 @@ class DampedLeastSquares(Law):
         """M = J J* K = J Jᵀ (J Jᵀ + λ² I)⁻¹ K (m, m)."""
         J = np.asarray(J, dtype=float)
         A = J @ J.T
-        return A @ np.linalg.solve(A + self.damping_at(J) * np.eye(J.shape[0]),  # type: ignore[no-any-return]
+        return A @ np.linalg.solve(A + self.damping_at(J) * np.eye(J.shape[0]),
                                    np.diag(self.applied_gains(J)))
 
     def bound_rate(self, J: FloatArray, q: FloatArray | None = None) -> float:

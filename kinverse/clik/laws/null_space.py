@@ -143,7 +143,7 @@ class JointLimitAvoidance(Criterion):
         span = np.where(bounded, hi - lo, 1.0)
         mid = np.where(bounded, 0.5 * (np.where(bounded, lo, 0.0) + np.where(bounded, hi, 0.0)), 0.0)
         grad = np.where(bounded, -(np.asarray(q) - mid) / span**2, 0.0) / self.robot.dof
-        return self.gain * grad  # type: ignore[no-any-return]
+        return self.gain * grad
 
     def compiled(self, robot: Robot) -> CompiledTerm | None:
         """Compiled on a robot with the same limits (the loop's kernel reads the loop robot's)."""
@@ -200,7 +200,7 @@ class ManipulabilityGradient(Criterion):
 
     def _task_jacobian(self, J: FloatArray) -> FloatArray:
         rows = list(self.task.rows)
-        return J[rows] * self.task.weights[rows][:, None]  # type: ignore[no-any-return]
+        return J[rows] * self.task.weights[rows][:, None]
 
     def manipulability(self, q: ArrayLike) -> float:
         """w(q) = product of the singular values of the task Jacobian."""
@@ -223,7 +223,7 @@ class ManipulabilityGradient(Criterion):
         rows = list(self.task.rows)
         dJt = dJ[:, rows] * self.task.weights[rows][None, :, None]
         A = np.linalg.solve(Jt @ Jt.T, Jt)  # (J Jᵀ)⁻¹ J
-        return w * np.einsum("rk,irk->i", A, dJt)  # type: ignore[no-any-return]
+        return w * np.einsum("rk,irk->i", A, dJt)
 
     def __call__(self, q: FloatArray) -> FloatArray:
         """q̇0 (n,) at q (n,)."""

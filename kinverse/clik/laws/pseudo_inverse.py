@@ -93,7 +93,7 @@ class PseudoInverse(Law):
     def loop_matrix(self, J: FloatArray, q: FloatArray | None = None) -> FloatArray:
         """M = J J† K (m, m) (= K at full rank)."""
         J = np.asarray(J, dtype=float)
-        return J @ np.linalg.pinv(J, rcond=self.damping_floor) @ np.diag(self.applied_gains(J))  # type: ignore[no-any-return]
+        return J @ np.linalg.pinv(J, rcond=self.damping_floor) @ np.diag(self.applied_gains(J))
 
     def bound_rate(self, J: FloatArray, q: FloatArray | None = None) -> float:
         """max k_i, exact at full rank."""

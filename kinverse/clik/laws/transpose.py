@@ -14,7 +14,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import NDArray
 
 from kinverse._validate import positive_scalar
 from kinverse.clik.laws import _kernels, _params
@@ -97,12 +97,12 @@ class JacobianTranspose(Law):
         k = self.joint_gains(J.shape[1])
         if not self.robust:
             return k.copy()
-        return k / np.maximum(np.linalg.norm(J, axis=0), self.threshold)  # type: ignore[no-any-return]
+        return k / np.maximum(np.linalg.norm(J, axis=0), self.threshold)
 
     def loop_matrix(self, J: FloatArray, q: FloatArray | None = None) -> FloatArray:
         """M = J K Jᵀ (m, m), K the applied (plain or normalized) gains."""
         J = np.asarray(J, dtype=float)
-        return (J * self.applied_gains(J)) @ J.T  # type: ignore[no-any-return]
+        return (J * self.applied_gains(J)) @ J.T
 
     def bound_rate(self, J: FloatArray, q: FloatArray | None = None) -> float:
         """tr(J K Jᵀ) = Σ k_i ‖j_i‖² with the applied k_i."""
@@ -147,7 +147,7 @@ def offline(robust: bool) -> object:
 def factory(robust: bool) -> object:
     """``factory(gain, threshold=None)`` of the registry."""
 
-    def make(gain: ArrayLike, threshold: float | None = None) -> JacobianTranspose:
-        return JacobianTranspose(gain, robust=robust, **({} if threshold is None else {"threshold": threshold}))
+    def make(gain: float, threshold: float | None = None) -> JacobianTranspose:
+        return JacobianTranspose(gain, robust=robust, threshold=0.01 if threshold is None else threshold)
 
     return make

@@ -58,7 +58,7 @@ def wrist_centre(robot: Robot) -> FloatArray:
     if any(k != "revolute" for k in robot.joint_kinds[3:]):
         raise SolverError(f"TwoStage needs the last three joints of {robot.name!r} to be revolute, got "
                           f"{list(robot.joint_kinds[3:])}")
-    T, J = robot.fk_jacobian(robot.home)
+    T, J = robot.fk_jacobian(np.asarray(robot.home, dtype=float))
     p = T[:3, 3]
     A = np.zeros((3, 3))
     b = np.zeros(3)
@@ -78,7 +78,7 @@ def wrist_centre(robot: Robot) -> FloatArray:
     if miss > _MEET * scale:
         raise SolverError(f"the last three joint axes of {robot.name!r} do not meet in a point (they miss by "
                           f"{miss:.3g} m): TwoStage needs a spherical wrist")
-    return T[:3, :3].T @ (x - p)  # type: ignore[no-any-return]
+    return T[:3, :3].T @ (x - p)
 
 
 def _stage(law: Law, what: str) -> Law:
@@ -143,9 +143,10 @@ class TwoStage(Law):
 
     def joint_velocity(self, q: FloatArray, J: FloatArray, e: FloatArray, xdot_d: FloatArray) -> FloatArray:
         """q̇ (6,) from the pose-task Jacobian J (6, 6), error e (6,) and desired twist xdot_d (6,)."""
+        _, c = self._bound()
         T, r, Jw, Jo = self._stage_jacobians(q, J)
         R_d = so3_exp(e[3:]) @ T[:3, :3]
-        r_d = R_d @ self.wrist
+        r_d = R_d @ c
         e_w = e[:3] + r_d - r
         x_w = xdot_d[:3] + np.cross(xdot_d[3:], r_d)
         q1 = np.asarray(self.position_law.joint_velocity(q, Jw, e_w, x_w), dtype=float)
