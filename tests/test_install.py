@@ -1,5 +1,7 @@
 """The README's two set-up commands, in order, in a fresh venv, then the CLI from another folder.
 
+Then an uninstall, which must leave nothing of kinverse in site-packages.
+
 The trap this guards against: numba used to write kernel caches into the installed package's
 ``__pycache__`` folders, pip did not remove them when ``pip install -e`` replaced the regular
 install, and the left-over ``site-packages/kinverse`` then shadowed the editable install
@@ -84,6 +86,13 @@ def test_readme_commands_in_order_leave_a_working_command(tmp_path):
     assert pathlib.Path(where.strip()).resolve() == (source / "kinverse" / "__init__.py").resolve()
     out = _run([kinverse, "fk", "puma560", "0", "0.5", "-0.5", "0", "0.3", "0", "--json"], cwd=elsewhere, env=env)
     assert '"xyz"' in out
+
+    # 4. uninstalling leaves a clean environment: nothing of kinverse in site-packages
+    _run([str(python), "-m", "pip", "uninstall", "--yes", "--quiet", "kinverse"], cwd=elsewhere, env=env)
+    assert not [p.name for p in site.iterdir() if "kinverse" in p.name.lower()]
+    gone = subprocess.run([str(python), "-c", "import kinverse"], cwd=elsewhere, env=env, capture_output=True,
+                          text=True, timeout=60, check=False)
+    assert gone.returncode != 0 and "No module named 'kinverse'" in gone.stderr
 
 
 def test_kernel_caches_live_outside_the_package_and_only_for_kinverse(tmp_path):
