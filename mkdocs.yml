@@ -7,6 +7,7 @@ nav:
   - Home: index.md
   - Conventions: conventions.md
   - Errors: errors.md
+  - Robots and whole-robot models: model.md
   - Closed-loop IK: clik.md
   - Reachability: reachability.md
   - Reliability: reliability.md

@@ -144,3 +144,13 @@ def test_floating_joint_root_is_the_floating_base(rng):
     assert model.dof == 7
     q = rng.uniform(-1, 1, 7)
     np.testing.assert_allclose(model.jacobian(q, "b"), _numeric(model, q, "b"), atol=1e-7)
+
+
+def test_the_solvers_take_a_chain_with_mimic_joints():
+    import kinverse
+
+    robot = Model.from_urdf(TREE).chain("tip")
+    goal = robot.fk(np.array([0.3, -0.4, 0.2]))[:3, 3]
+    result = kinverse.solve(robot, goal, task=kinverse.Task.position(), seed=0)
+    assert result.success
+    np.testing.assert_allclose(robot.fk(result.q)[:3, 3], goal, atol=1e-5)

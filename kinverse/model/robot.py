@@ -66,6 +66,7 @@ class Robot:
         coordinates: The independent joints whose values ``q`` (n,) are (read-only).
         locked: ``(name, value)`` of the joints held by equal limits (folded away).
         compiled: The flat arrays the compiled kernels read (:class:`CompiledChain`).
+        packed: ``compiled.packed``, the chain array every compiled kernel takes.
     """
 
     joints: tuple[Joint, ...]
@@ -80,6 +81,8 @@ class Robot:
     coordinates: tuple[Joint, ...] = field(init=False, repr=False)
     locked: tuple[tuple[str, float], ...] = field(init=False, repr=False)
     compiled: CompiledChain = field(init=False, repr=False)
+    packed: FloatArray = field(init=False, repr=False)
+    _j_shape: tuple[int, int] = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         # Normalizing its own fields here is the one place a frozen dataclass sets them.
@@ -117,6 +120,8 @@ class Robot:
         set_(self, "coordinates", tuple(coordinates))
         set_(self, "locked", tuple(held.items()))
         set_(self, "compiled", compiled)
+        set_(self, "packed", compiled.packed)
+        set_(self, "_j_shape", (6, len(coordinates)))
         set_(self, "home", home_configuration(self.home, coordinates, held, self.name))
 
     # ------------------------------------------------------------------ description
@@ -134,11 +139,6 @@ class Robot:
     def joint_kinds(self) -> tuple[str, ...]:
         """``"revolute"`` or ``"prismatic"`` per coordinate."""
         return tuple(j.kind for j in self.coordinates)
-
-    @property
-    def mimic_joints(self) -> tuple[Joint, ...]:
-        """The joints of the chain that follow another joint."""
-        return tuple(j for j in self.joints if j.mimic is not None)
 
     @cached_property
     def lower(self) -> FloatArray:
@@ -161,7 +161,7 @@ class Robot:
         return read_only(np.array([j.kind == "prismatic" for j in self.coordinates], dtype=np.bool_))
 
     # Old private names other packages read; prefer ``robot.compiled``.
-    _packed = property(lambda self: self.compiled.packed)
+    _packed = property(lambda self: self.packed)
     _limit_pairs = property(lambda self: self.compiled.limits)
     _origins = property(lambda self: self.compiled.origins)
 
@@ -228,7 +228,7 @@ class Robot:
         # One compiled signature: C-contiguous, writable float64 (others would compile anew).
         if type(q) is np.ndarray and q.dtype is _F64 and q.ndim == 1 and q.flags.carray:
             T = np.empty((4, 4))
-            if _kernels.fk(self.compiled.packed, q, T):
+            if _kernels.fk(self.packed, q, T):
                 return T
         arr = self.check_q(q)
         flat = np.array(arr.reshape(-1, self.dof))
@@ -263,12 +263,12 @@ class Robot:
         """
         # The single-configuration path is what solver loops call: one type test, two
         # allocations and one compiled call, which also checks the length and finiteness.
-        n = self.dof
         if type(q) is np.ndarray and q.dtype is _F64 and q.ndim == 1 and q.flags.carray:
             T = np.empty((4, 4))
-            J = np.empty((6, n))
-            if _kernels.fk_jacobian(self.compiled.packed, q, T, J):
+            J = np.empty(self._j_shape)
+            if _kernels.fk_jacobian(self.packed, q, T, J):
                 return T, J
+        n = self.dof
         arr = self.check_q(q)
         flat = np.array(arr.reshape(-1, n))
         T = np.empty((flat.shape[0], 4, 4))
