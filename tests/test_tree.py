@@ -154,3 +154,22 @@ def test_the_solvers_take_a_chain_with_mimic_joints():
     result = kinverse.solve(robot, goal, task=kinverse.Task.position(), seed=0)
     assert result.success
     np.testing.assert_allclose(robot.fk(result.q)[:3, 3], goal, atol=1e-5)
+
+
+def test_cli_lists_frames_joints_and_mimic_couplings_of_a_file(tmp_path, capsys):
+    import json
+
+    from kinverse.cli import main
+
+    path = tmp_path / "tree.urdf"
+    path.write_text(TREE)
+    assert main(["robots", str(path), "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    model = Model.from_urdf(TREE)
+    assert [j["name"] for j in data["joints"]] == list(model.joint_names)
+    assert {m["joint"]: (m["source"], m["multiplier"]) for m in data["mimic"]} == {
+        "j_right": ("j_left", -1.0), "j_tip": ("j_left", -2.0)}
+    assert data["frames"] == list(model.frames)
+    assert main(["robots", str(path)]) == 0
+    assert "mimic: j_right = -1 * j_left + 0.01" in capsys.readouterr().out
+    assert main(["robots", str(tmp_path / "missing.urdf")]) == 2
