@@ -95,16 +95,20 @@ def main(argv=None) -> int:
     # The same numbers: kinverse's poses and Jacobians against pinocchio's at one configuration.
     T_all = model.fk(qs[0])
     np.testing.assert_allclose(T_all[model.frames.index(FRAMES[0])], data.oMf[ids[0]].homogeneous, atol=1e-12)
-    t_ours = per_call(ours, qs, repeats)
-    t_one = per_call(ours_one_pass, qs, repeats)
-    t_theirs = per_call(theirs, full, repeats)
+    # Interleaved, one loop of each in turn, so that a busy machine slows all three alike.
+    runs: dict[str, list[float]] = {"ours": [], "one": [], "theirs": []}
+    for _ in range(repeats):
+        runs["ours"].append(per_call(ours, qs, 1))
+        runs["one"].append(per_call(ours_one_pass, qs, 1))
+        runs["theirs"].append(per_call(theirs, full, 1))
+    t_ours, t_one, t_theirs = (float(np.median(runs[key])) for key in ("ours", "one", "theirs"))
     lines = ["# Whole tree: FK of every frame + two frame Jacobians, kinverse vs pinocchio", ""]
     lines += machine_lines(["pin"])
     lines += [f"Command: `python benchmarks/bench_tree.py{' --quick' if args.quick else ''}`", "",
               f"talos_full_v2.urdf: {model.dof} coordinates ({len(model.mimic)} mimic joints), "
               f"{len(model.frames)} link frames in kinverse, {pmodel.nframes} frames (links and joints) in "
-              f"pinocchio (nq = {pmodel.nq}). Median of {repeats} loops over {single} random configurations; "
-              "one thread.", "",
+              f"pinocchio (nq = {pmodel.nq}). Median of {repeats} loops over {single} random configurations, "
+              "the three measured in turn (interleaved); one thread.", "",
               "| quantity | time per configuration [us] | kinverse / pinocchio |", "|---|---|---|",
               f"| kinverse `fk(q)` + `jacobian(q, [left, right])` | {t_ours:.2f} | {t_ours / t_theirs:.2f} |",
               f"| kinverse `fk_jacobian(q, [left, right])` (the two poses and Jacobians, one pass) | "

@@ -77,6 +77,9 @@ class Model:
     index: dict[str, int] = field(init=False, repr=False)
     public: NDArray[np.intp] = field(init=False, repr=False)
     every: NDArray[np.bool_] = field(init=False, repr=False)
+    _n: int = field(init=False, repr=False)
+    _pose_shape: tuple[int, int, int] = field(init=False, repr=False)
+    _all_public: bool = field(init=False, repr=False)
     _selections: dict[object, tuple[NDArray[np.intp], NDArray[np.bool_]]] = field(
         init=False, repr=False, default_factory=dict)
 
@@ -162,6 +165,9 @@ class Model:
         set_(self, "frames", tuple(names[k] for k in public))
         set_(self, "public", np.array(public, dtype=np.intp))
         set_(self, "every", np.ones(len(rows), dtype=np.bool_))
+        set_(self, "_n", len(coords))
+        set_(self, "_pose_shape", (len(rows), 4, 4))
+        set_(self, "_all_public", len(public) == len(rows))
         set_(self, "index", {names[k]: k for k in public})
         set_(self, "frame_data", frame_data)
         set_(self, "links", np.array(links, dtype=float).reshape(-1, 4))
@@ -218,7 +224,7 @@ class Model:
 
     def _select(self, frames: str | Sequence[str]) -> tuple[NDArray[np.intp], NDArray[np.bool_]]:
         """Indices of the named frames, and the mask of them and their ancestors (cached)."""
-        key = frames if isinstance(frames, str) else tuple(frames) if isinstance(frames, (list, tuple)) else None
+        key = frames if type(frames) is str else tuple(frames) if isinstance(frames, (list, tuple)) else None
         try:
             cached = self._selections.get(key)  # type: ignore[arg-type]
         except TypeError:  # unhashable names
@@ -268,13 +274,13 @@ class Model:
         Raises:
             InputError: for a bad ``q`` or an unknown frame (the message lists near matches).
         """
-        if type(q) is np.ndarray and q.dtype is _F64 and q.shape == (self.dof,) and q.flags.carray:
+        if type(q) is np.ndarray and q.dtype is _F64 and q.ndim == 1 and q.shape[0] == self._n and q.flags.carray:
             # One configuration, the form loops pass: one compiled call, no reshaping.
-            poses = np.empty(self.frame_data.shape)
+            poses = np.empty(self._pose_shape)
             select, needed = (self.public, self.every) if frame is None else self._select(frame)
             if _tree_kernels.poses_one(self.frame_data, self.links, q, poses, needed):
                 if frame is None:
-                    return poses if len(self.public) == len(poses) else poses[self.public]
+                    return poses if self._all_public else poses[self.public]
                 return poses[select[0]] if isinstance(frame, str) else poses[select]
         arr = self.check_q(q)
         select, needed = (self.public, self.every) if frame is None else self._select(frame)
@@ -323,11 +329,11 @@ class Model:
     def jacobian(self, q: ArrayLike, frame: str | Sequence[str]) -> FloatArray:
         """Geometric Jacobian (..., 6, n) of a frame origin in the world frame, or (..., k, 6, n)
         for a list of k frames (see :meth:`fk_jacobian`)."""
-        if type(q) is np.ndarray and q.dtype is _F64 and q.shape == (self.dof,) and q.flags.carray:
+        if type(q) is np.ndarray and q.dtype is _F64 and q.ndim == 1 and q.shape[0] == self._n and q.flags.carray:
             targets, needed = self._select(frame)
-            J = np.empty((len(targets), 6, self.dof))
+            J = np.empty((len(targets), 6, self._n))
             if _tree_kernels.jacobians_one(self.frame_data, self.links, q, targets,
-                                           np.empty(self.frame_data.shape), J, needed):
+                                           np.empty(self._pose_shape), J, needed):
                 return J[0] if isinstance(frame, str) else J
         return self.fk_jacobian(q, frame)[1]
 
