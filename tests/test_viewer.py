@@ -1,0 +1,253 @@
+"""The viewer without a browser: meshes and URIs, link poses (pinocchio as judge), the loop thread,
+the server's lifecycle (port freed, no thread left) and its refusals."""
+
+from __future__ import annotations
+
+import pathlib
+import socket
+import threading
+import time
+
+import numpy as np
+import pytest
+
+import kinverse
+from kinverse import robots
+from kinverse.exceptions import InputError, MissingDependencyError, ModelError, SolverError, URDFError
+
+pytest.importorskip("viser", reason="the viewer extra (viser) is not installed")
+trimesh = pytest.importorskip("trimesh", reason="the viewer extra (trimesh) is not installed")
+
+from kinverse.viewer import LoopSettings, serve
+from kinverse.viewer.follow import Follower
+from kinverse.viewer.frames import link_frames
+from kinverse.viewer.meshes import builtin_description, glb_bytes, read_description, resolve_uri
+
+
+def _two_link_urdf(folder: pathlib.Path, mesh_uri: str) -> pathlib.Path:
+    text = f"""<robot name="two">
+  <link name="base"><visual><geometry><box size="0.1 0.1 0.05"/></geometry></visual></link>
+  <link name="upper"><visual><origin xyz="0 0 0.2"/><geometry><mesh filename="{mesh_uri}"/></geometry></visual></link>
+  <link name="fore"><visual><geometry><mesh filename="package://nowhere/meshes/fore.stl"/></geometry></visual></link>
+  <link name="tip"/>
+  <joint name="j1" type="revolute"><parent link="base"/><child link="upper"/><origin xyz="0 0 0.1"/>
+    <axis xyz="0 0 1"/><limit lower="-3" upper="3" velocity="1"/></joint>
+  <joint name="j2" type="revolute"><parent link="upper"/><child link="fore"/><origin xyz="0 0 0.4"/>
+    <axis xyz="0 1 0"/><limit lower="-2" upper="2" velocity="1"/></joint>
+  <joint name="tool" type="fixed"><parent link="fore"/><child link="tip"/><origin xyz="0.3 0 0"/></joint>
+</robot>"""
+    (folder / "urdf").mkdir(parents=True, exist_ok=True)
+    (folder / "meshes").mkdir(exist_ok=True)
+    trimesh.creation.box((0.05, 0.05, 0.4)).export(folder / "meshes" / "upper.stl")
+    path = folder / "urdf" / "two.urdf"
+    path.write_text(text)
+    return path
+
+
+def _port_free(port: int) -> bool:
+    with socket.socket() as probe:
+        probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        try:
+            probe.bind(("127.0.0.1", port))
+        except OSError:
+            return False
+        return True
+
+
+def _viewer_threads() -> list[threading.Thread]:
+    return [t for t in threading.enumerate() if t.name.startswith("kinverse-viewer")]
+
+
+# ---------------------------------------------------------------------- meshes and URIs
+@pytest.mark.parametrize("uri", ["../meshes/upper.stl", "package://pkg/meshes/upper.stl", "file://{root}/meshes/upper.stl"])
+def test_mesh_uris_resolve_against_the_file_and_its_package(tmp_path: pathlib.Path, uri: str) -> None:
+    root = tmp_path / "pkg"
+    path = _two_link_urdf(root, uri.format(root=root))
+    description = read_description(path, roots=[])
+    upper = description.visuals["upper"][0]
+    assert pathlib.Path(upper.path) == (root / "meshes" / "upper.stl").resolve()
+    assert np.allclose(upper.origin[:3, 3], [0, 0, 0.2])
+    # The mesh really loads: a GLB whose vertices span the box's 0.4 m.
+    loaded = trimesh.load(trimesh.util.wrap_as_stream(glb_bytes(upper)), file_type="glb")
+    assert np.isclose(np.ptp(loaded.bounds[:, 2]), 0.4)
+    fore = description.visuals["fore"][0]
+    assert fore.path is None and description.missing == [fore]
+    assert any("fore.stl" in note and "capsule" in note for note in description.notes)
+    assert description.visuals["base"][0].kind == "box"
+
+
+def test_package_roots_find_a_share_folder(tmp_path: pathlib.Path) -> None:
+    (tmp_path / "share" / "mypkg" / "m").mkdir(parents=True)
+    (tmp_path / "share" / "mypkg" / "m" / "a.stl").write_text("solid a\nendsolid a\n")
+    found = resolve_uri("package://mypkg/m/a.stl", None, roots=[tmp_path / "share"])
+    assert found == str((tmp_path / "share" / "mypkg" / "m" / "a.stl").resolve())
+    assert resolve_uri("package://other/m/a.stl", None, roots=[tmp_path / "share"]) is None
+    assert resolve_uri("m/a.stl", None) is None  # relative to URDF text: nothing to resolve against
+
+
+def test_bad_mesh_files_are_reported_not_raised_raw(tmp_path: pathlib.Path) -> None:
+    root = tmp_path / "pkg"
+    path = _two_link_urdf(root, "../meshes/upper.stl")
+    (root / "meshes" / "upper.stl").write_bytes(b"\x00garbage" * 10)
+    upper = read_description(path, roots=[]).visuals["upper"][0]
+    with pytest.raises(URDFError, match="could not be read"):
+        glb_bytes(upper)
+    (root / "meshes" / "notes.txt").write_text("hello")
+    with pytest.raises(URDFError, match="unknown mesh kind"):
+        glb_bytes(type(upper)(upper.link, upper.origin, "mesh", (1, 1, 1), "x.txt", str(root / "meshes" / "notes.txt")))
+
+
+def test_unsafe_xml_is_refused(tmp_path: pathlib.Path) -> None:
+    bomb = '<?xml version="1.0"?><!DOCTYPE r [<!ENTITY a "aaaa">]><robot name="r"><link name="&a;"/></robot>'
+    with pytest.raises(URDFError, match="unsafe"):
+        read_description(bomb)
+    with pytest.raises(URDFError, match="not a regular file"):
+        read_description(tmp_path)
+
+
+# ---------------------------------------------------------------------- link poses
+def test_link_poses_match_pinocchio_on_the_full_panda() -> None:
+    pin = pytest.importorskip("pinocchio")
+    description, note = builtin_description("panda")
+    if description is None:
+        pytest.skip(note)
+    robot = robots.load("panda")
+    frames = link_frames(robot, description)
+    assert {"panda_hand", "panda_leftfinger", "panda_link8"} <= set(frames.names)
+    model = pin.buildModelFromUrdf(description.source)
+    data = model.createData()
+    rng = np.random.default_rng(3)
+    for _ in range(3):
+        q = rng.uniform(robot.lower, robot.upper)
+        q_pin = pin.neutral(model)
+        for name, value in zip(robot.joint_names, q):
+            q_pin[model.joints[model.getJointId(name)].idx_q] = value
+        pin.framesForwardKinematics(model, data, q_pin)
+        poses = frames.poses(q)
+        for name, T in zip(frames.names, poses):
+            expected = data.oMf[model.getFrameId(name)].homogeneous
+            assert np.allclose(T, expected, atol=1e-9), name
+
+
+def test_link_poses_of_a_dh_robot_follow_its_frames() -> None:
+    robot = robots.load("puma560")
+    frames = link_frames(robot)
+    q = robot.home
+    poses = frames.poses(q)
+    assert np.allclose(poses[1:robot.dof + 1], robot.frames(q)[:robot.dof])
+    # Capsules chain the joint origins: each segment ends where the next link's frame begins.
+    for k, start, end in frames.segments[1:-1]:
+        assert np.allclose((poses[k] @ np.append(end, 1))[:3], robot.frames(q)[k][:3, 3])
+    with pytest.raises(ModelError, match="Robot"):
+        link_frames("puma560")  # type: ignore[arg-type]
+
+
+# ---------------------------------------------------------------------- the loop thread
+@pytest.mark.parametrize("law, tolerance", [("robust transpose", 0.02), ("transpose", 0.02),
+                                             ("pseudo-inverse", 1e-4), ("DLS", 1e-4)])
+def test_the_loop_thread_follows_a_target(law: str, tolerance: float) -> None:
+    """Within a few seconds of wall time the arm's tool (by FK) is at the target: the inverse
+    laws to 0.1 mm; the transpose laws, which converge linearly (about 2 s of loop time here), to
+    2 % of the start error."""
+    robot = robots.load("panda")
+    follower = Follower(robot, robot.home, settings=LoopSettings(law=law, gain=50.0))
+    follower.warm_up()
+    target = robot.fk(robot.home)
+    target[:3, 3] += [0.05, -0.04, 0.03]
+    start_error = np.linalg.norm([0.05, -0.04, 0.03])
+
+    def error() -> float:
+        return float(np.linalg.norm(robot.fk(follower.q)[:3, 3] - target[:3, 3]))
+
+    follower.set_target(target)
+    follower.start()
+    try:
+        deadline = time.monotonic() + 15
+        while time.monotonic() < deadline and error() > tolerance * (start_error if tolerance > 1e-3 else 1):
+            time.sleep(0.02)
+    finally:
+        follower.stop()
+    assert not follower.alive
+    assert error() <= tolerance * (start_error if tolerance > 1e-3 else 1)
+    snap = follower.snapshot()
+    assert snap.steps > 0 and snap.history[0].size > 0
+    assert np.isclose(snap.time, snap.steps * 1e-3)
+    assert np.isclose(snap.history[1][-1], error(), atol=1e-9)
+
+
+def test_loop_settings_are_checked() -> None:
+    with pytest.raises(SolverError, match="valid|laws"):
+        LoopSettings(law="newton")
+    with pytest.raises(SolverError):
+        LoopSettings(gain=-1.0)
+    follower = Follower(robots.load("planar2r"), [0.1, 0.2])
+    with pytest.raises(SolverError):
+        follower.update(dt=0.0)
+    assert follower.settings.dt == 1e-3  # the old settings stay
+    with pytest.raises(InputError):
+        follower.set_target(np.ones((4, 4)))
+
+
+# ---------------------------------------------------------------------- the server
+def test_serve_lifecycle_meshes_and_refusals(tmp_path: pathlib.Path) -> None:
+    before = set(threading.enumerate())
+    path = _two_link_urdf(tmp_path / "pkg", "../meshes/upper.stl")
+    viewer = serve(path, block=False)
+    try:
+        assert viewer.url == f"http://127.0.0.1:{viewer.port}"
+        assert not _port_free(viewer.port)
+        assert viewer.scene.meshes_drawn == 1  # upper.stl; fore's mesh is missing
+        assert any("fore.stl" in n for n in viewer.notes)
+        assert any("capsules" in n and "fore" in n for n in viewer.notes)
+        with pytest.raises(InputError, match="taken"):
+            serve("planar2r", port=viewer.port, block=False)
+        target = viewer.robot.fk([0.3, 0.4])  # two joints: a target the arm can reach
+        viewer.configure(law="pseudo-inverse", gain=50.0)
+        viewer.set_target(target)
+        deadline = time.monotonic() + 20
+        while time.monotonic() < deadline and np.linalg.norm(viewer.robot.fk(viewer.q)[:3, 3] - target[:3, 3]) > 1e-3:
+            time.sleep(0.05)
+        assert np.linalg.norm(viewer.robot.fk(viewer.q)[:3, 3] - target[:3, 3]) < 1e-3
+        assert viewer.follower.settings.law == "pseudo-inverse"
+    finally:
+        viewer.close()
+    assert _port_free(viewer.port)
+    assert not _viewer_threads()
+    deadline = time.monotonic() + 5
+    while time.monotonic() < deadline and set(threading.enumerate()) - before:
+        time.sleep(0.1)
+    assert not {t for t in set(threading.enumerate()) - before if t.is_alive()}
+    viewer.close()  # idempotent
+
+
+def test_serve_refuses_bad_arguments() -> None:
+    with pytest.raises(ModelError, match="built-in robots"):
+        serve("no-such-robot-or-file", block=False)
+    with pytest.raises(InputError, match="port"):
+        serve("planar2r", port=70000, block=False)
+    with pytest.raises(InputError, match="q0"):
+        serve("planar2r", q0=[np.nan, 0.0], block=False)
+    assert not _viewer_threads()
+
+
+def test_a_host_that_is_not_loopback_warns() -> None:
+    with pytest.warns(UserWarning, match="not on loopback"):
+        viewer = serve("planar2r", host="0.0.0.0", block=False)
+    viewer.close()
+    assert any("loopback" in n for n in viewer.notes)
+
+
+def test_the_viewer_extra_is_named_when_missing(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setitem(__import__("sys").modules, "viser", None)  # import viser now fails
+    with pytest.raises(MissingDependencyError, match=r"kinverse\[viewer\]"):
+        serve("planar2r", block=False)
+
+
+def test_core_import_does_not_load_viser() -> None:
+    import subprocess
+    import sys
+
+    code = "import sys, kinverse, kinverse.viewer; print('viser' in sys.modules, 'trimesh' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
+    assert out == ["False", "False"]
+    assert kinverse.__version__
