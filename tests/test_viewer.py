@@ -14,14 +14,13 @@ import pytest
 import kinverse
 from kinverse import robots
 from kinverse.exceptions import InputError, MissingDependencyError, ModelError, SolverError, URDFError
-
-pytest.importorskip("viser", reason="the viewer extra (viser) is not installed")
-trimesh = pytest.importorskip("trimesh", reason="the viewer extra (trimesh) is not installed")
-
 from kinverse.viewer import LoopSettings, serve
 from kinverse.viewer.follow import Follower
 from kinverse.viewer.frames import link_frames
 from kinverse.viewer.meshes import builtin_description, glb_bytes, read_description, resolve_uri
+
+pytest.importorskip("viser", reason="the viewer extra (viser) is not installed")
+trimesh = pytest.importorskip("trimesh", reason="the viewer extra (trimesh) is not installed")
 
 
 def _two_link_urdf(folder: pathlib.Path, mesh_uri: str) -> pathlib.Path:
@@ -136,7 +135,7 @@ def test_link_poses_of_a_dh_robot_follow_its_frames() -> None:
     poses = frames.poses(q)
     assert np.allclose(poses[1:robot.dof + 1], robot.frames(q)[:robot.dof])
     # Capsules chain the joint origins: each segment ends where the next link's frame begins.
-    for k, start, end in frames.segments[1:-1]:
+    for k, _start, end in frames.segments[1:-1]:
         assert np.allclose((poses[k] @ np.append(end, 1))[:3], robot.frames(q)[k][:3, 3])
     with pytest.raises(ModelError, match="Robot"):
         link_frames("puma560")  # type: ignore[arg-type]

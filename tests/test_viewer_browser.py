@@ -15,13 +15,12 @@ import numpy as np
 import pytest
 
 from kinverse import robots
+from kinverse.viewer import serve
+from kinverse.viewer.scene import CAPSULE_COLOR
 
 pytest.importorskip("viser", reason="the viewer extra (viser) is not installed")
 pytest.importorskip("trimesh", reason="the viewer extra (trimesh) is not installed")
 Image = pytest.importorskip("PIL.Image", reason="pillow (with matplotlib, in the test extra) reads the screenshots")
-
-from kinverse.viewer import serve
-from kinverse.viewer.scene import CAPSULE_COLOR
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 pytestmark = pytest.mark.skipif(

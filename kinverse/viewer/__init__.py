@@ -9,12 +9,15 @@ the architecture:
 - :mod:`~kinverse.viewer.scene`: the robot in the viser scene (meshes or capsules);
 - :mod:`~kinverse.viewer.follow`: the closed loop following the target, in its own thread;
 - :mod:`~kinverse.viewer.controls`: the panel;
+- :mod:`~kinverse.viewer.overlay`: a reachability map drawn over the scene;
+- :mod:`~kinverse.viewer.session`: the server's lifecycle shared by every session;
 - :mod:`~kinverse.viewer.server`: :func:`serve` and the :class:`Viewer` handle;
 - :mod:`~kinverse.viewer.replay`: replays of ``kinverse track`` and ``kinverse paper``
   folders, and reachability-map overlays.
 """
 
 from kinverse.viewer.follow import LAWS, LoopSettings
+from kinverse.viewer.replay import Replay, replay
 from kinverse.viewer.server import Viewer, serve
 
-__all__ = ["LAWS", "LoopSettings", "Viewer", "serve"]
+__all__ = ["LAWS", "LoopSettings", "Replay", "Viewer", "replay", "serve"]

@@ -22,6 +22,7 @@ from kinverse.kinematics import SingularityReport, singularity_report
 from kinverse.model.robot import Robot
 from kinverse.solve import solve
 from kinverse.viewer.follow import LAWS, Follower, Snapshot, controller_for, task_for
+from kinverse.viewer.overlay import ReachOverlay
 
 __all__ = ["REPORT_TOLERANCE", "Panel", "report_joints", "slider_range"]
 
@@ -55,10 +56,12 @@ class Panel:
         server: The ``viser.ViserServer``.
         follower: The loop it steers.
         notes: Lines shown under the title (meshes found or missing, the host warning).
+        overlay: A reachability map to give a visibility toggle, or None.
         solve_seed: Seed of the "solve" button's restarts.
     """
 
-    def __init__(self, server: Any, follower: Follower, notes: list[str], solve_seed: int = 0) -> None:
+    def __init__(self, server: Any, follower: Follower, notes: list[str], overlay: ReachOverlay | None = None,
+                 solve_seed: int = 0) -> None:
         from viser import uplot  # the caller has already required viser
 
         self._follower = follower
@@ -71,6 +74,9 @@ class Panel:
         settings = follower.settings
         gui.add_markdown(f"**kinverse** · {robot.name} ({robot.dof} joints)")
         self.notes = gui.add_markdown("\n\n".join(f"_{line}_" for line in notes) if notes else "")
+        if overlay is not None:
+            toggle = gui.add_checkbox("reachability map", initial_value=True)
+            toggle.on_update(lambda _: overlay.set_visible(bool(toggle.value)))
         with gui.add_folder("Closed loop"):
             self.law = gui.add_dropdown("law", LAWS, initial_value=settings.law)
             self.task = gui.add_dropdown("task", ("position", "pose"), initial_value=settings.task)

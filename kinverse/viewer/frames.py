@@ -54,7 +54,7 @@ class LinkFrames:
         """World poses (L, 4, 4) of every link at configuration q (n,)."""
         frames = self.robot.frames(np.array(q, dtype=float))  # a writable copy: one compiled signature
         world = np.concatenate([frames, np.eye(4)[None]])  # row -1 is the world
-        return np.einsum("lij,ljk->lik", world[self.anchor], self.offset)  # type: ignore[no-any-return]
+        return np.einsum("lij,ljk->lik", world[self.anchor], self.offset)
 
     def joint_axes(self, q: ArrayLike) -> tuple[FloatArray, FloatArray]:
         """Joint axis points (n, 3) and unit directions (n, 3) in the world frame at q."""

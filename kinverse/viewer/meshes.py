@@ -317,5 +317,5 @@ def glb_bytes(visual: Visual) -> bytes:
         with io.BytesIO() as buffer:
             scene.export(buffer, file_type="glb")
             return buffer.getvalue()
-    except Exception as exc:  # noqa: BLE001  # trimesh and its loaders raise many kinds: "cannot draw it"
+    except Exception as exc:  # trimesh and its loaders raise many kinds: "cannot draw it"
         raise URDFError(f"mesh {visual.uri!r} could not be read: {type(exc).__name__}: {exc}"[:300]) from None
