@@ -250,3 +250,45 @@ def test_core_import_does_not_load_viser() -> None:
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
     assert out == ["False", "False"]
     assert kinverse.__version__
+
+
+# ---------------------------------------------------------------------- the command line
+def test_kinverse_view_prints_the_url_serves_the_page_and_stops_on_ctrl_c(tmp_path: pathlib.Path) -> None:
+    import json
+    import os
+    import signal
+    import subprocess
+    import sys
+    import urllib.request
+
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(pathlib.Path(__file__).parents[1]),
+                                                       os.environ.get("PYTHONPATH", "")]))
+    process = subprocess.Popen([sys.executable, "-m", "kinverse", "view", "puma560", "--no-browser", "--json"],
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, cwd=tmp_path)
+    try:
+        assert process.stdout is not None
+        line = process.stdout.readline()
+        assert line, process.stderr.read() if process.stderr else ""
+        started = json.loads(line)
+        assert started["url"] == f"http://127.0.0.1:{started['port']}"
+        assert any("capsules" in n for n in started["notes"])
+        with urllib.request.urlopen(started["url"], timeout=30) as page:
+            assert page.status == 200 and b"<html" in page.read(4096).lower()
+        process.send_signal(signal.SIGINT)
+        assert process.wait(timeout=60) == 0
+    finally:
+        if process.poll() is None:
+            process.kill()
+            process.wait()
+    assert _port_free(started["port"])
+
+
+def test_kinverse_view_refuses_bad_usage(capsys: pytest.CaptureFixture[str], tmp_path: pathlib.Path) -> None:
+    from kinverse.cli import main
+
+    assert main(["view"]) == 2
+    assert "needs a robot" in capsys.readouterr().err
+    assert main(["view", "no-such-robot", "--no-browser"]) == 2
+    assert "built-in robots" in capsys.readouterr().err
+    assert main(["view", "--run", str(tmp_path / "nothing"), "--no-browser"]) == 2
+    assert "no such folder" in capsys.readouterr().err

@@ -16,6 +16,7 @@ Subcommands, one module each in this package (each has ``--help`` with worked ex
 - ``paper``: reproduce the paper's DEXTER experiments
 - ``reach``: workspace and reachability map, locally or on a Dask cluster
 - ``bench``: run a benchmark script from a source checkout
+- ``view``: the interactive viewer in the browser, and replays of track and paper runs
 
 **Adding a subcommand** is one new module and one line: write ``kinverse/cli/NAME.py`` with
 ``register(sub)``, which adds the subcommand with :func:`kinverse.cli._common.add_command`
@@ -39,7 +40,7 @@ from kinverse.exceptions import KinverseError
 __all__ = ["COMMANDS", "build_parser", "main"]
 
 #: The subcommands, in the order ``--help`` lists them; each is the module ``kinverse.cli.NAME``.
-COMMANDS = ("robots", "fk", "jacobian", "ik", "track", "paper", "reach", "bench")
+COMMANDS = ("robots", "fk", "jacobian", "ik", "track", "paper", "reach", "bench", "view")
 
 
 def build_parser() -> argparse.ArgumentParser:

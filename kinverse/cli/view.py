@@ -15,17 +15,19 @@ The URL is printed; the browser opens unless ``--no-browser``; Ctrl-C stops the 
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 import warnings
 import webbrowser
 from typing import Any
 
+from kinverse.cli._common import add_command
 from kinverse.exceptions import InputError
 
-__all__ = ["EPILOG", "HELP", "add_arguments", "run"]
+__all__ = ["register", "run"]
 
-HELP = "the interactive viewer in the browser: drag a target, watch the loop follow; replays (viewer extra)"
-EPILOG = ("examples:\n"
+_HELP = "the interactive viewer in the browser: drag a target, watch the loop follow; replays (viewer extra)"
+_EXAMPLES = ("examples:\n"
           "  kinverse view panda\n"
           "  kinverse view arm.urdf --tip-link tool0 --port 8080 --no-browser\n"
           "  kinverse view --run kinverse-track        # a kinverse track --out folder\n"
@@ -34,8 +36,9 @@ EPILOG = ("examples:\n"
           "needs: pip install 'kinverse[viewer]'; Ctrl-C stops the server.")
 
 
-def add_arguments(p: argparse.ArgumentParser) -> None:
-    """The arguments of ``kinverse view``."""
+def register(sub: Any) -> None:
+    """Add ``kinverse view`` to the CLI's subcommands."""
+    p = add_command(sub, "view", _HELP, _EXAMPLES, run)
     p.add_argument("robot", nargs="?", metavar="ROBOT|FILE",
                    help="a built-in robot or a URDF file (optional with --run of a built-in robot's run)")
     p.add_argument("--base-link", help="URDF: the chain's base link (default: the root)")
@@ -44,7 +47,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--host", default="127.0.0.1",
                    help="address to listen on (default 127.0.0.1; any other lets other machines steer it)")
     p.add_argument("--no-browser", action="store_true", help="do not open a browser, only print the URL")
-    p.add_argument("--run", metavar="DIR", help="replay a kinverse track or kinverse paper output folder")
+    p.add_argument("--run", dest="run_dir", metavar="DIR", help="replay a kinverse track or kinverse paper output folder")
     p.add_argument("--reach", metavar="STORE", help="overlay a reachability map (a kinverse reach store)")
 
 
@@ -52,19 +55,19 @@ def run(args: argparse.Namespace) -> int:
     """Serve until Ctrl-C; 0 when stopped that way."""
     from kinverse import viewer
 
-    if args.run is None and args.robot is None:
+    if args.run_dir is None and args.robot is None:
         raise InputError("kinverse view needs a robot (a built-in name or a URDF file), or --run DIR")
-    if args.run is not None and (args.base_link or args.tip_link) and args.robot is None:
+    if args.run_dir is not None and (args.base_link or args.tip_link) and args.robot is None:
         raise InputError("--base-link and --tip-link apply to a URDF file given as ROBOT")
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         session: Any
-        if args.run is not None:
+        if args.run_dir is not None:
             robot = args.robot
             if robot is not None and (args.base_link or args.tip_link):
                 robot, _, _ = viewer.server.load_robot(robot, args.base_link, args.tip_link)
-            session = viewer.replay(args.run, robot, port=args.port, block=False, host=args.host, reach=args.reach)
-            what = f"the replay of {args.run}"
+            session = viewer.replay(args.run_dir, robot, port=args.port, block=False, host=args.host, reach=args.reach)
+            what = f"the replay of {args.run_dir}"
         else:
             session = viewer.serve(args.robot, port=args.port, block=False, host=args.host,
                                    base_link=args.base_link, tip_link=args.tip_link, reach=args.reach)
@@ -72,10 +75,15 @@ def run(args: argparse.Namespace) -> int:
     warned = [str(w.message) for w in caught]
     for message in warned:
         print(f"warning: {message}", file=sys.stderr)
-    print(f"kinverse view: {what} at {session.url} (Ctrl-C to stop)", flush=True)
-    for note in session.notes:
-        if note not in warned:
-            print(f"  {note}", flush=True)
+    if args.json:
+        # One line, printed while the server runs: a script reads it to find the URL.
+        print(json.dumps({"url": session.url, "host": session.host, "port": session.port, "notes": session.notes}),
+              flush=True)
+    else:
+        print(f"kinverse view: {what} at {session.url} (Ctrl-C to stop)", flush=True)
+        for note in session.notes:
+            if note not in warned:
+                print(f"  {note}", flush=True)
     if not args.no_browser:
         try:
             webbrowser.open(session.url)
@@ -83,5 +91,6 @@ def run(args: argparse.Namespace) -> int:
             print("  (no browser found: open the URL yourself)", flush=True)
     session.wait()
     session.close()
-    print("kinverse view: stopped", flush=True)
+    if not args.json:
+        print("kinverse view: stopped", flush=True)
     return 0
