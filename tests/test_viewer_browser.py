@@ -1,15 +1,29 @@
 """The viewer in a real browser: headless Chromium (Debian's ``chromium``) loads the page and
 takes screenshots; the robot must be drawn, follow a target set through the handle, survive a
-second browser connecting after the first closed, and the server must shut down cleanly."""
+second browser connecting after the first closed, and the server must shut down cleanly.
+
+Chromium is driven over its DevTools protocol (a websocket, through the ``websockets``
+package viser brings) in real time: the page is shot once its panel shows the robot's name
+and the scene has settled, rather than after a guessed virtual-time budget.
+
+Run as a script, it writes the README's screenshot: ``python tests/test_viewer_browser.py
+docs/viewer.png``.
+"""
 
 from __future__ import annotations
 
+import base64
+import json
 import pathlib
+import re
 import shutil
 import socket
 import subprocess
+import sys
+import tempfile
 import threading
 import time
+from typing import Any
 
 import numpy as np
 import pytest
@@ -18,60 +32,160 @@ from kinverse import robots
 from kinverse.viewer import serve
 from kinverse.viewer.scene import CAPSULE_COLOR
 
-pytest.importorskip("viser", reason="the viewer extra (viser) is not installed")
-pytest.importorskip("trimesh", reason="the viewer extra (trimesh) is not installed")
-Image = pytest.importorskip("PIL.Image", reason="pillow (with matplotlib, in the test extra) reads the screenshots")
-
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
-pytestmark = pytest.mark.skipif(
-    CHROMIUM is None, reason="Debian's chromium is not installed here (.ci/run installs it: apt-get install chromium)")
+SKIP = "Debian's chromium is not installed here (.ci/run installs it: apt-get install chromium)"
 
 
-def screenshot(url: str, path: pathlib.Path, budget_ms: int = 5000) -> np.ndarray:
-    """The page at ``url`` as an (H, W, 3) uint8 image, rendered by headless Chromium (software GL)."""
-    assert CHROMIUM is not None
-    command = [CHROMIUM, "--headless", "--no-sandbox", "--use-gl=swiftshader", "--enable-unsafe-swiftshader",
-               "--hide-scrollbars", "--no-first-run", f"--user-data-dir={path.parent / 'profile'}",
-               "--window-size=1000,600", f"--virtual-time-budget={budget_ms}", f"--screenshot={path}", url]
-    subprocess.run(command, capture_output=True, timeout=180, check=False)
-    assert path.is_file(), "chromium wrote no screenshot"
-    return np.asarray(Image.open(path).convert("RGB"))
+class Browser:
+    """One headless Chromium, one tab, driven over the DevTools protocol."""
+
+    def __init__(self, width: int = 1000, height: int = 600) -> None:
+        from websockets.sync.client import connect
+
+        assert CHROMIUM is not None, SKIP
+        self._profile = tempfile.TemporaryDirectory(prefix="kinverse-chromium-")
+        self._process = subprocess.Popen(
+            [CHROMIUM, "--headless", "--no-sandbox", "--use-gl=swiftshader", "--enable-unsafe-swiftshader",
+             "--hide-scrollbars", "--no-first-run", "--remote-debugging-port=0",
+             f"--user-data-dir={self._profile.name}", f"--window-size={width},{height}", "about:blank"],
+            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        assert self._process.stderr is not None
+        address = None
+        deadline = time.monotonic() + 60
+        while address is None and time.monotonic() < deadline:
+            line = self._process.stderr.readline()
+            found = re.search(r"DevTools listening on (ws://\S+)", line)
+            address = found.group(1) if found else None
+            if not line and self._process.poll() is not None:
+                break
+        assert address, "chromium did not start its DevTools server"
+        threading.Thread(target=self._process.stderr.read, daemon=True).start()  # keep its pipe drained
+        self._ws = connect(address, max_size=64 * 1024 * 1024, open_timeout=30)
+        self._id = 0
+        target = self._call("Target.createTarget", url="about:blank")["targetId"]
+        self._session = self._call("Target.attachToTarget", targetId=target, flatten=True)["sessionId"]
+        self._call("Page.enable", session=True)
+
+    def _call(self, method: str, session: bool = False, **params: Any) -> Any:
+        self._id += 1
+        message: dict[str, Any] = {"id": self._id, "method": method, "params": params}
+        if session:
+            message["sessionId"] = self._session
+        self._ws.send(json.dumps(message))
+        while True:
+            reply = json.loads(self._ws.recv(timeout=120))
+            if reply.get("id") == self._id:
+                if "error" in reply:
+                    raise RuntimeError(f"{method}: {reply['error']}")
+                return reply.get("result", {})
+
+    def evaluate(self, expression: str) -> Any:
+        """The value of a JavaScript expression in the page."""
+        result = self._call("Runtime.evaluate", session=True, expression=expression, returnByValue=True)
+        return result.get("result", {}).get("value")
+
+    def open(self, url: str, text: str, settle: float = 0.5, timeout: float = 120.0) -> None:
+        """Load ``url``, wait until the page shows ``text``, dismiss notices, wait ``settle`` [s]."""
+        self._call("Page.navigate", session=True, url=url)
+        deadline = time.monotonic() + timeout
+        while not self.evaluate(f"document.body && document.body.innerText.includes({json.dumps(text)})"):
+            assert time.monotonic() < deadline, f"the page never showed {text!r}"
+            time.sleep(0.25)
+        # The browser's own "software WebGL" notice is not the viewer's: close it.
+        self.evaluate("document.querySelectorAll('.mantine-Notification-root button').forEach(b => b.click())")
+        time.sleep(settle)
+
+    def screenshot(self, path: pathlib.Path | None = None) -> np.ndarray:
+        """The tab as an (H, W, 3) uint8 image (and a PNG file at ``path``)."""
+        from PIL import Image
+
+        data = base64.b64decode(self._call("Page.captureScreenshot", session=True, format="png")["data"])
+        if path is not None:
+            path.write_bytes(data)
+        return np.asarray(Image.open(__import__("io").BytesIO(data)).convert("RGB"))
+
+    def settled(self, path: pathlib.Path | None = None, timeout: float = 150.0) -> np.ndarray:
+        """A screenshot once the drawing stopped changing: software GL fades new objects in over
+        many frames, so two shots a second apart must agree and differ from a blank page."""
+        deadline = time.monotonic() + timeout
+        last = self.screenshot()
+        while True:
+            time.sleep(1.0)
+            image = self.screenshot(path)
+            moving = int((np.abs(image.astype(int) - last.astype(int)).sum(axis=2) > 30).sum())
+            drawn = int((image.min(axis=2) < 200).sum())
+            if (moving < 50 and drawn > 5000) or time.monotonic() > deadline:
+                return image
+            last = image
+
+    def text(self) -> str:
+        """The page's visible text."""
+        return str(self.evaluate("document.body.innerText"))
+
+    def close(self) -> None:
+        """Quit the browser and remove its profile."""
+        try:
+            self._ws.close()
+        finally:
+            self._process.terminate()
+            try:
+                self._process.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                self._process.kill()
+                self._process.wait()
+            self._profile.cleanup()
 
 
 def robot_pixels(image: np.ndarray) -> int:
-    """Pixels of the capsules' orange (any shading): red high, blue low, green between."""
-    # The left edge holds the browser's software-GL notice (an orange bar) and the axes icon.
-    r, g, b = (image[:, 60:, i].astype(int) for i in range(3))
+    """Pixels of the capsules' orange (any shading): green between red and blue, blue low."""
+    r, g, b = (image[..., i].astype(int) for i in range(3))
     ref = np.array(CAPSULE_COLOR)
     assert ref[0] > ref[1] > ref[2]
     # The gizmo's pink ring (blue too high) and red arrow (green too low) are left out.
     return int(np.sum((r > 90) & (g > 0.35 * r) & (g < 0.75 * r) & (b < 0.3 * r)))
 
 
+def _wait_for(condition: Any, timeout: float = 20.0) -> None:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline and not condition():
+        time.sleep(0.05)
+
+
+@pytest.mark.skipif(CHROMIUM is None, reason=SKIP)
 def test_the_robot_is_drawn_follows_the_target_and_the_server_shuts_down(tmp_path: pathlib.Path) -> None:
+    pytest.importorskip("viser", reason="the viewer extra (viser) is not installed")
+    pytest.importorskip("PIL", reason="pillow (with matplotlib, in the test extra) reads the screenshots")
     before = {t.ident for t in threading.enumerate()}
     robot = robots.load("puma560")  # no meshes: drawn as orange capsules
     viewer = serve(robot, block=False)
+    browser = Browser()
     try:
+        browser.open(viewer.url, "puma560")
+        assert "drawn as capsules" in browser.text()  # the panel's note on the missing meshes
+        start = browser.settled(tmp_path / "start.png")
+        drawn = robot_pixels(start)
+        assert drawn > 2000, f"only {drawn} robot-coloured pixels: the robot was not drawn"
+        # Drive the target through the handle while the browser watches; the arm follows.
         target = robot.fk(robot.home)
-        target[:3, 3] += [0.0, 0.1, -0.15]
+        target[:3, 3] += [0.0, 0.15, -0.2]
         viewer.configure(law="pseudo-inverse", gain=50.0)
         viewer.set_target(target)
-        deadline = time.monotonic() + 20
-        while time.monotonic() < deadline and np.linalg.norm(robot.fk(viewer.q)[:3, 3] - target[:3, 3]) > 1e-4:
-            time.sleep(0.05)
+        _wait_for(lambda: np.linalg.norm(robot.fk(viewer.q)[:3, 3] - target[:3, 3]) < 1e-4)
         error = np.linalg.norm(robot.fk(viewer.q)[:3, 3] - target[:3, 3])
         assert error < 1e-4, f"the arm did not follow the target (error {error:.3g} m)"
-        first = screenshot(viewer.url, tmp_path / "first.png")
-        drawn = robot_pixels(first)
-        assert drawn > 2000, f"only {drawn} robot-coloured pixels: the robot was not drawn"
-        # A second browser after the first closed: the server still serves, and the same
-        # page without the robot has (almost) none of its colour.
+        moved = browser.settled(tmp_path / "moved.png")
+        changed = np.abs(moved.astype(int) - start.astype(int)).sum(axis=2) > 60
+        assert changed.sum() > 1000, "the drawing did not move with the arm"
+        assert robot_pixels(moved) > 2000
+        # The browser closes; a new one connects and is served the same scene, without the robot.
+        browser.close()
+        browser = Browser()
         viewer.scene.set_visible(False)
-        second = screenshot(viewer.url, tmp_path / "second.png")
-        assert robot_pixels(second) < 0.05 * drawn
-        assert np.abs(first.astype(int) - second.astype(int)).sum(axis=2).astype(bool).sum() > 2000
+        browser.open(viewer.url, "puma560")
+        hidden = browser.settled(tmp_path / "hidden.png")
+        assert robot_pixels(hidden) < 0.05 * drawn
     finally:
+        browser.close()
         viewer.close()
     with socket.socket() as probe:
         # Free: a server can bind it again (browser connections may linger in TIME_WAIT,
@@ -80,8 +194,33 @@ def test_the_robot_is_drawn_follows_the_target_and_the_server_shuts_down(tmp_pat
         probe.bind(("127.0.0.1", viewer.port))
     with socket.socket() as probe:
         assert probe.connect_ex(("127.0.0.1", viewer.port)) != 0
-    deadline = time.monotonic() + 5
-    while time.monotonic() < deadline and {t.ident for t in threading.enumerate() if t.is_alive()} - before:
-        time.sleep(0.1)
+    _wait_for(lambda: not ({t.ident for t in threading.enumerate() if t.is_alive()} - before), 10.0)
     left = [t.name for t in threading.enumerate() if t.ident not in before and t.is_alive()]
     assert not left, f"threads left running: {left}"
+
+
+def readme_screenshot(path: pathlib.Path) -> None:
+    """The README's picture: Panda with its meshes, the robust loop having followed a drag."""
+    from PIL import Image
+
+    robot = robots.load("panda")
+    q = np.array([0.3, -0.4, 0.2, -2.0, 0.1, 1.8, 0.9])
+    from kinverse.viewer import LoopSettings
+
+    viewer = serve(robot, block=False, q0=q, settings=LoopSettings(gain=60.0))
+    browser = Browser(1280, 760)
+    try:
+        target = robot.fk(q)
+        target[:3, 3] += [0.08, 0.15, -0.1]
+        viewer.set_target(target)
+        _wait_for(lambda: "rest" in viewer.follower.snapshot().status, 60.0)
+        browser.open(viewer.url, "panda")
+        image = Image.fromarray(browser.settled())
+    finally:
+        browser.close()
+        viewer.close()
+    image.convert("P", palette=Image.Palette.ADAPTIVE, colors=128).save(path, optimize=True)
+
+
+if __name__ == "__main__":
+    readme_screenshot(pathlib.Path(sys.argv[1] if len(sys.argv) > 1 else "docs/viewer.png"))

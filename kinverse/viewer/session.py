@@ -21,6 +21,8 @@ import time
 import warnings
 from typing import TYPE_CHECKING, Any
 
+import numpy as np
+
 from kinverse.exceptions import InputError, require
 
 if TYPE_CHECKING:
@@ -74,8 +76,11 @@ def open_server(host: str, port: int | None, notes: list[str]) -> Any:
 def add_stage(server: Any, size: float, center_height: float = 0.4) -> None:
     """A ground grid and an initial camera framing a robot of reach ``size`` [m] at the origin."""
     server.scene.add_grid("/ground", width=4 * size, height=4 * size, cell_size=0.1)
-    server.initial_camera.position = (1.1 * size, -1.3 * size, 0.9 * size)
-    server.initial_camera.look_at = (0.0, 0.0, center_height * size)
+    # Looking at a point right of the robot (in screen terms) keeps it clear of the panel.
+    right = 0.3 * size * np.array([1.3, 1.1, 0.0]) / np.hypot(1.3, 1.1)
+    look_at = np.array([0.0, 0.0, center_height * size]) + right
+    server.initial_camera.position = tuple(look_at + size * np.array([1.1, -1.3, 0.5]))
+    server.initial_camera.look_at = tuple(look_at)
 
 
 def stop_quietly(server: Any) -> None:
