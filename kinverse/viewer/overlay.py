@@ -27,7 +27,7 @@ def colors(fraction: NDArray[np.float64]) -> NDArray[np.uint8]:
     f = np.clip(np.asarray(fraction, dtype=float), 0.0, 1.0) * (len(VIRIDIS) - 1)
     low = np.minimum(f.astype(int), len(VIRIDIS) - 2)
     w = (f - low)[:, None]
-    return np.round((1 - w) * VIRIDIS[low] + w * VIRIDIS[low + 1]).astype(np.uint8)  # type: ignore[no-any-return]
+    return np.round((1 - w) * VIRIDIS[low] + w * VIRIDIS[low + 1]).astype(np.uint8)
 
 
 class ReachOverlay:

@@ -75,7 +75,7 @@ class Track:
     def at(self, time_s: float) -> FloatArray:
         """q (n,) at time ``time_s`` [s] (the last sample at or before it)."""
         k = int(np.clip(np.searchsorted(self.t, time_s, side="right") - 1, 0, self.t.size - 1))
-        return self.q[k]  # type: ignore[no-any-return]
+        return self.q[k]
 
 
 def _read_text(path: pathlib.Path) -> str:
@@ -152,7 +152,7 @@ def read_paper_folder(folder: str | os.PathLike[str]) -> list[Track]:
     if not isinstance(recorded, dict):
         raise InputError(f"{folder / 'summary.json'} has no 'settings': not a kinverse paper folder")
     known = {f.name for f in dataclasses.fields(paper.Settings)}
-    values = {k: tuple(v) if isinstance(v, list) else v for k, v in recorded.items() if k in known}
+    values: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v for k, v in recorded.items() if k in known}
     values.update(sweep=False, context=False)
     try:
         report = paper.run(paper.Settings(**values), show_progress=False)
@@ -174,7 +174,7 @@ def read_paper_folder(folder: str | os.PathLike[str]) -> list[Track]:
 def _polyline(points: FloatArray, most: int = 400) -> FloatArray:
     step = max(1, points.shape[0] // most)
     p = points[::step]
-    return np.stack([p[:-1], p[1:]], axis=1).astype(np.float32)  # type: ignore[no-any-return]
+    return np.stack([p[:-1], p[1:]], axis=1).astype(np.float32)
 
 
 class Replay(Session):
