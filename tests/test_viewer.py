@@ -292,3 +292,42 @@ def test_kinverse_view_refuses_bad_usage(capsys: pytest.CaptureFixture[str], tmp
     assert "built-in robots" in capsys.readouterr().err
     assert main(["view", "--run", str(tmp_path / "nothing"), "--no-browser"]) == 2
     assert "no such folder" in capsys.readouterr().err
+
+
+def test_a_client_that_never_reads_does_not_stall_the_loop() -> None:
+    """A browser that connects and then reads nothing (a frozen tab, a slow link) fills its
+    socket; the loop still follows the target at its own rate."""
+    import viser
+    from websockets.sync.client import connect
+
+    robot = robots.load("panda")
+    viewer = serve(robot, block=False, settings=LoopSettings(law="pseudo-inverse", gain=50.0))
+    stalled = connect(f"ws://127.0.0.1:{viewer.port}", subprotocols=[f"viser-v{viser.__version__}"],
+                      open_timeout=30)
+    try:
+        q = np.array(robot.home) + 0.3
+        target = robot.fk(np.clip(q, robot.lower, robot.upper))
+        for _ in range(3):  # move the target a few times so the scene keeps sending poses
+            steps = viewer.follower.snapshot().steps
+            viewer.set_target(target)
+            deadline = time.monotonic() + 20
+            while time.monotonic() < deadline and np.linalg.norm(robot.fk(viewer.q)[:3, 3] - target[:3, 3]) > 1e-4:
+                time.sleep(0.02)
+            assert np.linalg.norm(robot.fk(viewer.q)[:3, 3] - target[:3, 3]) < 1e-4
+            assert viewer.follower.snapshot().steps > steps
+            target = target.copy()
+            target[:3, 3] += [0.0, 0.05, -0.03]
+    finally:
+        stalled.close()
+        viewer.close()
+    assert not _viewer_threads()
+
+
+def test_a_robot_whose_links_are_not_in_its_description_is_drawn_as_capsules() -> None:
+    dh = kinverse.Robot.from_dh([kinverse.DHRow(a=0.3), kinverse.DHRow(a=0.2)], name="panda")  # not the Panda
+    viewer = serve(kinverse.Robot(dh.joints, name="panda", base_link="panda_link0"), block=False)
+    try:
+        assert viewer.scene.meshes_drawn == 0
+        assert any("no links" in n and "capsules" in n for n in viewer.notes)
+    finally:
+        viewer.close()

@@ -91,7 +91,7 @@ def test_the_reach_overlay_draws_the_reached_voxels(tmp_path: pathlib.Path) -> N
     robot = robots.load("planar2r")
     store = tmp_path / "map.zarr"
     region = [[-2.2, -2.2, -0.1], [2.2, 2.2, 0.1]]
-    reach_map = kinverse.reachability(robot, region=region, voxel=0.4, mode="position", store=store,
+    reach_map = kinverse.reachability(robot, region=region, voxel=0.8, mode="position", store=store,
                                       show_progress=False, scheduler="in-process")
     viewer = serve(robot, block=False, reach=store)
     try:

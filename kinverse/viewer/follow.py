@@ -202,6 +202,9 @@ class Follower:
         with self._lock:
             settings = replace(self._settings, **changes)  # type: ignore[arg-type]
         loop = self._make_loop(settings)
+        q, target = self.q, self.target
+        loop.step(q, target)  # compiled here, in the caller's thread, not in the loop's
+        self._record(q, target, settings)
         with self._lock:
             self._settings, self._loop = settings, loop
             self._generation += 1

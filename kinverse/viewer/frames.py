@@ -103,8 +103,10 @@ def link_frames(robot: Robot, description: Description | None = None) -> LinkFra
     segments = _chain_skeleton(robot)
     if description is not None:
         placed = {name: (a, o) for name, a, o in zip(names, anchor, offset)}
-        missing = [name for name in (robot.base_link, *(j.child for j in robot.joints)) if name
-                   and name not in description.visuals]
+        missing = [name or f"(joint {j.name!r} names no child link)" for name, j in
+                   zip((j.child for j in robot.joints), robot.joints) if name not in description.visuals]
+        if robot.base_link not in description.visuals:
+            missing.insert(0, robot.base_link or "(no base link)")
         if missing:
             raise ModelError(f"the description {description.source} has no links {missing} of robot {robot.name!r}")
 

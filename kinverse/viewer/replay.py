@@ -239,10 +239,12 @@ class Replay(Session):
         """Jump the timeline to ``t`` [s] (clipped to the runs) and pause."""
         self._time = float(np.clip(t, 0.0, self.duration))
         self._playing = False
+        self.play_button.label = "play"
 
     def play(self) -> None:
         """Run the timeline (it loops)."""
         self._playing = True
+        self.play_button.label = "pause"
 
     def _frame(self, index: int) -> None:
         now = time.perf_counter()

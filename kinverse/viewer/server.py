@@ -230,7 +230,12 @@ def serve(robot_or_model: Robot | str | os.PathLike[str], port: int | None = Non
         overlay = None if reach is None else ReachOverlay(server, reach, robot.name)
         if overlay is not None:
             notes.append(overlay.note)
-        scene = RobotScene(server, link_frames(robot, description), description)
+        try:
+            frames = link_frames(robot, description)
+        except ModelError as exc:  # a robot named like a built-in one but with other links
+            notes.append(f"{exc}; drawn as capsules")
+            description, frames = None, link_frames(robot)
+        scene = RobotScene(server, frames, description)
         notes.extend(scene.notes)
         add_stage(server, reach_of(robot))
         panel = Panel(server, follower, notes, overlay)
