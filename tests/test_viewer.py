@@ -174,6 +174,31 @@ def test_the_loop_thread_follows_a_target(law: str, tolerance: float) -> None:
     assert np.isclose(snap.history[1][-1], error(), atol=1e-9)
 
 
+def test_a_target_set_while_the_loop_comes_to_rest_is_followed() -> None:
+    """The loop rests once the arm stops; a target set during the tick that found the rest
+    must not be lost (it was, before the target carried a version)."""
+    robot = robots.load("panda")
+    follower = Follower(robot, robot.home, settings=LoopSettings(law="pseudo-inverse", gain=50.0))
+    follower.warm_up()
+    follower.start()
+    try:
+        start = robot.fk(robot.home)
+        for k in range(200):  # hammer the rest/target boundary
+            target = start.copy()
+            target[:3, 3] += [0.0, 0.0005 * (k % 2), 0.0]
+            follower.set_target(target)
+            time.sleep(0.003)
+        final = start.copy()
+        final[:3, 3] += [0.05, 0.05, -0.05]
+        follower.set_target(final)
+        deadline = time.monotonic() + 15
+        while time.monotonic() < deadline and np.linalg.norm(robot.fk(follower.q)[:3, 3] - final[:3, 3]) > 1e-4:
+            time.sleep(0.02)
+        assert np.linalg.norm(robot.fk(follower.q)[:3, 3] - final[:3, 3]) < 1e-4, follower.snapshot().status
+    finally:
+        follower.stop()
+
+
 def test_loop_settings_are_checked() -> None:
     with pytest.raises(SolverError, match="valid|laws"):
         LoopSettings(law="newton")
@@ -313,7 +338,7 @@ def test_a_client_that_never_reads_does_not_stall_the_loop() -> None:
             deadline = time.monotonic() + 20
             while time.monotonic() < deadline and np.linalg.norm(robot.fk(viewer.q)[:3, 3] - target[:3, 3]) > 1e-4:
                 time.sleep(0.02)
-            assert np.linalg.norm(robot.fk(viewer.q)[:3, 3] - target[:3, 3]) < 1e-4
+            assert np.linalg.norm(robot.fk(viewer.q)[:3, 3] - target[:3, 3]) < 1e-4, viewer.follower.snapshot().status
             assert viewer.follower.snapshot().steps > steps
             target = target.copy()
             target[:3, 3] += [0.0, 0.05, -0.03]

@@ -176,7 +176,7 @@ def test_the_robot_is_drawn_follows_the_target_and_the_server_shuts_down(tmp_pat
         moved = browser.settled(tmp_path / "moved.png")
         changed = np.abs(moved.astype(int) - start.astype(int)).sum(axis=2) > 60
         assert changed.sum() > 1000, "the drawing did not move with the arm"
-        assert robot_pixels(moved) > 2000
+        assert robot_pixels(moved) > 0.3 * drawn  # still the arm, seen from another side
         # The browser closes; a new one connects and is served the same scene, without the robot.
         browser.close()
         browser = Browser()

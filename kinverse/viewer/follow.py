@@ -12,6 +12,7 @@ rate.
 from __future__ import annotations
 
 import collections
+import sys
 import threading
 import time
 from dataclasses import dataclass, replace
@@ -142,6 +143,7 @@ class Follower:
         self._generation = 0
         self._status = "following"
         self._resting = False
+        self._target_version = 0
         self._history: collections.deque[tuple[float, float, float, FloatArray]] = collections.deque(maxlen=_HISTORY)
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, name="kinverse-viewer-loop", daemon=True)
@@ -177,6 +179,7 @@ class Follower:
         pose = as_pose(T, "target")
         with self._lock:
             self._target = pose.copy()
+            self._target_version += 1
             self._resting = False
 
     def set_q(self, q: ArrayLike, hold: bool = True) -> None:
@@ -253,35 +256,48 @@ class Follower:
     def _run(self) -> None:
         last = time.perf_counter()
         owed = 0.0
+        complained = False
         while not self._stop.wait(TICK):
-            now = time.perf_counter()
-            with self._lock:
-                q0, target, loop, settings = self._q, self._target.copy(), self._loop, self._settings
-                generation, resting = self._generation, self._resting
-            owed = min(owed + (now - last) / settings.dt, float(MAX_STEPS))
-            last = now
-            if not settings.running or resting:
-                owed = 0.0  # held, or at rest until the target, q or the settings change
-                continue
-            steps = int(owed)
-            owed -= steps
-            q, status = q0.copy(), "following"
             try:
-                for _ in range(steps):
-                    q = loop.step(q, target)[1]
-                if not np.all(np.isfinite(q)):
-                    raise FloatingPointError
-            except (FloatingPointError, InputError):
-                q, steps, status = q0.copy(), 0, "diverged: q left the finite numbers; the arm was put back"
-            # At rest: the steps of this tick moved no joint by more than REST [rad or m].
-            rest = steps > 0 and float(np.abs(q - q0).max()) <= REST
-            record = self._record(q, target, settings)
-            with self._lock:
-                if generation != self._generation:
-                    continue  # q, the target or the law changed under the batch: drop it
-                self._q = q
-                self._steps += steps
-                self._time += steps * settings.dt
-                self._status = "at rest (waiting for the target to move)" if rest else status
-                self._resting = rest or status != "following"
-                self._history.append((self._time, record[0], record[1], record[2]))
+                owed, last = self._tick(owed, last)
+            except Exception as exc:  # the thread must outlive a bad tick; rest and say so
+                with self._lock:
+                    self._status = f"loop error {type(exc).__name__}: {exc}"
+                    self._resting = True
+                if not complained:
+                    print(f"kinverse viewer: {self._status}", file=sys.stderr)
+                    complained = True
+
+    def _tick(self, owed: float, last: float) -> tuple[float, float]:
+        """One wake-up: the steps the clock owes, then the shared state updated; (owed, now)."""
+        now = time.perf_counter()
+        with self._lock:
+            q0, target, loop, settings = self._q, self._target.copy(), self._loop, self._settings
+            generation, version, resting = self._generation, self._target_version, self._resting
+        owed = min(owed + (now - last) / settings.dt, float(MAX_STEPS))
+        if not settings.running or resting:
+            return 0.0, now  # held, or at rest until the target, q or the settings change
+        steps = int(owed)
+        owed -= steps
+        q, status = q0.copy(), "following"
+        try:
+            for _ in range(steps):
+                q = loop.step(q, target)[1]
+            if not np.all(np.isfinite(q)):
+                raise FloatingPointError
+        except (FloatingPointError, InputError):
+            q, steps, status = q0.copy(), 0, "diverged: q left the finite numbers; the arm was put back"
+        # At rest: the steps of this tick moved no joint by more than REST [rad or m].
+        rest = steps > 0 and float(np.abs(q - q0).max()) <= REST
+        record = self._record(q, target, settings)
+        with self._lock:
+            if generation != self._generation:
+                return owed, now  # q or the law changed under the batch: drop it
+            self._q = q
+            self._steps += steps
+            self._time += steps * settings.dt
+            self._status = "at rest (waiting for the target to move)" if rest else status
+            # A target set during the batch is not the one this tick rested at.
+            self._resting = (rest or status != "following") and version == self._target_version
+            self._history.append((self._time, record[0], record[1], record[2]))
+        return owed, now
