@@ -13,6 +13,7 @@ nav:
   - Reliability: reliability.md
   - The paper's experiments: paper.md
   - Installing: install.md
+  - The viewer: viewer.md
   - API reference:
       - kinverse: api/kinverse.md
       - Robots and models: api/model.md
@@ -20,6 +21,7 @@ nav:
       - Solvers: api/solve.md
       - Reachability: api/reach.md
       - Paper and plots: api/paper.md
+      - Viewer: api/viewer.md
 validation:
   omitted_files: info
   absolute_links: info
