@@ -356,3 +356,18 @@ def test_a_robot_whose_links_are_not_in_its_description_is_drawn_as_capsules() -
         assert any("no links" in n and "capsules" in n for n in viewer.notes)
     finally:
         viewer.close()
+
+
+def test_an_mjcf_file_is_served_as_capsules() -> None:
+    pytest.importorskip("mujoco", reason="MJCF needs the mujoco package (the mjcf extra)")
+    path = pathlib.Path(__file__).parents[1] / "examples" / "data" / "puma560_position.xml"
+    if not path.is_file():
+        pytest.skip(f"{path} is not in this checkout")
+    viewer = serve(path, block=False)
+    try:
+        assert viewer.robot.dof == 6 and viewer.scene.meshes_drawn == 0
+        assert any("MJCF" in n and "capsules" in n for n in viewer.notes)
+        reference = kinverse.Robot.from_mjcf(path)
+        assert np.allclose(viewer.robot.fk(viewer.q), reference.fk(viewer.q))
+    finally:
+        viewer.close()

@@ -44,7 +44,7 @@ _PANEL_EVERY = 6  # panel refresh every 6 frames: 5 Hz
 
 def load_robot(robot: Robot | str | os.PathLike[str], base_link: str | None = None,
                tip_link: str | None = None) -> tuple[Robot, Description | None, str]:
-    """A robot and its visuals from a Robot, a built-in name or a URDF file.
+    """A robot and its visuals from a Robot, a built-in name, a URDF or an MJCF file.
 
     Returns:
         ``(robot, description or None, note)``; the note says where the meshes come from.
@@ -71,9 +71,19 @@ def load_robot(robot: Robot | str | os.PathLike[str], base_link: str | None = No
     if not (os.path.isfile(text) or text.lstrip().startswith("<")):
         raise ModelError(f"{text!r} is neither a built-in robot (built-in robots are {robots.names()}) "
                          "nor a URDF file")
+    if _is_mjcf(text):
+        built = Robot.from_mjcf(text, base_link=base_link, tip_link=tip_link)
+        return built, None, f"{built.name}: MJCF geometry is not drawn yet; drawn as capsules"
     built = Robot.from_urdf(text, base_link=base_link, tip_link=tip_link)
     description = read_description(text)
     return built, description, f"meshes from {description.source}"
+
+
+def _is_mjcf(text: str) -> bool:
+    """An MJCF file (``.xml`` or ``.mjcf``) or MJCF text (a ``<mujoco>`` root), not a URDF."""
+    if text.lstrip().startswith("<"):
+        return "<mujoco" in text[:4096]
+    return text.lower().endswith((".xml", ".mjcf"))
 
 
 def reach_of(robot: Robot) -> float:
