@@ -4,7 +4,7 @@ and bad input. The judges are finite differences and the serial Robot of the sam
 import numpy as np
 import pytest
 
-from kinverse import InputError, Model, Robot, URDFError
+from kinverse import InputError, Model, ModelError, Robot, URDFError
 from kinverse.transforms import rpy_to_matrix, transform
 
 
@@ -110,10 +110,14 @@ def test_floating_base_composes_with_the_fixed_tree(rng):
 
 def test_unknown_frames_list_near_matches():
     model = Model.from_urdf(TREE)
-    with pytest.raises(InputError, match=r"'tpi' is not a frame.*did you mean 'tip'"):
+    with pytest.raises(ModelError, match=r"'tpi' is not a frame.*did you mean 'tip'"):
         model.fk(np.zeros(model.dof), "tpi")
-    with pytest.raises(InputError, match="did you mean 'right'"):
+    with pytest.raises(ModelError, match="did you mean 'right'"):
+        model.jacobian(np.zeros(model.dof), ["tip", "rigth"])
+    with pytest.raises(ModelError, match="did you mean 'right'"):
         model.chain("rigth")
+    with pytest.raises(InputError, match="shape"):
+        model.fk(np.zeros(model.dof + 1), "tip")
 
 
 @pytest.mark.parametrize("text, match", [

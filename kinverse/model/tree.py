@@ -26,7 +26,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from kinverse._validate import real_array
-from kinverse.exceptions import InputError
+from kinverse.exceptions import InputError, ModelError
 from kinverse.model import _tree_kernels
 from kinverse.model.description import MOVING, Description, listing, near_matches
 from kinverse.model.mjcf import read_mjcf
@@ -238,7 +238,7 @@ class Model:
         for i, name in enumerate(names):
             k = self.index.get(name) if isinstance(name, str) else None
             if k is None:
-                raise InputError(f"frame {near_matches(name, self.frames, 'frame')}")
+                raise ModelError(f"frame {near_matches(name, self.frames, 'frame')}")
             out[i] = k
         needed = np.zeros(len(self.links), dtype=np.bool_)
         for k in out:
@@ -272,7 +272,8 @@ class Model:
             (..., 4, 4) for one name, (..., k, 4, 4) for a list of k names or all frames.
 
         Raises:
-            InputError: for a bad ``q`` or an unknown frame (the message lists near matches).
+            InputError: for a bad ``q``.
+            ModelError: for an unknown frame (the message lists near matches).
         """
         if type(q) is np.ndarray and q.dtype is _F64 and q.ndim == 1 and q.shape[0] == self._n and q.flags.carray:
             # One configuration, the form loops pass: one compiled call, no reshaping.
@@ -345,5 +346,5 @@ class Model:
         """
         for value, what in ((tip, "tip"), (base, "base")):
             if value is not None and (not isinstance(value, str) or value not in self.index):
-                raise InputError(f"{what} frame {near_matches(value, self.frames, 'frame')}")
+                raise ModelError(f"{what} frame {near_matches(value, self.frames, 'frame')}")
         return Robot.from_description(self.description, base, tip)
