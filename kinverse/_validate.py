@@ -153,8 +153,10 @@ def positive_int(value: object, name: str, *, minimum: int = 1, error: type[Exce
     """
     if isinstance(value, bool) or value is None:
         raise error(f"{name} must be an integer >= {minimum}, got {value!r}")
-    if isinstance(value, numbers.Integral) or isinstance(value, numbers.Real) and math.isfinite(float(value)) and float(value).is_integer():
+    if isinstance(value, numbers.Integral):
         out = int(value)
+    elif isinstance(value, numbers.Real) and math.isfinite(float(value)) and float(value).is_integer():
+        out = int(float(value))
     else:
         raise error(f"{name} must be an integer >= {minimum}, got {value!r}")
     if out < minimum:

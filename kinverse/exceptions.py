@@ -7,6 +7,8 @@ exception: solvers and loops report it in their results.
 
 from __future__ import annotations
 
+from types import ModuleType
+
 __all__ = [
     "InputError",
     "KinverseError",
@@ -47,7 +49,7 @@ class MissingDependencyError(KinverseError, ImportError):
     """An optional dependency is not installed; the message says which extra to install."""
 
 
-def require(module: str, extra: str) -> object:
+def require(module: str, extra: str) -> ModuleType:
     """Import an optional module, or raise :class:`MissingDependencyError` with the fix.
 
     Args:
