@@ -1,0 +1,441 @@
+"""Closed-form inverse kinematics: every solution of six-joint arms with a special structure.
+
+Two structures have closed forms, and both are recognised from the joint axes of the
+model in its zero configuration (never from its name), so a DH table and a URDF of the
+same arm, with any base and tool transform, give the same solutions:
+
+- a **spherical wrist** (joints 4, 5, 6 revolute with axes through one point), with
+  revolute joints 1 and 2 and a revolute or prismatic joint 3: PUMA 560, the Stanford arm
+  (RRPRRR), KUKA- and ABB-like arms with a shoulder offset. Pieper's method: the wrist
+  centre fixes joints 1-3 (up to 4 ways), the orientation fixes joints 4-6 (2 ways each);
+- **three parallel axes** (joints 2, 3, 4), six revolute joints, axes 5 and 6 meeting:
+  the Universal Robots family. Joint 1 from the height of the wrist point along the
+  parallel axes (2 ways), joint 5 from the tool axis (2 ways), joint 6, then a planar
+  two-link problem (2 ways).
+
+So a generic target has at most 8 solutions modulo 2 pi (8 classes), and each is exact to
+rounding: every candidate is checked by forward kinematics and polished by Newton steps
+when the model is only nearly special (see :data:`GEOMETRY_TOLERANCE`). The derivation,
+the detection and the degenerate cases are described in ``docs/analytic.md``.
+
+Joint limits and turns: a class is a solution modulo 2 pi on the revolute joints.
+Within limits (the default) each class gives every representative ``q_i + 2 pi k`` that
+lies within the limits (``turns="all"``; a joint without limits on one side gives only
+the representative nearest the reference) or only the nearest to the reference
+(``turns="nearest"``); classes with no representative inside the limits are dropped. The
+reference is ``q0``, or ``robot.home`` when it is not given.
+
+Degenerate targets (a wrist singularity, where two wrist axes line up; a shoulder
+singularity, where the wrist point lies on axis 1) have infinitely many solutions: the free
+joint takes its reference value, one representative set is returned, and
+:class:`Solutions` says so (``degenerate``, ``free_joints``, ``notes``).
+
+Example:
+    >>> import numpy as np
+    >>> from kinverse import analytic, robots
+    >>> puma = robots.load("puma560")
+    >>> T = puma.fk(np.array([0.3, 0.6, -1.2, 0.4, 0.9, -0.5]))
+    >>> Q = analytic.all_solutions(puma, T, within_limits=False)
+    >>> Q.shape
+    (8, 6)
+    >>> bool(np.abs(puma.fk(Q) - T).max() < 1e-12)
+    True
+"""
+
+from __future__ import annotations
+
+import math
+import weakref
+from dataclasses import dataclass
+from itertools import product
+from typing import Literal
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from kinverse._validate import as_pose, as_poses
+from kinverse.exceptions import InputError, ModelError, SolverError
+from kinverse.model.robot import Robot
+from kinverse.solve.analytic import _kernels as K
+from kinverse.solve.analytic._geometry import GEOMETRY_TOLERANCE, Geometry, detect
+
+__all__ = [
+    "GEOMETRY_TOLERANCE",
+    "Geometry",
+    "Solutions",
+    "SolutionsBatch",
+    "all_solutions",
+    "all_solutions_batch",
+    "analyze",
+    "geometry",
+    "nearest",
+    "supports",
+]
+
+FloatArray = NDArray[np.float64]
+Turns = Literal["all", "nearest"]
+_TURNS = ("all", "nearest")
+
+# Detected structures (or the refusal), per robot: robots are immutable, and detection
+# costs ~100 us, far more than a solve. Weak keys: a robot dropped by the caller goes.
+_GEOMETRIES: weakref.WeakKeyDictionary[Robot, Geometry | ModelError] = weakref.WeakKeyDictionary()
+
+
+@dataclass(frozen=True, eq=False)
+class Solutions:
+    """Every closed-form solution of one target (see :func:`analyze`); arrays read-only.
+
+    Attributes:
+        q: Solutions (k, n) [rad] or [m], sorted by distance to the reference; k = 0
+            when the target is out of reach or every solution is outside the limits.
+        position_error: |p_d - p(q)| of each row (k,) [m].
+        orientation_error: Angle of R_d R(q)^T of each row (k,) [rad].
+        classes: Index (k,) of each row's class (solutions equal modulo 2 pi share one).
+        class_count: Number of classes found, before the joint limits (8 for a generic
+            reachable target).
+        degenerate: Whether the target has infinitely many solutions (a free joint).
+        free_joints: Names of the joints set to their reference value because any value
+            solves (empty when not degenerate).
+        notes: A sentence on the degenerate case, or on why nothing was found; empty otherwise.
+        geometry: The structure the solutions come from.
+    """
+
+    q: FloatArray
+    position_error: FloatArray
+    orientation_error: FloatArray
+    classes: NDArray[np.int64]
+    class_count: int
+    degenerate: bool
+    free_joints: tuple[str, ...]
+    notes: str
+    geometry: Geometry
+
+    def __len__(self) -> int:
+        return int(self.q.shape[0])
+
+
+@dataclass(frozen=True, eq=False)
+class SolutionsBatch:
+    """Closed-form solutions of many targets (see :func:`all_solutions_batch`); arrays read-only.
+
+    Attributes:
+        q: (m, 8, n): row i holds ``count[i]`` solutions of target i, one per class (the
+            representative nearest the reference), then NaN.
+        count: Solutions per target (m,).
+        position_error: (m, 8) [m], NaN where there is no solution.
+        orientation_error: (m, 8) [rad], NaN where there is no solution.
+        degenerate: (m,) whether target i has infinitely many solutions.
+        geometry: The structure the solutions come from.
+    """
+
+    q: FloatArray
+    count: NDArray[np.int64]
+    position_error: FloatArray
+    orientation_error: FloatArray
+    degenerate: NDArray[np.bool_]
+    geometry: Geometry
+
+    def __len__(self) -> int:
+        return int(self.count.shape[0])
+
+    def solutions(self, i: int) -> FloatArray:
+        """The solutions (count[i], n) of target i."""
+        return self.q[i, : self.count[i]]
+
+
+# ---------------------------------------------------------------------- geometry
+def _check_robot(robot: Robot) -> None:
+    if not isinstance(robot, Robot):
+        raise InputError(f"robot must be a kinverse Robot, got {type(robot).__name__}")
+
+
+def geometry(robot: Robot) -> Geometry:
+    """The closed-form structure of ``robot`` (detected once per robot, then cached).
+
+    Raises:
+        InputError: if ``robot`` is not a :class:`kinverse.Robot`.
+        ModelError: if the robot has neither structure; the message says what was checked
+            and where each check failed.
+    """
+    _check_robot(robot)
+    found = _GEOMETRIES.get(robot)
+    if found is None:
+        try:
+            found = detect(robot)
+        except ModelError as exc:
+            found = exc
+        _GEOMETRIES[robot] = found
+    if isinstance(found, ModelError):
+        raise ModelError(str(found))
+    return found
+
+
+def supports(robot: Robot) -> bool:
+    """Whether ``robot`` has a structure with a closed form (see :func:`geometry`)."""
+    try:
+        geometry(robot)
+    except ModelError:
+        return False
+    return True
+
+
+# ---------------------------------------------------------------------- single target
+def _reference(robot: Robot, q0: ArrayLike | None) -> FloatArray:
+    if q0 is None:
+        return np.array(robot.home, dtype=float)
+    q = robot.check_q(q0, "q0")
+    if q.shape != (robot.dof,):
+        raise InputError(f"q0 must have shape ({robot.dof},) for robot {robot.name!r}, got {q.shape}")
+    return np.array(q, dtype=float)
+
+
+def _check_turns(turns: str) -> str:
+    if not isinstance(turns, str) or turns not in _TURNS:
+        raise SolverError(f"unknown turns {turns!r}; expected one of {list(_TURNS)}")
+    return turns
+
+
+def _run(geo: Geometry, targets: FloatArray, qref: FloatArray, mode: int) -> tuple[FloatArray, FloatArray]:
+    m = targets.shape[0]
+    out = np.empty((m, K.MAX_CLASSES, 8))
+    meta = np.empty((m, 3))
+    bad = K.run(geo.plan, targets, qref, mode, out, meta)
+    if bad >= 0:  # as_pose(s) checked these already; the kernel's check is a little stricter
+        raise InputError(f"target {bad} is not a rigid transform (rotation block not orthonormal)")
+    return out, meta
+
+
+def _notes(robot: Robot, geo: Geometry, flags: int) -> tuple[tuple[str, ...], str]:
+    names = robot.joint_names
+    free: list[str] = []
+    notes: list[str] = []
+    if flags & K.FLAG_SHOULDER:
+        free.append(names[0])
+        notes.append("shoulder singularity: the wrist point is on axis 1, so any value of "
+                     f"{names[0]} works")
+    if flags & K.FLAG_ELBOW:
+        free.append(names[1])
+        notes.append(f"the point joint 2 moves is on axis 2, so any value of {names[1]} works")
+    if flags & K.FLAG_WRIST:
+        if geo.kind == "spherical-wrist":
+            free.append(names[3])
+            notes.append(f"wrist singularity: axes 4 and 6 are aligned, so only {names[3]} +- {names[5]} "
+                         f"is fixed")
+        else:
+            free.append(names[5])
+            notes.append(f"wrist singularity: axis 6 is parallel to axes 2-4, so only {names[5]} +- "
+                         f"({names[1]} + {names[2]} + {names[3]}) is fixed")
+    text = "; ".join(notes)
+    if free:
+        text += f"; {', '.join(free)} set to the reference value (q0, or robot.home)"
+    return tuple(free), text
+
+
+def _representatives(geo: Geometry, value: float, i: int, ref: float) -> list[float]:
+    """The values of joint i equal to ``value`` modulo 2 pi (revolute) within its limits."""
+    plan = geo.plan
+    lo, hi = plan[K.PL_LOWER + i], plan[K.PL_UPPER + i]
+    tol = K.LIMIT_TOLERANCE
+    if plan[K.PL_PRISMATIC + i] != 0.0:
+        return [min(max(value, lo), hi)] if lo - tol <= value <= hi + tol else []
+    two_pi = 2 * math.pi
+    if math.isinf(lo) or math.isinf(hi):
+        k = math.floor((ref - value) / two_pi + 0.5)
+        if math.isfinite(hi):
+            k = min(k, math.floor((hi + tol - value) / two_pi))
+        if math.isfinite(lo):
+            k = max(k, math.ceil((lo - tol - value) / two_pi))
+        return [value + two_pi * k]
+    kmin = math.ceil((lo - tol - value) / two_pi)
+    kmax = math.floor((hi + tol - value) / two_pi)
+    return [min(max(value + two_pi * k, lo), hi) for k in range(kmin, kmax + 1)]
+
+
+def analyze(
+    robot: Robot,
+    target: ArrayLike,
+    q0: ArrayLike | None = None,
+    *,
+    turns: Turns = "all",
+    within_limits: bool = True,
+) -> Solutions:
+    """Every closed-form solution of one target, with what is known about them.
+
+    Args:
+        robot: A robot with a spherical wrist or three parallel axes (:func:`geometry`).
+        target: Tool pose (4, 4) in the world frame.
+        q0: Reference configuration (n,): free joints of a degenerate target take its values,
+            representatives are chosen near it and rows are sorted by distance to it;
+            ``robot.home`` when None.
+        turns: ``"all"``: every 2 pi representative within the limits; ``"nearest"``: per
+            class, the one nearest the reference.
+        within_limits: False gives one row per class regardless of the limits (revolute
+            joints nearest the reference when ``q0`` is given, else in (-pi, pi]); ``turns``
+            is then ignored.
+
+    Returns:
+        A :class:`Solutions`.
+
+    Raises:
+        InputError: for a target that is not a rigid transform or a bad ``q0``.
+        ModelError: for a robot without a supported structure.
+        SolverError: for an unknown ``turns``.
+    """
+    geo = geometry(robot)
+    _check_turns(turns)
+    if not isinstance(within_limits, (bool, np.bool_)):
+        raise SolverError(f"within_limits must be True or False, got {within_limits!r}")
+    T = as_pose(target, "target")
+    ref = _reference(robot, q0)
+    out, meta = _run(geo, np.ascontiguousarray(T[np.newaxis]), ref[np.newaxis], K.MODE_CLASSES)
+    count, flags = int(meta[0, K.M_COUNT]), int(meta[0, K.M_FLAGS])
+    classes = out[0, :count]
+    rows: list[tuple[int, FloatArray]] = []
+    for j, row in enumerate(classes):
+        q = row[:6]
+        if not within_limits:
+            if q0 is not None:
+                q = np.where(robot.prismatic, q, q + 2 * np.pi * np.round((ref - q) / (2 * np.pi)))
+            rows.append((j, np.array(q)))
+            continue
+        options = [_representatives(geo, float(q[i]), i, float(ref[i])) for i in range(robot.dof)]
+        if turns == "nearest":
+            options = [sorted(o, key=lambda v, r=float(ref[i]): abs(v - r))[:1] for i, o in enumerate(options)]
+        rows.extend((j, np.array(combo)) for combo in product(*options))
+    Q = np.array([r for _, r in rows]).reshape(-1, robot.dof)
+    index = np.array([j for j, _ in rows], dtype=np.int64)
+    order = np.argsort(np.linalg.norm(Q - ref, axis=1), kind="stable")
+    Q, index = Q[order], index[order]
+    errors = _errors(robot, T, Q)
+    free, notes = _notes(robot, geo, flags)
+    if count == 0:
+        notes = "no solution: the target is out of reach"
+    elif not len(Q):
+        notes = (f"{count} solution class(es), none within the joint limits"
+                 + (f" ({notes})" if notes else ""))
+    for a in (Q, index, *errors):
+        a.setflags(write=False)
+    return Solutions(Q, errors[0], errors[1], index, count, bool(free), free, notes, geo)
+
+
+def _errors(robot: Robot, T: FloatArray, Q: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Position [m] and orientation [rad] errors of each row of Q, by the robot's own FK."""
+    if not len(Q):
+        return np.zeros(0), np.zeros(0)
+    F = robot.fk(Q)
+    position = np.linalg.norm(F[:, :3, 3] - T[:3, 3], axis=1)
+    A = T[:3, :3] @ np.swapaxes(F[:, :3, :3], 1, 2)
+    cos = np.clip((np.trace(A, axis1=1, axis2=2) - 1) / 2, -1.0, 1.0)
+    sin = 0.5 * np.linalg.norm(np.stack([A[:, 2, 1] - A[:, 1, 2], A[:, 0, 2] - A[:, 2, 0],
+                                         A[:, 1, 0] - A[:, 0, 1]], axis=1), axis=1)
+    return position, np.arctan2(sin, cos)
+
+
+def all_solutions(
+    robot: Robot,
+    target: ArrayLike,
+    q0: ArrayLike | None = None,
+    *,
+    turns: Turns = "all",
+    within_limits: bool = True,
+) -> FloatArray:
+    """Every closed-form solution (k, n) of one target: :attr:`Solutions.q` of :func:`analyze`.
+
+    Args:
+        robot: A robot with a spherical wrist or three parallel axes.
+        target: Tool pose (4, 4) in the world frame.
+        q0, turns, within_limits: As in :func:`analyze`.
+
+    Returns:
+        Joint values (k, n) [rad] or [m], read-only; k = 0 when none exists.
+
+    Raises:
+        InputError, ModelError, SolverError: as :func:`analyze`; a batch of targets goes to
+            :func:`all_solutions_batch`.
+    """
+    arr = np.asarray(target) if isinstance(target, np.ndarray) else None
+    if arr is not None and arr.ndim == 3:
+        raise InputError(f"all_solutions takes one (4, 4) target; for a batch {arr.shape} use "
+                         "kinverse.analytic.all_solutions_batch")
+    return analyze(robot, target, q0, turns=turns, within_limits=within_limits).q
+
+
+def all_solutions_batch(
+    robot: Robot,
+    targets: ArrayLike,
+    q0: ArrayLike | None = None,
+    *,
+    within_limits: bool = True,
+) -> SolutionsBatch:
+    """Closed-form solutions of many targets in one compiled call: one row per class.
+
+    Args:
+        robot: A robot with a spherical wrist or three parallel axes.
+        targets: Tool poses (m, 4, 4) in the world frame.
+        q0: Reference (n,) or (m, n): per class the 2 pi representative nearest to it
+            within the limits, and the value of a free joint; ``robot.home`` when None.
+        within_limits: False keeps every class, revolute joints in (-pi, pi].
+
+    Returns:
+        A :class:`SolutionsBatch`.
+
+    Raises:
+        InputError: for a target (named by index) that is not a rigid transform, or bad q0.
+        ModelError: for a robot without a supported structure.
+    """
+    geo = geometry(robot)
+    T = np.ascontiguousarray(as_poses(targets, "targets"))
+    if T.ndim != 3:
+        raise InputError(f"targets must have shape (m, 4, 4), got {T.shape}")
+    m = T.shape[0]
+    if q0 is None:
+        ref = np.array(robot.home, dtype=float)[np.newaxis]
+    else:
+        ref = np.ascontiguousarray(robot.check_q(q0, "q0"), dtype=float)
+        if ref.shape == (robot.dof,):
+            ref = ref[np.newaxis]
+        elif ref.shape != (m, robot.dof):
+            raise InputError(f"q0 must have shape ({robot.dof},) or ({m}, {robot.dof}), got {ref.shape}")
+    out, meta = _run(geo, T, ref, K.MODE_LIMITED if within_limits else K.MODE_CLASSES)
+    count = meta[:, K.M_COUNT].astype(np.int64)
+    q = np.ascontiguousarray(out[:, :, :6])
+    position = np.ascontiguousarray(out[:, :, 6])
+    orientation = np.ascontiguousarray(out[:, :, 7])
+    empty = np.arange(K.MAX_CLASSES)[np.newaxis] >= count[:, np.newaxis]
+    q[empty] = np.nan
+    position[empty] = np.nan
+    orientation[empty] = np.nan
+    degenerate = meta[:, K.M_FLAGS] != 0
+    for a in (q, count, position, orientation, degenerate):
+        a.setflags(write=False)
+    return SolutionsBatch(q, count, position, orientation, degenerate, geo)
+
+
+# ---------------------------------------------------------------------- the solver's entry
+def nearest(robot: Robot, target: FloatArray, q0: FloatArray) -> tuple[FloatArray, float, float, str]:
+    """The solution within the limits nearest (Euclidean norm) to q0, for :func:`kinverse.solve`.
+
+    Args:
+        robot: A robot with a supported structure.
+        target: Tool pose (4, 4), already checked to be a rigid transform.
+        q0: Reference configuration (n,), float64.
+
+    Returns:
+        ``(q, position_error, orientation_error, reason)``: q (n,) within the limits and its
+        errors [m], [rad]; reason ``"converged"`` (errors below the kernel's 1e-9 scale),
+        ``"unreachable"`` (no solution: q is q0) or ``"joint_limits"`` (solutions exist,
+        none within the limits: q is the nearest clipped onto them).
+
+    Raises:
+        ModelError: for a robot without a supported structure.
+    """
+    geo = geometry(robot)
+    out, meta = _run(geo, np.ascontiguousarray(target).reshape(1, 4, 4), q0.reshape(1, 6), K.MODE_NEAREST)
+    status = int(meta[0, K.M_STATUS])
+    if status == K.STATUS_UNREACHABLE:
+        F = robot.fk(q0)
+        return q0.copy(), float(np.linalg.norm(F[:3, 3] - target[:3, 3])), float(
+            _errors(robot, target, q0[np.newaxis])[1][0]), "unreachable"
+    row = out[0, 0]
+    reason = "converged" if status == K.STATUS_OK else "joint_limits"
+    return row[:6].copy(), float(row[6]), float(row[7]), reason
