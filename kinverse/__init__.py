@@ -47,7 +47,7 @@ from kinverse.model import robots
 from kinverse.model.robot import DHRow, Joint, Mimic, Robot
 from kinverse.model.tree import Model
 from kinverse.reach import ReachabilityMap, reachability
-from kinverse.solve import BatchResult, PathResult, SolveResult, solutions, solve, solve_batch, solve_path
+from kinverse.solve import BatchResult, PathResult, SolveResult, analytic, solutions, solve, solve_batch, solve_path
 from kinverse.solve.starts import solve_multistart
 
 __all__ = [
@@ -90,6 +90,7 @@ __all__ = [
     "solutions",
     "solve_path",
     "PathResult",
+    "analytic",
     "SolveResult",
     "BatchResult",
     # workspace maps

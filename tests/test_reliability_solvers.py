@@ -46,6 +46,10 @@ from kinverse import trajectories as tr
 from kinverse.solve import METHODS, REASONS
 from kinverse.transforms import rot_x, rot_y, so3_log
 
+# The iterative methods: "analytic" solves only arms with a closed form and has no iterations
+# or budgets; tests/test_analytic.py covers it.
+METHODS = tuple(m for m in METHODS if m != "analytic")
+
 ROOT = Path(__file__).resolve().parents[1]
 SETTINGS = settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 # Small budgets: the point is the flag and the values, not the solve rate.

@@ -25,6 +25,7 @@ from kinverse.solve._checks import (
 )
 from kinverse.solve._clik import solve_clik
 from kinverse.solve._restarts import MAX_JUMP, TIME_BUDGET
+from kinverse.solve.analytic._solve import solve_rows
 from kinverse.solve.results import REASONS, BatchResult
 from kinverse.solve.settings import JointLimitMode, Method, settings_for
 from kinverse.solve.settings import attempt_iterations as default_attempt_iterations
@@ -143,6 +144,9 @@ def solve_batch(
         if method == "lm":
             if bad >= 0:  # checked above already; never leave unsolved rows in the result
                 raise InputError(f"targets[{lo + bad}] or its q0 was rejected by the solver")
+            return
+        if method == "analytic":
+            solve_rows(robot, block, starts, task, settings, q_out[lo:hi], stats[lo:hi], jump)
             return
         for k in range(hi - lo):
             # The inputs are checked: straight to the CLIK solver, as solve() does after its checks.

@@ -19,7 +19,7 @@ __all__ = ["ATTEMPT_ITERATIONS", "METHODS", "JointLimitMode", "Method", "SolverS
            "settings_for"]
 
 FloatArray = NDArray[np.float64]
-Method = Literal["lm", "transpose", "transpose-robust", "pinv", "dls"]
+Method = Literal["lm", "transpose", "transpose-robust", "pinv", "dls", "analytic"]
 JointLimitMode = Literal["reject", "project"]
 
 #: Valid ``method`` names.
@@ -28,7 +28,7 @@ LIMIT_MODES: tuple[str, ...] = get_args(JointLimitMode)
 
 #: Default steps per attempt of each method (``attempt_iterations=None``).
 ATTEMPT_ITERATIONS = MappingProxyType(
-    {"lm": 30, "pinv": 100, "dls": 100, "transpose": 2000, "transpose-robust": 2000})
+    {"lm": 30, "pinv": 100, "dls": 100, "transpose": 2000, "transpose-robust": 2000, "analytic": 0})
 
 
 def attempt_iterations(method: str) -> int:

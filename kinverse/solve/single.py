@@ -26,6 +26,7 @@ from kinverse.solve._checks import (
 )
 from kinverse.solve._clik import solve_clik
 from kinverse.solve._restarts import MAX_JUMP, TIME_BUDGET
+from kinverse.solve.analytic._solve import solve_analytic, solve_analytic_within
 from kinverse.solve.results import REASONS, SolveResult
 from kinverse.solve.settings import JointLimitMode, Method, SolverSettings, settings_for
 from kinverse.solve.settings import attempt_iterations as default_attempt_iterations
@@ -61,7 +62,9 @@ def solve(
         q0: Start configuration (n,) within the limits; ``robot.home`` when None.
         task: Rows to solve for (:class:`kinverse.tasks.Task`); the full pose for a pose
             target, the position for a position target.
-        method: One of :data:`METHODS`.
+        method: One of :data:`METHODS`. ``"analytic"``: the closed forms of
+            :mod:`kinverse.analytic` (arms with a spherical wrist or three parallel axes),
+            the solution within the limits nearest to q0; other robots raise SolverError.
         position_tolerance: Success threshold on the position error [m].
         orientation_tolerance: Success threshold on the orientation error [rad]. The
             defaults (1e-6 m, 1e-5 rad) are ten times inside TRAC-IK's 1e-5 criterion.
@@ -124,6 +127,8 @@ def solve(
             q_start = check_q0(robot, q0)
         return _solve_within(robot, target, T_d, q0, q_start, check_max_jump(robot, max_jump), task, method,
                              settings, key, start)
+    if method == "analytic":
+        return solve_analytic(robot, T_d, q_start, task, settings, start)
     if method != "lm":
         return solve_clik(robot, T_d, q_start, task, method, settings, key, start)
     out = np.empty(robot.dof)
@@ -145,6 +150,8 @@ def _solve_within(robot: Robot, target: ArrayLike, T_d: FloatArray, q0: ArrayLik
                   jump: FloatArray, task: Task, method: str, settings: SolverSettings, key: np.uint64,
                   start: float) -> SolveResult:
     """:func:`solve` with |q - q_ref| <= jump as a hard constraint (see ``max_jump``)."""
+    if method == "analytic":
+        return solve_analytic_within(robot, T_d, q_ref, jump, task, settings, start)
     if method != "lm":
         r = solve_clik(robot, T_d, q_ref, task, method, settings, key, start)
         if r.success and beyond_jump(r.q, q_ref, jump):

@@ -54,10 +54,11 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from kinverse._validate import as_pose, as_poses
-from kinverse.exceptions import InputError, ModelError, SolverError
+from kinverse.exceptions import InputError, SolverError
 from kinverse.model.robot import Robot
-from kinverse.solve.analytic import _kernels as K
+from kinverse.solve.analytic import _plan as P
 from kinverse.solve.analytic._geometry import GEOMETRY_TOLERANCE, Geometry, detect
+from kinverse.solve.analytic._kernels import run
 
 __all__ = [
     "GEOMETRY_TOLERANCE",
@@ -68,7 +69,6 @@ __all__ = [
     "all_solutions_batch",
     "analyze",
     "geometry",
-    "nearest",
     "supports",
 ]
 
@@ -78,7 +78,7 @@ _TURNS = ("all", "nearest")
 
 # Detected structures (or the refusal), per robot: robots are immutable, and detection
 # costs ~100 us, far more than a solve. Weak keys: a robot dropped by the caller goes.
-_GEOMETRIES: weakref.WeakKeyDictionary[Robot, Geometry | ModelError] = weakref.WeakKeyDictionary()
+_GEOMETRIES: weakref.WeakKeyDictionary[Robot, Geometry | SolverError] = weakref.WeakKeyDictionary()
 
 
 @dataclass(frozen=True, eq=False)
@@ -154,19 +154,19 @@ def geometry(robot: Robot) -> Geometry:
 
     Raises:
         InputError: if ``robot`` is not a :class:`kinverse.Robot`.
-        ModelError: if the robot has neither structure; the message says what was checked
-            and where each check failed.
+        SolverError: if the robot has neither structure (the closed forms cannot solve it);
+            the message says what was checked and where each check failed.
     """
     _check_robot(robot)
     found = _GEOMETRIES.get(robot)
     if found is None:
         try:
             found = detect(robot)
-        except ModelError as exc:
+        except SolverError as exc:
             found = exc
         _GEOMETRIES[robot] = found
-    if isinstance(found, ModelError):
-        raise ModelError(str(found))
+    if isinstance(found, SolverError):
+        raise SolverError(str(found))
     return found
 
 
@@ -174,7 +174,7 @@ def supports(robot: Robot) -> bool:
     """Whether ``robot`` has a structure with a closed form (see :func:`geometry`)."""
     try:
         geometry(robot)
-    except ModelError:
+    except SolverError:
         return False
     return True
 
@@ -197,9 +197,9 @@ def _check_turns(turns: str) -> str:
 
 def _run(geo: Geometry, targets: FloatArray, qref: FloatArray, mode: int) -> tuple[FloatArray, FloatArray]:
     m = targets.shape[0]
-    out = np.empty((m, K.MAX_CLASSES, 8))
+    out = np.empty((m, P.MAX_CLASSES, 8))
     meta = np.empty((m, 3))
-    bad = K.run(geo.plan, targets, qref, mode, out, meta)
+    bad = run(geo.plan, targets, qref, mode, out, meta)
     if bad >= 0:  # as_pose(s) checked these already; the kernel's check is a little stricter
         raise InputError(f"target {bad} is not a rigid transform (rotation block not orthonormal)")
     return out, meta
@@ -209,14 +209,14 @@ def _notes(robot: Robot, geo: Geometry, flags: int) -> tuple[tuple[str, ...], st
     names = robot.joint_names
     free: list[str] = []
     notes: list[str] = []
-    if flags & K.FLAG_SHOULDER:
+    if flags & P.FLAG_SHOULDER:
         free.append(names[0])
         notes.append("shoulder singularity: the wrist point is on axis 1, so any value of "
                      f"{names[0]} works")
-    if flags & K.FLAG_ELBOW:
+    if flags & P.FLAG_ELBOW:
         free.append(names[1])
         notes.append(f"the point joint 2 moves is on axis 2, so any value of {names[1]} works")
-    if flags & K.FLAG_WRIST:
+    if flags & P.FLAG_WRIST:
         if geo.kind == "spherical-wrist":
             free.append(names[3])
             notes.append(f"wrist singularity: axes 4 and 6 are aligned, so only {names[3]} +- {names[5]} "
@@ -234,9 +234,9 @@ def _notes(robot: Robot, geo: Geometry, flags: int) -> tuple[tuple[str, ...], st
 def _representatives(geo: Geometry, value: float, i: int, ref: float) -> list[float]:
     """The values of joint i equal to ``value`` modulo 2 pi (revolute) within its limits."""
     plan = geo.plan
-    lo, hi = plan[K.PL_LOWER + i], plan[K.PL_UPPER + i]
-    tol = K.LIMIT_TOLERANCE
-    if plan[K.PL_PRISMATIC + i] != 0.0:
+    lo, hi = plan[P.PL_LOWER + i], plan[P.PL_UPPER + i]
+    tol = P.LIMIT_TOLERANCE
+    if plan[P.PL_PRISMATIC + i] != 0.0:
         return [min(max(value, lo), hi)] if lo - tol <= value <= hi + tol else []
     two_pi = 2 * math.pi
     if math.isinf(lo) or math.isinf(hi):
@@ -249,6 +249,10 @@ def _representatives(geo: Geometry, value: float, i: int, ref: float) -> list[fl
     kmin = math.ceil((lo - tol - value) / two_pi)
     kmax = math.floor((hi + tol - value) / two_pi)
     return [min(max(value + two_pi * k, lo), hi) for k in range(kmin, kmax + 1)]
+
+
+def _nearest_value(values: list[float], ref: float) -> list[float]:
+    return [min(values, key=lambda v: abs(v - ref))] if values else []
 
 
 def analyze(
@@ -278,7 +282,7 @@ def analyze(
 
     Raises:
         InputError: for a target that is not a rigid transform or a bad ``q0``.
-        ModelError: for a robot without a supported structure.
+        SolverError: for a robot without a supported structure.
         SolverError: for an unknown ``turns``.
     """
     geo = geometry(robot)
@@ -287,8 +291,8 @@ def analyze(
         raise SolverError(f"within_limits must be True or False, got {within_limits!r}")
     T = as_pose(target, "target")
     ref = _reference(robot, q0)
-    out, meta = _run(geo, np.ascontiguousarray(T[np.newaxis]), ref[np.newaxis], K.MODE_CLASSES)
-    count, flags = int(meta[0, K.M_COUNT]), int(meta[0, K.M_FLAGS])
+    out, meta = _run(geo, np.ascontiguousarray(T[np.newaxis]), ref[np.newaxis], P.MODE_CLASSES)
+    count, flags = int(meta[0, P.M_COUNT]), int(meta[0, P.M_FLAGS])
     classes = out[0, :count]
     rows: list[tuple[int, FloatArray]] = []
     for j, row in enumerate(classes):
@@ -300,7 +304,7 @@ def analyze(
             continue
         options = [_representatives(geo, float(q[i]), i, float(ref[i])) for i in range(robot.dof)]
         if turns == "nearest":
-            options = [sorted(o, key=lambda v, r=float(ref[i]): abs(v - r))[:1] for i, o in enumerate(options)]
+            options = [_nearest_value(o, float(ref[i])) for i, o in enumerate(options)]
         rows.extend((j, np.array(combo)) for combo in product(*options))
     Q = np.array([r for _, r in rows]).reshape(-1, robot.dof)
     index = np.array([j for j, _ in rows], dtype=np.int64)
@@ -350,7 +354,7 @@ def all_solutions(
         Joint values (k, n) [rad] or [m], read-only; k = 0 when none exists.
 
     Raises:
-        InputError, ModelError, SolverError: as :func:`analyze`; a batch of targets goes to
+        InputError, SolverError: as :func:`analyze`; a batch of targets goes to
             :func:`all_solutions_batch`.
     """
     arr = np.asarray(target) if isinstance(target, np.ndarray) else None
@@ -381,7 +385,7 @@ def all_solutions_batch(
 
     Raises:
         InputError: for a target (named by index) that is not a rigid transform, or bad q0.
-        ModelError: for a robot without a supported structure.
+        SolverError: for a robot without a supported structure.
     """
     geo = geometry(robot)
     T = np.ascontiguousarray(as_poses(targets, "targets"))
@@ -396,46 +400,16 @@ def all_solutions_batch(
             ref = ref[np.newaxis]
         elif ref.shape != (m, robot.dof):
             raise InputError(f"q0 must have shape ({robot.dof},) or ({m}, {robot.dof}), got {ref.shape}")
-    out, meta = _run(geo, T, ref, K.MODE_LIMITED if within_limits else K.MODE_CLASSES)
-    count = meta[:, K.M_COUNT].astype(np.int64)
+    out, meta = _run(geo, T, ref, P.MODE_LIMITED if within_limits else P.MODE_CLASSES)
+    count = meta[:, P.M_COUNT].astype(np.int64)
     q = np.ascontiguousarray(out[:, :, :6])
     position = np.ascontiguousarray(out[:, :, 6])
     orientation = np.ascontiguousarray(out[:, :, 7])
-    empty = np.arange(K.MAX_CLASSES)[np.newaxis] >= count[:, np.newaxis]
+    empty = np.arange(P.MAX_CLASSES)[np.newaxis] >= count[:, np.newaxis]
     q[empty] = np.nan
     position[empty] = np.nan
     orientation[empty] = np.nan
-    degenerate = meta[:, K.M_FLAGS] != 0
+    degenerate = meta[:, P.M_FLAGS] != 0
     for a in (q, count, position, orientation, degenerate):
         a.setflags(write=False)
     return SolutionsBatch(q, count, position, orientation, degenerate, geo)
-
-
-# ---------------------------------------------------------------------- the solver's entry
-def nearest(robot: Robot, target: FloatArray, q0: FloatArray) -> tuple[FloatArray, float, float, str]:
-    """The solution within the limits nearest (Euclidean norm) to q0, for :func:`kinverse.solve`.
-
-    Args:
-        robot: A robot with a supported structure.
-        target: Tool pose (4, 4), already checked to be a rigid transform.
-        q0: Reference configuration (n,), float64.
-
-    Returns:
-        ``(q, position_error, orientation_error, reason)``: q (n,) within the limits and its
-        errors [m], [rad]; reason ``"converged"`` (errors below the kernel's 1e-9 scale),
-        ``"unreachable"`` (no solution: q is q0) or ``"joint_limits"`` (solutions exist,
-        none within the limits: q is the nearest clipped onto them).
-
-    Raises:
-        ModelError: for a robot without a supported structure.
-    """
-    geo = geometry(robot)
-    out, meta = _run(geo, np.ascontiguousarray(target).reshape(1, 4, 4), q0.reshape(1, 6), K.MODE_NEAREST)
-    status = int(meta[0, K.M_STATUS])
-    if status == K.STATUS_UNREACHABLE:
-        F = robot.fk(q0)
-        return q0.copy(), float(np.linalg.norm(F[:3, 3] - target[:3, 3])), float(
-            _errors(robot, target, q0[np.newaxis])[1][0]), "unreachable"
-    row = out[0, 0]
-    reason = "converged" if status == K.STATUS_OK else "joint_limits"
-    return row[:6].copy(), float(row[6]), float(row[7]), reason

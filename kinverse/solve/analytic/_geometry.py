@@ -29,15 +29,16 @@ imperfect description still gets exact solutions.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
 from numpy.typing import NDArray
 
-from kinverse.exceptions import ModelError
+from kinverse.exceptions import SolverError
 from kinverse.model.robot import Robot
-from kinverse.solve.analytic import _kernels as K
+from kinverse.solve.analytic import _plan as P
 
 FloatArray = NDArray[np.float64]
 GeometryKind = Literal["spherical-wrist", "parallel-axes"]
@@ -121,7 +122,7 @@ def _perpendicular(w: FloatArray) -> FloatArray:
 
 def _angle(w1: FloatArray, w2: FloatArray) -> float:
     """Angle [rad] between two lines with directions w1, w2 (0 when parallel either way)."""
-    return float(np.arcsin(min(1.0, np.linalg.norm(np.cross(w1, w2)))))
+    return math.asin(min(1.0, float(np.linalg.norm(np.cross(w1, w2)))))
 
 
 def _common_point(points: FloatArray, axes: FloatArray) -> tuple[FloatArray, float]:
@@ -132,7 +133,7 @@ def _common_point(points: FloatArray, axes: FloatArray) -> tuple[FloatArray, flo
         P = np.eye(3) - np.outer(w, w)
         A += P
         b += P @ p
-    c = np.linalg.lstsq(A, b, rcond=None)[0]
+    c = np.asarray(np.linalg.lstsq(A, b, rcond=None)[0], dtype=float)
     worst = max(float(np.linalg.norm((np.eye(3) - np.outer(w, w)) @ (c - p))) for p, w in zip(points, axes))
     return c, worst
 
@@ -187,19 +188,19 @@ def _spherical(robot: Robot, axes: FloatArray, points: FloatArray, home: FloatAr
     if case == "intersecting":
         a = 0.0
         foot1 = foot2
-    plan = K.new_plan()
-    _pack_common(plan, robot, axes, points, home, scale, K.KIND_SPHERICAL)
-    plan[K.PL_CASE] = {"intersecting": K.CASE_INTERSECTING, "parallel": K.CASE_PARALLEL,
-                       "general": K.CASE_GENERAL}[case]
-    plan[K.PL_C:K.PL_C + 3] = centre
-    plan[K.PL_CM:K.PL_CM + 3] = _to_home(home, centre)
-    plan[K.PL_O2:K.PL_O2 + 3] = foot2
-    plan[K.PL_A1:K.PL_A1 + 3] = foot1
-    plan[K.PL_X:K.PL_X + 3] = x
-    plan[K.PL_Y:K.PL_Y + 3] = y
-    plan[K.PL_A] = a
-    plan[K.PL_W1Y] = w1 @ y
-    plan[K.PL_W1Z] = w1 @ w2
+    plan = P.new_plan()
+    _pack_common(plan, robot, axes, points, home, scale, P.KIND_SPHERICAL)
+    plan[P.PL_CASE] = {"intersecting": P.CASE_INTERSECTING, "parallel": P.CASE_PARALLEL,
+                       "general": P.CASE_GENERAL}[case]
+    plan[P.PL_C:P.PL_C + 3] = centre
+    plan[P.PL_CM:P.PL_CM + 3] = _to_home(home, centre)
+    plan[P.PL_O2:P.PL_O2 + 3] = foot2
+    plan[P.PL_A1:P.PL_A1 + 3] = foot1
+    plan[P.PL_X:P.PL_X + 3] = x
+    plan[P.PL_Y:P.PL_Y + 3] = y
+    plan[P.PL_A] = a
+    plan[P.PL_W1Y] = w1 @ y
+    plan[P.PL_W1Z] = w1 @ w2
     kind3 = "prismatic" if prismatic3 else "revolute"
     description = (f"spherical wrist: axes 4-6 meet at {np.round(centre, 6).tolist()} m (q = 0, world frame); "
                    f"axes 1 and 2 {case}" + ("" if case != "general" else f" ({a:.6g} m apart)")
@@ -231,11 +232,11 @@ def _parallel(robot: Robot, axes: FloatArray, points: FloatArray, home: FloatArr
     if gap > dist:
         return f"axes 5 and 6 do not meet (they pass {gap:.3g} m apart)"
     centre = 0.5 * (foot5 + foot6)
-    plan = K.new_plan()
-    _pack_common(plan, robot, axes, points, home, scale, K.KIND_PARALLEL)
-    plan[K.PL_C:K.PL_C + 3] = centre
-    plan[K.PL_CM:K.PL_CM + 3] = _to_home(home, centre)
-    plan[K.PL_X:K.PL_X + 3] = _perpendicular(w)
+    plan = P.new_plan()
+    _pack_common(plan, robot, axes, points, home, scale, P.KIND_PARALLEL)
+    plan[P.PL_C:P.PL_C + 3] = centre
+    plan[P.PL_CM:P.PL_CM + 3] = _to_home(home, centre)
+    plan[P.PL_X:P.PL_X + 3] = _perpendicular(w)
     description = (f"three parallel axes: axes 2-4 along {np.round(w, 6).tolist()}, axes 5 and 6 meet at "
                    f"{np.round(centre, 6).tolist()} m (q = 0, world frame)")
     return _geometry("parallel-axes", description, axes, points, home, centre, "", scale, plan)
@@ -248,37 +249,37 @@ def _to_home(home: FloatArray, point: FloatArray) -> FloatArray:
 
 def _pack_common(plan: FloatArray, robot: Robot, axes: FloatArray, points: FloatArray, home: FloatArray,
                  scale: float, kind: float) -> None:
-    plan[K.PL_KIND] = kind
-    plan[K.PL_SCALE] = scale
-    plan[K.PL_W:K.PL_W + 18] = axes.ravel()
-    plan[K.PL_P:K.PL_P + 18] = points.ravel()
-    plan[K.PL_M:K.PL_M + 16] = home.ravel()
-    plan[K.PL_PRISMATIC:K.PL_PRISMATIC + 6] = robot.prismatic
-    plan[K.PL_LOWER:K.PL_LOWER + 6] = robot.lower
-    plan[K.PL_UPPER:K.PL_UPPER + 6] = robot.upper
+    plan[P.PL_KIND] = kind
+    plan[P.PL_SCALE] = scale
+    plan[P.PL_W:P.PL_W + 18] = axes.ravel()
+    plan[P.PL_P:P.PL_P + 18] = points.ravel()
+    plan[P.PL_M:P.PL_M + 16] = home.ravel()
+    plan[P.PL_PRISMATIC:P.PL_PRISMATIC + 6] = robot.prismatic
+    plan[P.PL_LOWER:P.PL_LOWER + 6] = robot.lower
+    plan[P.PL_UPPER:P.PL_UPPER + 6] = robot.upper
     # Unit vectors perpendicular to axes 4 and 6 (spherical) or 6 (parallel): the angle of
     # a rotation about an axis is read from what it does to them.
-    plan[K.PL_E4:K.PL_E4 + 3] = _perpendicular(axes[3])
-    plan[K.PL_E6:K.PL_E6 + 3] = _perpendicular(axes[5])
+    plan[P.PL_E4:P.PL_E4 + 3] = _perpendicular(axes[3])
+    plan[P.PL_E6:P.PL_E6 + 3] = _perpendicular(axes[5])
     R_M = home[:3, :3]
-    plan[K.PL_W6M:K.PL_W6M + 3] = R_M.T @ axes[5]
-    plan[K.PL_E6M:K.PL_E6M + 3] = R_M.T @ plan[K.PL_E6:K.PL_E6 + 3]
-    plan[K.PL_WM:K.PL_WM + 3] = R_M.T @ axes[1]
+    plan[P.PL_W6M:P.PL_W6M + 3] = R_M.T @ axes[5]
+    plan[P.PL_E6M:P.PL_E6M + 3] = R_M.T @ plan[P.PL_E6:P.PL_E6 + 3]
+    plan[P.PL_WM:P.PL_WM + 3] = R_M.T @ axes[1]
 
 
 def _geometry(kind: GeometryKind, description: str, axes: FloatArray, points: FloatArray, home: FloatArray,
               centre: FloatArray, case: str, scale: float, plan: FloatArray) -> Geometry:
-    arrays = [np.array(a, dtype=float) for a in (axes, points, home, centre)]
-    for a in arrays:
+    axes, points, home, centre = (np.array(a, dtype=float) for a in (axes, points, home, centre))
+    for a in (axes, points, home, centre):
         a.setflags(write=False)
-    return Geometry(kind, description, *arrays[:3], arrays[3], case, scale, plan)
+    return Geometry(kind, description, axes, points, home, centre, case, scale, plan)
 
 
 def detect(robot: Robot) -> Geometry:
-    """The closed-form structure of ``robot``, or a :class:`ModelError` naming what was checked."""
+    """The closed-form structure of ``robot``, or a :class:`SolverError` naming what was checked."""
     kinds = "".join("P" if p else "R" for p in robot.prismatic)
     if robot.dof != 6:
-        raise ModelError(f"robot {robot.name!r} has {robot.dof} joints; the closed forms need 6 "
+        raise SolverError(f"robot {robot.name!r} has {robot.dof} joints; the closed forms need 6 "
                          "(a spherical wrist, or three parallel axes as in the UR family)")
     axes, points, home = zero_configuration_lines(robot)
     scale = _scale(points, home)
@@ -288,7 +289,7 @@ def detect(robot: Robot) -> Geometry:
     other = _parallel(robot, axes, points, home, scale, kinds)
     if isinstance(other, Geometry):
         return other
-    raise ModelError(
+    raise SolverError(
         f"robot {robot.name!r} ({kinds}) has no closed form kinverse supports, from its joint axes at q = 0: "
         f"spherical wrist (joints 4-6 revolute through one point, joints 1-2 revolute): {found}; "
         f"UR-like (six revolute joints, axes 2-4 parallel, axes 5 and 6 meeting): {other}; "
