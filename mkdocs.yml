@@ -9,6 +9,7 @@ nav:
   - Errors: errors.md
   - Robots and whole-robot models: model.md
   - Closed-loop IK: clik.md
+  - Closed-form IK: analytic.md
   - Reachability: reachability.md
   - Reliability: reliability.md
   - The paper's experiments: paper.md

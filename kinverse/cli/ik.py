@@ -51,7 +51,8 @@ def register(sub: Any) -> None:
                    help="solve for these rows of [x y z rx ry rz] only, e.g. --rows 0 1 for a planar arm")
     p.add_argument("--q0", type=finite, nargs="+", metavar="Q", help="initial guess (default: the solver's)")
     p.add_argument("--method", default="lm",
-                   help="solver: lm (default), transpose, transpose-robust, pinv, dls")
+                   help="solver: lm (default), transpose, transpose-robust, pinv, dls, analytic (closed form, "
+                        "for arms with a spherical wrist or three parallel axes)")
     p.add_argument("--seed", type=count, default=0, help="seed of the random restarts (default 0)")
     p.add_argument("--tolerance", type=positive, nargs="+", metavar="TOL",
                    help="position tolerance [m], and optionally orientation tolerance [rad]")

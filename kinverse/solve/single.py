@@ -109,7 +109,7 @@ def solve(
     start = time.perf_counter()
     check_robot(robot)
     check_method(method)
-    if method != "lm":
+    if method not in ("lm", "analytic"):
         T_d, is_pose = check_target(target)
         q_start = check_q0(robot, q0)
     else:

@@ -9,7 +9,8 @@ One kernel, :func:`run`, serves every entry point so each helper is compiled onc
 (numba links a call to a compiled function to whichever copy loaded first; one caller
 means one copy, and results that do not depend on what ran before). For each target it
 
-1. checks that the target is a rigid transform (else ``STATUS_BAD_TARGET``);
+1. checks that the target is a rigid transform (else ``STATUS_BAD_TARGET``) and, in
+   ``MODE_NEAREST``, that the reference is within the limits (else ``STATUS_BAD_REFERENCE``);
 2. computes up to 8 candidate solutions with the subproblems of the detected structure;
 3. measures each candidate's pose error by forward kinematics (the product of
    exponentials), polishes it with damped Newton steps when the error is above
@@ -56,6 +57,7 @@ from kinverse.solve.analytic._plan import (
     PL_PRISMATIC,
     PL_SCALE,
     PL_UPPER,
+    STATUS_BAD_REFERENCE,
     STATUS_BAD_TARGET,
     STATUS_JOINT_LIMITS,
     STATUS_OK,
@@ -141,12 +143,22 @@ def _nearest(plan, T, qr, cand, n, q, work, R, t, J, e, A):
 
 
 @njit(**OPTIONS)
+def _inside(plan, q):
+    """Whether q is finite and within the limits (not NaN-tolerant: NaN fails every comparison)."""
+    for i in range(6):
+        if not (plan[PL_LOWER + i] <= q[i] <= plan[PL_UPPER + i]) or abs(q[i]) == math.inf:
+            return False
+    return True
+
+
+@njit(**OPTIONS)
 def run(plan, targets, qref, mode, out, meta):
     """Solve targets (m, 4, 4) for the robot of ``plan``; see the module docstring.
 
     ``qref`` (1 or m, 6): the value given to a free joint in a degenerate case, and in
     ``MODE_LIMITED`` and ``MODE_NEAREST`` the configuration representatives are nearest to.
-    Returns the index of the first target that is not a rigid transform, or -1.
+    Returns the index of the first target that is not a rigid transform (or, in
+    ``MODE_NEAREST``, whose reference is outside the limits), or -1.
     """
     m = targets.shape[0]
     cand = np.empty((MAX_CANDIDATES, 6))
@@ -167,6 +179,11 @@ def run(plan, targets, qref, mode, out, meta):
         meta[k, M_FLAGS] = 0
         if not rigid(T):
             meta[k, M_STATUS] = STATUS_BAD_TARGET
+            if first_bad < 0:
+                first_bad = k
+            continue
+        if mode == MODE_NEAREST and not _inside(plan, qr):
+            meta[k, M_STATUS] = STATUS_BAD_REFERENCE
             if first_bad < 0:
                 first_bad = k
             continue

@@ -61,6 +61,7 @@ STATUS_OK = 0
 STATUS_UNREACHABLE = 1
 STATUS_JOINT_LIMITS = 2
 STATUS_BAD_TARGET = 3
+STATUS_BAD_REFERENCE = 4  # MODE_NEAREST: the reference is not finite or not within the limits
 
 #: Degenerate-flag bits: which joint's value is free (infinitely many solutions).
 FLAG_SHOULDER = 1  # joint 1: the wrist point lies on axis 1

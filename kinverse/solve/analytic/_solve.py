@@ -14,11 +14,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from kinverse.clik.tasks import Task
-from kinverse.exceptions import SolverError
+from kinverse.exceptions import InputError, SolverError
 from kinverse.model.robot import Robot
 from kinverse.solve import _lm
+from kinverse.solve._checks import check_q0, check_target
 from kinverse.solve.analytic import _errors, _run, analyze, geometry
 from kinverse.solve.analytic import _plan as P
+from kinverse.solve.analytic._kernels import run
 from kinverse.solve.results import REASONS, SolveResult
 from kinverse.solve.settings import SolverSettings
 
@@ -29,9 +31,12 @@ _JOINT_LIMITS = REASONS.index("joint_limits")
 _MAX_JUMP = REASONS.index("max_jump")
 
 
+_FULL = (0, 1, 2, 3, 4, 5)
+
+
 def check_task(task: Task) -> None:
     """The closed forms solve the full pose: refuse any other task."""
-    if task.axis is not None or task.rows != (0, 1, 2, 3, 4, 5):
+    if task.rows != _FULL or task.axis is not None:
         raise SolverError(f"method 'analytic' solves full (4, 4) pose targets; task {task.name!r} selects "
                           f"rows {list(task.rows)}{' and an axis' if task.axis is not None else ''} "
                           "(use method 'lm' for partial tasks)")
@@ -60,21 +65,37 @@ def _unreached(robot: Robot, targets: FloatArray, starts: FloatArray, out: Float
 
 def solve_analytic(robot: Robot, T_d: FloatArray, q_start: FloatArray, task: Task, settings: SolverSettings,
                    start: float) -> SolveResult:
-    """One checked target: the closed-form solution nearest ``q_start`` as a :class:`SolveResult`.
+    """One target: the closed-form solution nearest ``q_start`` as a :class:`SolveResult`.
+
+    ``T_d`` (4, 4) and ``q_start`` (6,) are new float arrays whose shapes are checked; the kernel
+    checks their values (a rigid transform; finite and within the limits), and the full checks
+    run only to word the error.
 
     Raises:
+        InputError: for a target that is not a rigid transform, or a q0 outside the limits.
         SolverError: for a robot without a supported structure or a task other than the full pose.
     """
     geo = geometry(robot)
     check_task(task)
-    out, meta = _run(geo, T_d.reshape(1, 4, 4), q_start.reshape(1, 6), P.MODE_NEAREST)
-    if meta[0, P.M_STATUS] == P.STATUS_UNREACHABLE:
+    out = np.empty((1, P.MAX_CLASSES, 8))
+    meta = np.empty((1, 3))
+    if run(geo.plan, T_d.reshape(1, 4, 4), q_start.reshape(1, 6), P.MODE_NEAREST, out, meta) >= 0:
+        check_target(T_d)
+        check_q0(robot, q_start)
+        raise InputError("target or q0 rejected")  # the checks above name the problem first
+    status = meta.item(0, P.M_STATUS)
+    if status == P.STATUS_UNREACHABLE:
         _unreached(robot, T_d.reshape(1, 4, 4), q_start.reshape(1, 6), out, np.ones(1, dtype=bool))
-    code = int(_reasons(meta, out, settings)[0])
-    q = out[0, 0, :6].copy()
+    row = out[0, 0]
+    ep, eo = row.item(6), row.item(7)
+    if status == P.STATUS_OK and ep <= settings.position_tolerance and eo <= settings.orientation_tolerance:
+        code = _CONVERGED
+    else:
+        code = _JOINT_LIMITS if status == P.STATUS_JOINT_LIMITS else _UNREACHABLE
+    q = row[:6].copy()
     q.setflags(write=False)
-    return SolveResult(q, code == _CONVERGED, float(out[0, 0, 6]), float(out[0, 0, 7]), 0, 0,
-                       time.perf_counter() - start, REASONS[code], "analytic", task)
+    return SolveResult(q, code == _CONVERGED, ep, eo, 0, 0, time.perf_counter() - start, REASONS[code],
+                       "analytic", task)
 
 
 def solve_analytic_within(robot: Robot, T_d: FloatArray, q_ref: FloatArray, jump: FloatArray, task: Task,
