@@ -440,3 +440,28 @@ def test_solve_analytic_needs_a_full_pose():
         kinverse.solve(puma, np.eye(4), method="analytic", task=kinverse.Task.position())
     with pytest.raises(InputError, match="outside the joint limits"):
         kinverse.solve(puma, np.eye(4), np.full(6, 10.0), method="analytic")
+
+
+def test_max_jump_with_the_closed_form():
+    ur5 = robots.load("ur5")
+    q = np.array([0.4, -1.1, 1.3, -0.6, 1.0, 0.5])
+    T = ur5.fk(q)
+    q0 = q + 0.05
+    r = kinverse.solve(ur5, T, q0, method="analytic", max_jump=0.1)
+    assert r.success and np.abs(r.q - q0).max() <= 0.1 and np.abs(r.q - q).max() < 1e-9
+    far = q0.copy()
+    far[0] += 1.0
+    r = kinverse.solve(ur5, T, far, method="analytic", max_jump=0.2)
+    assert not r.success and r.reason == "max_jump" and np.array_equal(r.q, far)
+    batch = kinverse.solve_batch(ur5, np.stack([T, T]), np.stack([q0, far]), method="analytic", max_jump=0.2)
+    assert batch.reason_names == ("converged", "max_jump")
+
+
+def test_kinverse_solutions_uses_the_closed_form():
+    puma = robots.load("puma560")
+    q = np.array([0.3, 0.6, -1.2, 0.4, 0.9, -0.5])
+    T = puma.fk(q)
+    Q = kinverse.solutions(puma, T, q0=q)
+    assert np.abs(Q[0] - q).max() < 1e-9
+    inside = analytic.all_solutions(puma, T, turns="nearest")
+    assert len(Q) == len(inside)
