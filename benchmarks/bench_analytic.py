@@ -142,7 +142,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     n = args.targets or (200 if args.quick else 2000)
     rows = [bench(name, n) for name in ("puma560", "ur5")]
-    command = "PYTHONPATH=. python benchmarks/bench_analytic.py" + (" --quick" if args.quick else "")
+    command = ("PYTHONPATH=. python benchmarks/bench_analytic.py" + (" --quick" if args.quick else "")
+               + (f" --targets {args.targets}" if args.targets else ""))
     text = report(rows, command)
     print(text)
     if not args.quick:

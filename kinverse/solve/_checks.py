@@ -27,9 +27,9 @@ def check_robot(robot: Robot) -> None:
 
 
 def check_method(method: str) -> str:
-    # "lm" and every registered control law (kinverse.clik.laws.register).
-    if not isinstance(method, str) or (method != "lm" and method not in laws.names()):
-        raise SolverError(f"unknown IK method {method!r}; valid methods are {['lm', *laws.names()]}")
+    # "lm", "analytic" (the closed forms) and every registered control law (kinverse.clik.laws.register).
+    if not isinstance(method, str) or (method not in ("lm", "analytic") and method not in laws.names()):
+        raise SolverError(f"unknown IK method {method!r}; valid methods are {['lm', 'analytic', *laws.names()]}")
     return method
 
 

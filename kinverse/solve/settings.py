@@ -32,8 +32,10 @@ ATTEMPT_ITERATIONS = MappingProxyType(
 
 
 def attempt_iterations(method: str) -> int:
-    """Default steps per attempt: 30 for ``"lm"``, else the registered law's own default."""
-    return ATTEMPT_ITERATIONS["lm"] if method == "lm" else laws.get(method).attempt_iterations
+    """Default steps per attempt: 30 for ``"lm"``, 0 for ``"analytic"``, else the registered law's own default."""
+    if method in ("lm", "analytic"):
+        return ATTEMPT_ITERATIONS[method]
+    return laws.get(method).attempt_iterations
 
 # Sugihara's bias W_bar: 1e-3 l^2 in the paper, but that much damping turns the final
 # Gauss-Newton convergence linear at near-singular targets (sigma_min^2 ~ 1e-4 m^2)
