@@ -43,12 +43,16 @@ def per_call_times(fn, items) -> np.ndarray:
 
 
 def per_target_batch(fn, targets, repeats: int = ROUNDS) -> float:
-    """Median over repeats of the time per target [us] of one batched call."""
+    """Median over repeats of the CPU time per target [us] of one batched call (one thread).
+
+    CPU time, not wall clock: a call of milliseconds is preempted on a loaded machine, and
+    its wall time then grows with the load while a 15 us single call mostly is not.
+    """
     times = []
     for _ in range(repeats):
-        start = time.perf_counter()
+        start = time.process_time()
         fn(targets)
-        times.append((time.perf_counter() - start) / len(targets) * 1e6)
+        times.append((time.process_time() - start) / len(targets) * 1e6)
     return float(np.median(times))
 
 
@@ -107,8 +111,8 @@ def report(rows: list[dict[str, object]], command: str) -> str:
         "q0 = `robot.home`; `kinverse.solve(robot, T, q0)` (LM, defaults) and "
         "`kinverse.solve(robot, T, q0, method=\"analytic\")` timed one call at a time (wall clock, "
         f"{ROUNDS} interleaved rounds, median over all calls); batched figures are the median of "
-        f"{ROUNDS} calls on all N targets, per target, one thread. LM success measured on the "
-        "first 200 targets.",
+        f"{ROUNDS} calls on all N targets, CPU time (`time.process_time`) per target, one thread "
+        "(LM batch on the first 200 targets). LM success measured on the first 200 targets.",
         "",
         "## Single solve (the issue's target: analytic <= 0.1x LM)",
         "",

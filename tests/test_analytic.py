@@ -465,3 +465,17 @@ def test_kinverse_solutions_uses_the_closed_form():
     assert np.abs(Q[0] - q).max() < 1e-9
     inside = analytic.all_solutions(puma, T, turns="nearest")
     assert len(Q) == len(inside)
+
+
+def test_mjcf_description_of_the_puma_gives_the_dh_solutions(rng):
+    pytest.importorskip("mujoco", reason="MJCF is read through MuJoCo (the mjcf extra)")
+    mjcf = Robot.from_mjcf(Path(__file__).parents[1] / "examples" / "data" / "puma560_position.xml", tip_link="tool")
+    dh = robots.load("puma560")
+    q = random_q(dh, rng)
+    dh = dh.with_tool(dh.tool @ np.linalg.inv(dh.fk(q)) @ mjcf.fk(q))  # the MJCF's tool, whatever it is
+    assert analytic.geometry(mjcf).kind == "spherical-wrist"
+    for q in random_q(dh, rng, 10):
+        T = mjcf.fk(q)
+        assert np.abs(dh.fk(q) - T).max() < 1e-9
+        _same_sets(mjcf, dh, T, T)
+        assert mod_distance(mjcf, analytic.all_solutions(mjcf, T, within_limits=False), q).min() < 1e-7
