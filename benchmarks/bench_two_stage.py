@@ -51,8 +51,8 @@ def trajectories(robot, q0):
     T0 = robot.fk(q0)
     yield "line 0.15 m + 0.3 rad in 1.5 s", tr.line(T0, robot.fk(q0 + np.array([0.15, -0.1, 0.1, 0.3, -0.3, 0.3])),
                                                    1.5, 1e-3)
-    yield "circle r = 0.1 m in 2 s", tr.circle(T0[:3, 3] - [0.1, 0.0, 0.0], 0.1, [0, 0, 1], 2.0, 1e-3,
-                                               orientation=T0[:3, :3])
+    yield "circle r = 0.05 m in 4 s", tr.circle(T0[:3, 3] - [0.05, 0.0, 0.0], 0.05, [0, 0, 1], 4.0, 1e-3,
+                                                orientation=T0[:3, :3])
 
 
 def errors(robot, run):

@@ -72,12 +72,11 @@ def law_at(n: int) -> int:
     return HEADER + 3 * n
 
 
-@njit(**_OPTIONS)
+@njit(inline="always", **_OPTIONS)
 def _task_rows(cfg, T_d, T, twist, J, e6, x6):
     """e6, x6 and J (6, n), in place, weighted by the task: rows [position; orientation or axis]."""
     n = J.shape[1]
     axis = int(cfg[H_AXIS])
-    w = cfg[H_WEIGHTS:H_WEIGHTS + 6]
     e6[0] = T_d[0, 3] - T[0, 3]
     e6[1] = T_d[1, 3] - T[1, 3]
     e6[2] = T_d[2, 3] - T[2, 3]
@@ -102,7 +101,7 @@ def _task_rows(cfg, T_d, T, twist, J, e6, x6):
             J[3, i] = -(d1 * b2 - d2 * b1)
             J[4, i] = -(d2 * b0 - d0 * b2)
             J[5, i] = -(d0 * b1 - d1 * b0)
-    elif w[3] != 0.0 or w[4] != 0.0 or w[5] != 0.0:
+    elif cfg[H_WEIGHTS + 3] != 0.0 or cfg[H_WEIGHTS + 4] != 0.0 or cfg[H_WEIGHTS + 5] != 0.0:
         _kernels.pose_error(T_d, T, e6)
         for r in range(3, 6):
             x6[r] = twist[r]
@@ -111,7 +110,7 @@ def _task_rows(cfg, T_d, T, twist, J, e6, x6):
             e6[r] = 0.0
             x6[r] = 0.0
     for r in range(6):
-        wr = w[r]
+        wr = cfg[H_WEIGHTS + r]
         e6[r] *= wr
         x6[r] *= wr
         for i in range(n):
@@ -137,15 +136,14 @@ def core(chain, cfg, q, T_d, twist, dt, T, J, e6, x6, qdot, q_next, applied):
             law_kernels.manipulability_gradient(chain, q, J, cfg[H_NS_WEIGHTS:H_NS_WEIGHTS + 6], cfg[H_NS_MANIP],
                                                 q0dot)
     code = int(cfg[H_LAW])
-    p = cfg[HEADER + 3 * n:]
     if code == two_stage.CODE:
         # The two stages take the geometric Jacobian as it is; e6 is then the task's error.
-        if not two_stage.step(p, T_d, T, twist, J, qdot, applied):
+        if not two_stage.step(cfg[HEADER + 3 * n:], T_d, T, twist, J, qdot, applied):
             return False
         _task_rows(cfg, T_d, T, twist, J, e6, x6)
     else:
         _task_rows(cfg, T_d, T, twist, J, e6, x6)
-        if not simple_law(code, p, J, e6, x6, int(cfg[H_M]), q0dot, has_null, qdot, applied):
+        if not simple_law(code, cfg, HEADER + 3 * n, J, e6, x6, int(cfg[H_M]), q0dot, has_null, qdot, applied):
             return False
     policy = cfg[H_SPEED]
     if policy != 0.0:

@@ -27,9 +27,9 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from kinverse._validate import real_array, real_scalar
 from kinverse.exceptions import InputError
 from kinverse.model.robot import Robot
-from kinverse._validate import real_array, real_scalar
 from kinverse.transforms import so3_exp, so3_log
 
 __all__ = [

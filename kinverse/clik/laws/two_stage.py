@@ -226,7 +226,7 @@ def step(p, T_d, T, twist, J, qdot, applied):
     x_w[2] = twist[2] + o0 * rd[1] - o1 * rd[0]
     q1 = np.empty(3)
     g1 = np.empty(3)
-    if not simple_law(int(p[P_POS_CODE]), p[int(p[P_POS_AT]):], Jw, e_w, x_w, 3, q1, False, q1, g1):
+    if not simple_law(int(p[P_POS_CODE]), p, int(p[P_POS_AT]), Jw, e_w, x_w, 3, q1, False, q1, g1):
         return False
     e6 = np.empty(6)
     _kernels.pose_error(T_d, T, e6)
@@ -242,7 +242,7 @@ def step(p, T_d, T, twist, J, qdot, applied):
         x_o[a] = s
     q2 = np.empty(3)
     g2 = np.empty(3)
-    if not simple_law(int(p[P_ORI_CODE]), p[int(p[P_ORI_AT]):], Jo, e_o, x_o, 3, q2, False, q2, g2):
+    if not simple_law(int(p[P_ORI_CODE]), p, int(p[P_ORI_AT]), Jo, e_o, x_o, 3, q2, False, q2, g2):
         return False
     for i in range(3):
         qdot[i] = q1[i]
