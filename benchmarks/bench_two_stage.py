@@ -78,7 +78,7 @@ def main() -> None:
             for loop in loops:
                 assert loop.compiled
                 loop.step(q0, T_d)
-            t1, t2 = (best_us(lambda loop=loop: loop.step(q0, T_d)) for loop in loops)
+            t1, t2 = (best_us(lambda loop=loop, q0=q0, T_d=T_d: loop.step(q0, T_d)) for loop in loops)
             ratios.append(t2 / t1)
             for label, traj in trajectories(robot, q0):
                 r1 = kv.track(robot, traj, q0, one, task=task)
