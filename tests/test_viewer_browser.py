@@ -40,7 +40,6 @@ class Browser:
     """One headless Chromium, one tab, driven over the DevTools protocol."""
 
     def __init__(self, width: int = 1000, height: int = 600) -> None:
-        from websockets.sync.client import connect
 
         assert CHROMIUM is not None, SKIP
         self._profile = tempfile.TemporaryDirectory(prefix="kinverse-chromium-")
@@ -49,6 +48,18 @@ class Browser:
              "--hide-scrollbars", "--no-first-run", "--remote-debugging-port=0",
              f"--user-data-dir={self._profile.name}", f"--window-size={width},{height}", "about:blank"],
             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        try:
+            self._connect(width, height)
+        except BaseException:
+            # Never leave a browser behind when it could not be driven.
+            self._process.kill()
+            self._process.wait()
+            self._profile.cleanup()
+            raise
+
+    def _connect(self, width: int, height: int) -> None:
+        from websockets.sync.client import connect
+
         assert self._process.stderr is not None
         address = None
         deadline = time.monotonic() + 60
