@@ -10,6 +10,7 @@ nav:
   - Robots and whole-robot models: model.md
   - Closed-loop IK: clik.md
   - Closed-form IK: analytic.md
+  - Several frames, task priority: priority.md
   - Reachability: reachability.md
   - Reliability: reliability.md
   - The paper's experiments: paper.md

@@ -49,6 +49,9 @@ from kinverse.model.tree import Model
 from kinverse.reach import ReachabilityMap, reachability
 from kinverse.solve import BatchResult, PathResult, SolveResult, analytic, solutions, solve, solve_batch, solve_path
 from kinverse.solve.starts import solve_multistart
+# several frames at once and task priority
+from kinverse.clik.priority import FramesTrackResult, Level, converge_frames, prioritized_velocity, track_frames  # noqa: I001
+from kinverse.solve.multi import FramesBatchResult, FramesResult, solve_frames, solve_frames_batch
 
 __all__ = [
     "__version__",
@@ -93,6 +96,16 @@ __all__ = [
     "analytic",
     "SolveResult",
     "BatchResult",
+    # several frames at once and task priority
+    "solve_frames",
+    "solve_frames_batch",
+    "FramesResult",
+    "FramesBatchResult",
+    "track_frames",
+    "converge_frames",
+    "Level",
+    "prioritized_velocity",
+    "FramesTrackResult",
     # workspace maps
     "reachability",
     "ReachabilityMap",

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import time
+from collections.abc import Mapping
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
@@ -26,6 +27,7 @@ from kinverse.solve._checks import (
 from kinverse.solve._clik import solve_clik
 from kinverse.solve._restarts import MAX_JUMP, TIME_BUDGET
 from kinverse.solve.analytic._solve import solve_rows
+from kinverse.solve.multi import solve_frames_batch
 from kinverse.solve.results import REASONS, BatchResult
 from kinverse.solve.settings import JointLimitMode, Method, settings_for
 from kinverse.solve.settings import attempt_iterations as default_attempt_iterations
@@ -65,7 +67,9 @@ def solve_batch(
 
     Args:
         robot: The robot.
-        targets: Tool poses (N, 4, 4) or tool positions (N, 3) [m].
+        targets: Tool poses (N, 4, 4) or tool positions (N, 3) [m]; with a
+            :class:`~kinverse.Model` as ``robot``, a dict ``{frame: (N, 4, 4) or (N, 3)}``
+            (:func:`kinverse.solve.multi.solve_frames_batch`).
         q0: Start configurations (N, n), or one (n,) for all; ``robot.home`` when None.
         task: As in :func:`solve`.
         method: One of :data:`METHODS`.
@@ -88,6 +92,14 @@ def solve_batch(
             position, or bad q0 rows.
         SolverError: as :func:`solve`, and for bad seeds, workers or chunk size.
     """
+    if isinstance(targets, Mapping):  # {frame: (N, 4, 4) or (N, 3)} on a whole Model: kinverse.solve.multi
+        if method != "lm" or joint_limits != "reject":
+            raise SolverError("several frames are solved with method 'lm' and joint_limits 'reject'")
+        return solve_frames_batch(robot, targets, q0, tasks=task, seeds=seeds, seed=seed, workers=workers,  # type: ignore
+                                  chunk_size=chunk_size, position_tolerance=position_tolerance,
+                                  orientation_tolerance=orientation_tolerance, max_iterations=max_iterations,
+                                  max_restarts=max_restarts, time_budget=time_budget,
+                                  attempt_iterations=30 if attempt_iterations is None else attempt_iterations)
     start = time.perf_counter()
     check_robot(robot)
     check_method(method)

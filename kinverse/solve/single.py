@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+from collections.abc import Mapping
 from dataclasses import replace
 
 import numpy as np
@@ -27,6 +28,7 @@ from kinverse.solve._checks import (
 from kinverse.solve._clik import solve_clik
 from kinverse.solve._restarts import MAX_JUMP, TIME_BUDGET
 from kinverse.solve.analytic._solve import solve_analytic, solve_analytic_within
+from kinverse.solve.multi import solve_frames
 from kinverse.solve.results import REASONS, SolveResult
 from kinverse.solve.settings import JointLimitMode, Method, SolverSettings, settings_for
 from kinverse.solve.settings import attempt_iterations as default_attempt_iterations
@@ -58,7 +60,10 @@ def solve(
     Args:
         robot: The robot.
         target: A tool pose (4, 4) in the world frame (checked to be a rigid transform),
-            or a tool position (3,) [m].
+            or a tool position (3,) [m]. With a :class:`~kinverse.Model` as ``robot``, a dict
+            ``{frame: pose or position}`` solves several frames at once (``task`` then is an
+            optional ``{frame: Task}``; :func:`kinverse.solve.multi.solve_frames`, which also
+            locks or frees joints, returns a :class:`~kinverse.solve.multi.FramesResult`).
         q0: Start configuration (n,) within the limits; ``robot.home`` when None.
         task: Rows to solve for (:class:`kinverse.tasks.Task`); the full pose for a pose
             target, the position for a position target.
@@ -106,6 +111,11 @@ def solve(
         >>> result.success, result.reason
         (True, 'converged')
     """
+    if isinstance(target, Mapping):  # a target per frame of a whole Model: kinverse.solve.multi
+        return solve_frames(robot, target, q0, tasks=task, method=method, joint_limits=joint_limits,  # type: ignore
+                            position_tolerance=position_tolerance, orientation_tolerance=orientation_tolerance,
+                            max_iterations=max_iterations, max_restarts=max_restarts, time_budget=time_budget,
+                            attempt_iterations=30 if attempt_iterations is None else attempt_iterations, seed=seed)
     start = time.perf_counter()
     check_robot(robot)
     check_method(method)
