@@ -13,9 +13,9 @@ and a configuration that meets the tolerances still outside them is tried once c
 limits, then rejected. An attempt ends when every frame meets both tolerances within the limits,
 when it stalls (E not cut by 10 % in ``_PATIENCE`` steps) or at its step cap. The next attempt
 redraws, from the shared counter-based generator keyed on (seed, attempt), only the free
-coordinates that move a frame not yet met within the limits; the others keep their values, so
-the frames of independent branches (the two arms of a dual-arm robot) converge independently
-rather than in one lucky attempt for all. The best configuration within the limits is returned.
+coordinates that move a frame not yet met within the limits (those shared with a met frame, every
+other attempt); the others keep their values, so the frames of independent branches (the two arms
+of a dual-arm robot) converge independently rather than in one lucky attempt for all. The best configuration within the limits is returned.
 
 Arguments: ``frames`` (m, 4, 4) and ``links`` (m, 4) the model's compiled tree; ``index`` (k,)
 the target frames; ``targets`` (N, k, 4, 4); ``tasks`` (k, 7) each frame's six row weights and
@@ -106,13 +106,13 @@ def _lm_step(J, e, damping, A, g, dq):
 
 
 @njit(**OPTIONS)
-def _evaluate(frames, links, index, T_d, tasks, free, q, ws, frame_errors, tol_p, tol_o):
+def _evaluate(frames, links, needed, index, T_d, tasks, free, q, ws, frame_errors, tol_p, tol_o):
     """Stacked weighted error e and free-column Jacobian Js at q; returns (E, whether every frame meets the tolerances).
 
     frame_errors (k, 3) gets each frame's (position error, orientation error, E_t).
     """
     P, Jt, Js, e, et, R, errs = ws[0], ws[1], ws[2], ws[3], ws[4], ws[5], ws[6]
-    _poses(frames, links, q, P)
+    _poses(frames, links, q, P, needed)
     E = 0.0
     met = True
     for t in range(index.shape[0]):
@@ -132,32 +132,43 @@ def _evaluate(frames, links, index, T_d, tasks, free, q, ws, frame_errors, tol_p
 
 
 @njit(**OPTIONS)
-def _restart(q, qw, draw, free, moves, ferr, limits, tol_p, tol_o):
-    """The next attempt's start in q: coordinates that move a frame not met within the limits are
-    redrawn (from draw), the others keep their (whole-turn wrapped) values qw."""
+def _restart(q, qw, draw, free, moves, ferr, limits, prismatic, tol_p, tol_o, good, shared_too):
+    """The next attempt's start in q, from the last attempt's end qw (wrapped) and a fresh draw.
+
+    A frame is good when it meets the tolerances with all its coordinates within the limits.
+    Coordinates that move only good frames keep their values; those that move only frames that are
+    not good are redrawn; those shared by both (a humanoid's torso under two hands) are redrawn only
+    when ``shared_too`` (every other attempt), so a met hand is not always thrown away with the
+    other. Unlimited prismatic coordinates (a floating base's translation) are never redrawn.
+    """
     k = moves.shape[0]
+    for t in range(k):
+        good[t] = ferr[t, 0] <= tol_p and ferr[t, 1] <= tol_o
+        if good[t]:
+            for c in range(free.shape[0]):
+                m = free[c]
+                if moves[t, m] and not (limits[0, m] <= qw[m] <= limits[1, m]):
+                    good[t] = False
+                    break
     for c in range(free.shape[0]):
         j = free[c]
-        redraw = False
+        bad_frame = False
+        good_frame = False
         for t in range(k):
-            if not moves[t, j]:
-                continue
-            if not (ferr[t, 0] <= tol_p and ferr[t, 1] <= tol_o):
-                redraw = True
-                break
-            for i in range(free.shape[0]):  # a met frame with a coordinate outside its limits
-                m = free[i]
-                if moves[t, m] and not (limits[0, m] <= qw[m] <= limits[1, m]):
-                    redraw = True
-                    break
-            if redraw:
-                break
+            if moves[t, j]:
+                if good[t]:
+                    good_frame = True
+                else:
+                    bad_frame = True
+        redraw = bad_frame and (shared_too or not good_frame)
+        if prismatic[j] and not (limits[0, j] > -math.inf and limits[1, j] < math.inf):
+            redraw = False
         q[j] = draw[j] if redraw else qw[j]
 
 
 @njit(**OPTIONS)
-def _solve_one(frames, links, index, T_d, tasks, q_start, seed, limits, free, moves, prismatic, params,
-               q_best, frame_best, stats, q, qw, draw, ws, A, g, dq, ferr, ref):
+def _solve_one(frames, links, needed, index, T_d, tasks, q_start, seed, limits, free, moves, prismatic, params,
+               q_best, frame_best, stats, q, qw, draw, ws, A, g, dq, ferr, ref, good):
     start_ns = clock_ns()
     n = q.shape[0]
     k = index.shape[0]
@@ -182,7 +193,7 @@ def _solve_one(frames, links, index, T_d, tasks, q_start, seed, limits, free, mo
         in_attempt = 0
         retried = False
         while True:
-            E, met = _evaluate(frames, links, index, T_d, tasks, free, q, ws, ferr, tol_p, tol_o)
+            E, met = _evaluate(frames, links, needed, index, T_d, tasks, free, q, ws, ferr, tol_p, tol_o)
             # Steps are free; whole turns bring revolute joints back (the poses are unchanged).
             outside = wrap_into_limits(q, limits, prismatic, qw)
             inside = outside == 0.0
@@ -236,7 +247,7 @@ def _solve_one(frames, links, index, T_d, tasks, q_start, seed, limits, free, mo
         attempt += 1
         draw_configuration(seed, attempt, limits, draw)
         wrap_into_limits(q, limits, prismatic, qw)
-        _restart(q, qw, draw, free, moves, ferr, limits, tol_p, tol_o)
+        _restart(q, qw, draw, free, moves, ferr, limits, prismatic, tol_p, tol_o, good, attempt % 2 == 0)
     if reason == UNREACHABLE and met_outside:
         reason = JOINT_LIMITS
     stats[S_ITERATIONS] = iterations
@@ -259,10 +270,12 @@ def solve_chunk(frames, links, index, targets, tasks, q0, seeds, limits, free, m
     dq = np.empty(f)
     ferr = np.empty((k, 3))
     ref = np.empty(k)
+    needed = np.ones(frames.shape[0], dtype=np.bool_)  # the caller passes the targets' subtree only
+    good = np.empty(k, dtype=np.bool_)
     q = np.empty(n)
     qw = np.empty(n)
     draw = np.empty(n)
     for i in range(targets.shape[0]):
         start = q0[i] if q0.shape[0] > 1 else q0[0]
-        _solve_one(frames, links, index, targets[i], tasks, start, seeds[i], limits, free, moves, prismatic, params,
-                   q_out[i], frame_errors[i], stats[i], q, qw, draw, ws, A, g, dq, ferr, ref)
+        _solve_one(frames, links, needed, index, targets[i], tasks, start, seeds[i], limits, free, moves, prismatic, params,
+                   q_out[i], frame_errors[i], stats[i], q, qw, draw, ws, A, g, dq, ferr, ref, good)
