@@ -68,6 +68,20 @@ def test_two_hands_reach_fk_targets_as_pinocchio_sees_them(baxter, rng):
             assert np.abs(T_pin[:3, :3] - T_d[:3, :3]).max() < 1e-4
 
 
+def test_humanoid_hands_and_feet_share_the_torso(rng):
+    """talos: four frames, the hands sharing the torso joints; pinocchio judges the result."""
+    path = _robot_file("talos_data/robots/talos_reduced.urdf")
+    model = Model.from_urdf(path)
+    frames = ["gripper_left_base_link", "gripper_right_base_link", "left_sole_link", "right_sole_link"]
+    for _ in range(3):
+        T = model.fk(_random_q(model, rng), frames)
+        r = solve_frames(model, dict(zip(frames, T)), seed=0)
+        assert r.success and {"torso_1_joint", "torso_2_joint"} <= set(r.free)
+        for T_d, T_pin in zip(T, _pinocchio_poses(path, model, r.q, frames)):
+            assert np.abs(T_pin[:3, 3] - T_d[:3, 3]).max() < 1e-5
+            assert np.abs(T_pin[:3, :3] - T_d[:3, :3]).max() < 1e-4
+
+
 def test_public_solve_dispatches_a_dict(baxter, rng):
     _, model = baxter
     T = model.fk(_random_q(model, rng), list(HANDS))

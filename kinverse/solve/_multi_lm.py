@@ -8,9 +8,10 @@ free coordinates, and one step is taken::
     dq_free = (J^T J + (lambda E + bias) I)^-1 J^T e,   E = 1/2 |e|^2     (J: (6k, f), e: (6k,))
 
 (Sugihara 2011, as the single-frame solver). Joint limits are handled as that solver's default
-``"reject"`` mode: steps are free, revolute joints are shifted by whole turns into their limits,
-and a configuration that meets the tolerances still outside them is tried once clipped onto the
-limits, then rejected. An attempt ends when every frame meets both tolerances within the limits,
+``"reject"`` mode: steps are free and revolute joints are shifted by whole turns into their
+limits; an attempt that converges (or nearly does) still outside them goes on from the nearest
+point within them with projected steps, the joints on a limit that a step pushes outward held
+(an active set), and is abandoned if that stalls. An attempt ends when every frame meets both tolerances within the limits,
 when it stalls (E not cut by 10 % in ``_PATIENCE`` steps) or at its step cap. The next attempt
 redraws, from the shared counter-based generator keyed on (seed, attempt), only the free
 coordinates that move a frame not yet met within the limits (those shared with a met frame, every
@@ -132,6 +133,19 @@ def _evaluate(frames, links, needed, index, T_d, tasks, free, q, ws, frame_error
 
 
 @njit(**OPTIONS)
+def _hold(Js, dq, q, free, limits):
+    """Zero the columns of Js (r, f) of joints on a limit that dq would push past it; True if any."""
+    held = False
+    for c in range(free.shape[0]):
+        j = free[c]
+        if (q[j] <= limits[0, j] and dq[c] < 0.0) or (q[j] >= limits[1, j] and dq[c] > 0.0):
+            held = True
+            for r in range(Js.shape[0]):
+                Js[r, c] = 0.0
+    return held
+
+
+@njit(**OPTIONS)
 def _restart(q, qw, draw, free, moves, ferr, limits, prismatic, tol_p, tol_o, good, shared_too):
     """The next attempt's start in q, from the last attempt's end qw (wrapped) and a fresh draw.
 
@@ -191,7 +205,7 @@ def _solve_one(frames, links, needed, index, T_d, tasks, q_start, seed, limits, 
             ref[t] = math.inf
         since = 0
         in_attempt = 0
-        retried = False
+        projected = False
         while True:
             E, met = _evaluate(frames, links, needed, index, T_d, tasks, free, q, ws, ferr, tol_p, tol_o)
             # Steps are free; whole turns bring revolute joints back (the poses are unchanged).
@@ -204,23 +218,25 @@ def _solve_one(frames, links, needed, index, T_d, tasks, q_start, seed, limits, 
                 for t in range(k):
                     frame_best[t, 0] = ferr[t, 0]
                     frame_best[t, 1] = ferr[t, 1]
-            if met:
-                if inside:
-                    reason = CONVERGED
+            if met and inside:
+                reason = CONVERGED
+                break
+            if (met or (outside > _FAR_OUTSIDE and E < _ABANDON_E)) and not inside:
+                if projected:
+                    met_outside = True
                     break
-                if not retried:
-                    # Solutions on a limit are met from either side: try the nearest point
-                    # within the limits once before rejecting this one.
-                    retried = True
-                    for c in range(free.shape[0]):
-                        j = free[c]
-                        q[j] = min(max(qw[j], limits[0, j]), limits[1, j])
-                    continue
-                met_outside = True
-                break
-            if retried or (outside > _FAR_OUTSIDE and E < _ABANDON_E):
-                met_outside = met_outside or retried
-                break
+                # Converging outside the limits: go on from the nearest point within them with
+                # projected steps, joints on a limit that the step pushes outward held (an
+                # active set), as a solution on a limit is met from either side.
+                projected = True
+                met_outside = met_outside or met
+                for c in range(free.shape[0]):
+                    j = free[c]
+                    q[j] = min(max(qw[j], limits[0, j]), limits[1, j])
+                for t in range(k):
+                    ref[t] = math.inf
+                since = 0
+                continue
             if iterations >= max_iterations:
                 reason = ITERATION_BUDGET
                 break
@@ -236,10 +252,18 @@ def _solve_one(frames, links, needed, index, T_d, tasks, q_start, seed, limits, 
                     since = 0
             if since >= _PATIENCE or in_attempt >= params[P_ATTEMPT_ITERATIONS]:
                 break
-            if not _lm_step(Js, e, params[P_DAMPING_SCALE] * E + params[P_DAMPING_BIAS], A, g, dq):
+            damping = params[P_DAMPING_SCALE] * E + params[P_DAMPING_BIAS]
+            if not _lm_step(Js, e, damping, A, g, dq):
                 break
-            for c in range(free.shape[0]):
-                q[free[c]] += dq[c]
+            if projected:
+                if _hold(Js, dq, q, free, limits) and not _lm_step(Js, e, damping, A, g, dq):
+                    break
+                for c in range(free.shape[0]):
+                    j = free[c]
+                    q[j] = min(max(q[j] + dq[c], limits[0, j]), limits[1, j])
+            else:
+                for c in range(free.shape[0]):
+                    q[free[c]] += dq[c]
             iterations += 1
             in_attempt += 1
         if reason != UNREACHABLE or attempt >= params[P_MAX_RESTARTS]:
