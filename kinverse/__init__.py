@@ -50,7 +50,14 @@ from kinverse.reach import ReachabilityMap, reachability
 from kinverse.solve import BatchResult, PathResult, SolveResult, analytic, solutions, solve, solve_batch, solve_path
 from kinverse.solve.starts import solve_multistart
 # several frames at once and task priority
-from kinverse.clik.priority import FramesTrackResult, Level, converge_frames, prioritized_velocity, track_frames  # noqa: I001
+from kinverse.clik.priority import (  # noqa: I001
+    FramesTrackResult,
+    Level,
+    converge_frames,
+    prioritized_velocity,
+    priority_step,
+    track_frames,
+)
 from kinverse.solve.multi import FramesBatchResult, FramesResult, solve_frames, solve_frames_batch
 
 __all__ = [
@@ -103,6 +110,7 @@ __all__ = [
     "FramesBatchResult",
     "track_frames",
     "converge_frames",
+    "priority_step",
     "Level",
     "prioritized_velocity",
     "FramesTrackResult",

@@ -12,7 +12,7 @@ import pytest
 
 from kinverse import InputError, Model, SolverError, Task, trajectories
 from kinverse.clik.multi import frame_targets
-from kinverse.clik.priority import Level, converge_frames, prioritized_velocity, track_frames
+from kinverse.clik.priority import Level, converge_frames, priority_step, prioritized_velocity, track_frames
 
 
 def _robot_file(tail: str) -> str:
@@ -201,3 +201,27 @@ def test_bad_loop_input(talos):
         converge_frames(talos, [], talos.home)
     with pytest.raises(SolverError, match="gain"):
         converge_frames(talos, [Level({HANDS[0]: T0[0]}, gain=-1.0)], talos.home)
+
+
+def test_priority_step_is_one_period_of_the_loop(talos, rng):
+    """A control loop run by the caller with priority_step follows the same path as converge_frames."""
+    q_goal = _upright_q(talos, rng)
+    levels = [Level(_hand_targets(talos, q_goal), gain=20.0),
+              Level({TORSO: np.eye(4)}, gain=20.0, tasks={TORSO: UPRIGHT})]
+    run = converge_frames(talos, levels, talos.home, dt=0.01, max_steps=30)
+    q = talos.home
+    for k in range(len(run.t) - 1):
+        q, qdot = priority_step(talos, levels, q, 0.01)
+        assert np.allclose(qdot, run.qdot[k], atol=1e-12) and np.allclose(q, run.q[k + 1], atol=1e-12)
+    # feed-forward: a twist for one hand enters level 1 as J q_dot = xdot_d at zero error
+    T = talos.fk(q_goal, list(HANDS))
+    at_goal = [Level({HANDS[0]: T[0], HANDS[1]: T[1]})]
+    twist = np.array([0.1, 0.0, 0.0, 0.0, 0.0, 0.2])
+    _, qdot = priority_step(talos, at_goal, q_goal, 0.01, twists=[{HANDS[0]: twist}])
+    J = talos.jacobian(q_goal, list(HANDS))
+    assert np.allclose(J[0] @ qdot, twist, atol=1e-9) and np.allclose(J[1] @ qdot, 0.0, atol=1e-9)
+    with pytest.raises(InputError, match="no target"):
+        priority_step(talos, at_goal, q_goal, 0.01, twists=[{TORSO: twist}])
+    line = trajectories.line(T[0][:3, 3], T[0][:3, 3] + 0.01, 1.0, 0.01)
+    with pytest.raises(InputError, match="fixed targets"):
+        priority_step(talos, [{HANDS[0]: line}], q_goal, 0.01)

@@ -23,7 +23,8 @@ velocities).
 
 :func:`track_frames` integrates the hierarchy over a trajectory per frame with sampling time dt
 (q_{k+1} = q_k + dt qdot_k, clamped onto the joint limits); :func:`converge_frames` runs it toward
-fixed targets until the first level meets its tolerances and the others are met or settled.
+fixed targets until the first level meets its tolerances and the others are met or settled;
+:func:`priority_step` is one such period, for a control loop the caller runs.
 """
 
 from __future__ import annotations
@@ -41,7 +42,7 @@ from kinverse.clik.tasks import Task
 from kinverse.clik.trajectories import Trajectory
 from kinverse.exceptions import InputError, SolverError
 
-__all__ = ["FramesTrackResult", "Level", "converge_frames", "prioritized_velocity", "track_frames"]
+__all__ = ["FramesTrackResult", "Level", "converge_frames", "priority_step", "prioritized_velocity", "track_frames"]
 
 FloatArray = NDArray[np.float64]
 #: [rad] or [m] per step: below this, lower levels that are not met count as settled (converge_frames).
@@ -139,6 +140,14 @@ def _levels(levels: object) -> list[Level]:
     return out
 
 
+def _fixed(levels: list[Level], caller: str) -> list[Level]:
+    for i, level in enumerate(levels):
+        if isinstance(level.targets, Mapping) and any(isinstance(v, Trajectory) for v in level.targets.values()):
+            raise InputError(f"levels[{i}] holds a trajectory: {caller} takes fixed targets (track_frames "
+                             "follows trajectories)")
+    return levels
+
+
 @dataclass(frozen=True)
 class _Plan:
     """A level checked against the model: its targets at every step."""
@@ -209,16 +218,70 @@ class FramesTrackResult:
     converged: bool | None = None
 
 
-def _run(model: Any, plans: list[_Plan], times: FloatArray, q0: ArrayLike, dt: float, damping: float,
-         free: Sequence[str] | None, locked: Mapping[str, float] | Sequence[str] | None,
-         stop: tuple[float, float] | None) -> FramesTrackResult:
-    index = np.concatenate([p.goal.index for p in plans])
+def _velocity(model: Any, plans: list[_Plan], k: int, q: FloatArray, cols: NDArray[np.intp], damping: float,
+              pos: list[FloatArray] | None = None, ori: list[FloatArray] | None = None) -> FloatArray:
+    """qdot (n,) of the hierarchy at step k (each level's errors written into pos, ori when given)."""
+    stacks = []
+    for level, plan in enumerate(plans):
+        goal = FrameTargets(plan.goal.frames, plan.poses[k], plan.goal.tasks, plan.goal.index)
+        if pos is not None and ori is not None:
+            pos[level][k], ori[level][k] = goal.errors(model, q)
+        e, J, xdot = goal.stacked(model, q, plan.twists[k])
+        stacks.append((J[:, cols], xdot + plan.gain * e))
+    qdot = np.zeros(model.dof)
+    qdot[cols] = prioritized_velocity(stacks, damping)
+    return qdot
+
+
+def _start(model: Any, q0: ArrayLike, index: NDArray[np.intp], free: Sequence[str] | None,
+           locked: Mapping[str, float] | Sequence[str] | None) -> tuple[FloatArray, NDArray[np.intp]]:
     subset = joint_subset(model, index, free, locked)
     q = np.array(model.check_q(q0, "q0"), dtype=float)
     if q.shape != (model.dof,):
         raise InputError(f"q0 must have shape ({model.dof},), got {q.shape}")
-    q = subset.apply(model, np.clip(q, model.lower, model.upper))
-    cols = subset.free
+    return subset.apply(model, np.clip(q, model.lower, model.upper)), subset.free
+
+
+def priority_step(model: Any, levels: Sequence[Level | Mapping[str, Any]] | Mapping[str, Any], q: ArrayLike,
+                  dt: float, *, twists: Sequence[Mapping[str, ArrayLike] | None] | None = None,
+                  damping: float = 0.0, free: Sequence[str] | None = None,
+                  locked: Mapping[str, float] | Sequence[str] | None = None) -> tuple[FloatArray, FloatArray]:
+    """One sampling period of the hierarchy, for a control loop run by the caller.
+
+    Args:
+        model: A :class:`~kinverse.Model`.
+        levels: As :func:`track_frames`, each target the desired pose or position at this instant.
+        q: Current coordinates (n,) (clamped onto the limits).
+        dt: Sampling time [s].
+        twists: Per level, ``{frame: desired twist (6,) [m/s; rad/s]}`` (the feed-forward) or None.
+        damping, free, locked: As :func:`track_frames`.
+
+    Returns:
+        ``(q_next, qdot)``: q + dt qdot clamped onto the limits (n,), and qdot (n,).
+
+    Raises:
+        InputError, SolverError: as :func:`track_frames`, and for twists of other frames or shapes.
+    """
+    check_model(model)
+    dt = positive_scalar(dt, "dt [s]", error=SolverError)
+    plans, _ = _plan(model, _fixed(_levels(levels), "priority_step"), 0, dt)
+    for i, given in enumerate(twists or ()):
+        if i >= len(plans):
+            raise InputError(f"twists has {len(twists or ())} entries for {len(plans)} levels")
+        for frame, twist in (given or {}).items():
+            if frame not in plans[i].goal.frames:
+                raise InputError(f"twists[{i}] names {frame!r}, which has no target in level {i}")
+            plans[i].twists[0, plans[i].goal.frames.index(frame)] = real_array(twist, f"twists[{i}][{frame!r}]", (6,))
+    q_now, cols = _start(model, q, np.concatenate([p.goal.index for p in plans]), free, locked)
+    damping = positive_scalar(damping, "damping", error=SolverError, allow_zero=True)
+    qdot = _velocity(model, plans, 0, q_now, cols, damping)
+    return np.clip(q_now + dt * qdot, model.lower, model.upper), qdot
+
+
+def _run(model: Any, plans: list[_Plan], times: FloatArray, q0: ArrayLike, dt: float, damping: float,
+         free: Sequence[str] | None, locked: Mapping[str, float] | Sequence[str] | None,
+         stop: tuple[float, float] | None) -> FramesTrackResult:
+    q, cols = _start(model, q0, np.concatenate([p.goal.index for p in plans]), free, locked)
     steps = len(times)
     Q = np.empty((steps, model.dof))
     QD = np.zeros((steps, model.dof))
@@ -228,14 +291,7 @@ def _run(model: Any, plans: list[_Plan], times: FloatArray, q0: ArrayLike, dt: f
     last = steps - 1
     for k in range(steps):
         Q[k] = q
-        stacks = []
-        for level, plan in enumerate(plans):
-            goal = FrameTargets(plan.goal.frames, plan.poses[k], plan.goal.tasks, plan.goal.index)
-            pos[level][k], ori[level][k] = goal.errors(model, q)
-            e, J, xdot = goal.stacked(model, q, plan.twists[k])
-            stacks.append((J[:, cols], xdot + plan.gain * e))
-        qdot = np.zeros(model.dof)
-        qdot[cols] = prioritized_velocity(stacks, damping)
+        qdot = _velocity(model, plans, k, q, cols, damping, pos, ori)
         if stop is not None:
             met = [bool(np.all(pos[i][k] <= stop[0]) and np.all(ori[i][k] <= stop[1])) for i in range(len(plans))]
             converged = met[0]
@@ -315,11 +371,7 @@ def converge_frames(model: Any, levels: Sequence[Level | Mapping[str, Any]] | Ma
         tolerances at the end.
     """
     check_model(model)
-    plans_in = _levels(levels)
-    for i, level in enumerate(plans_in):
-        if isinstance(level.targets, Mapping) and any(isinstance(v, Trajectory) for v in level.targets.values()):
-            raise InputError(f"levels[{i}] holds a trajectory: converge_frames takes fixed targets (track_frames "
-                             "follows trajectories)")
+    plans_in = _fixed(_levels(levels), "converge_frames")
     dt = positive_scalar(dt, "dt [s]", error=SolverError)
     max_steps = positive_int(max_steps, "max_steps", error=SolverError)
     stop = (positive_scalar(position_tolerance, "position_tolerance [m]", error=SolverError),
