@@ -12,7 +12,7 @@ import pytest
 
 from kinverse import InputError, Model, SolverError, Task, trajectories
 from kinverse.clik.multi import frame_targets
-from kinverse.clik.priority import Level, converge_frames, priority_step, prioritized_velocity, track_frames
+from kinverse.clik.priority import Level, converge_frames, prioritized_velocity, priority_step, track_frames
 
 
 def _robot_file(tail: str) -> str:

@@ -56,10 +56,10 @@ def _default_task(is_pose: bool) -> Task:
 
 
 def check_model(model: object) -> Any:
-    """``model`` if it is a whole-robot model (a :class:`~kinverse.Model`), else a SolverError."""
+    """``model`` if it is a whole-robot model (a :class:`~kinverse.Model`), else an InputError."""
     needed = ("frames", "joint_names", "lower", "upper", "frame_data", "links", "fk_jacobian")
     if not all(hasattr(model, a) for a in needed):
-        raise SolverError(f"a target dict needs a kinverse.Model (Model.from_urdf or Model.from_mjcf), got "
+        raise InputError(f"a target dict needs a kinverse.Model (Model.from_urdf or Model.from_mjcf), got "
                           f"{type(model).__name__}; a Robot has one tool: pass it one (4, 4) target")
     return model
 

@@ -334,9 +334,10 @@ def track_frames(model: Any, levels: Sequence[Level | Mapping[str, Any]] | Mappi
         A :class:`FramesTrackResult`.
 
     Raises:
-        InputError: for bad targets (as :func:`kinverse.solve.multi.solve_frames`), trajectories on
+        InputError: for a model that is not a :class:`~kinverse.Model`, bad targets (as
+            :func:`kinverse.solve.multi.solve_frames`), trajectories on
             different times, fixed targets without dt and steps, or a bad q0.
-        SolverError: for a model that is not a :class:`~kinverse.Model`, bad gains, dt or damping.
+        SolverError: for bad gains, dt or damping.
     """
     check_model(model)
     plans_in = _levels(levels)

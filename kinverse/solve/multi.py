@@ -246,10 +246,10 @@ def solve_frames(
         A :class:`FramesResult`; not converging is ``success=False`` with a reason.
 
     Raises:
-        InputError: for a bad target dict (empty, unknown frames listed with near matches,
-            wrong shapes, non-rigid poses), bad joint names in ``free`` or ``locked``, or a bad q0.
-        SolverError: for a model that is not a :class:`~kinverse.Model`, bad tasks, tolerances,
-            budgets or seed.
+        InputError: for a model that is not a :class:`~kinverse.Model`, a bad target dict (empty,
+            unknown frames listed with near matches, wrong shapes, non-rigid poses), bad joint
+            names in ``free`` or ``locked``, or a bad q0.
+        SolverError: for bad tasks, tolerances, budgets or seed.
     """
     start = time.perf_counter()
     check_model(model)
