@@ -250,7 +250,7 @@ def test_bad_tasks_joints_and_models(baxter):
         solve_frames(model, {"left_gripper": T}, free=["right_s0"])
     with pytest.raises(InputError, match="outside its limits"):
         solve_frames(model, {"left_gripper": T}, np.full(model.dof, 5.0))
-    with pytest.raises(InputError, match="needs a kinverse.Model"):
+    with pytest.raises(InputError, match="targets as a dict .* need a kinverse.Model"):
         solve_frames(robots.load("panda"), {"tool": np.eye(4)})
-    with pytest.raises(InputError, match="needs a kinverse.Model"):
+    with pytest.raises(InputError, match="targets as a dict .* need a kinverse.Model"):
         kinverse.solve(robots.load("panda"), {"tool": np.eye(4)})

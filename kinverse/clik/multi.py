@@ -59,8 +59,9 @@ def check_model(model: object) -> Any:
     """``model`` if it is a whole-robot model (a :class:`~kinverse.Model`), else an InputError."""
     needed = ("frames", "joint_names", "lower", "upper", "frame_data", "links", "fk_jacobian")
     if not all(hasattr(model, a) for a in needed):
-        raise InputError(f"a target dict needs a kinverse.Model (Model.from_urdf or Model.from_mjcf), got "
-                          f"{type(model).__name__}; a Robot has one tool: pass it one (4, 4) target")
+        raise InputError(f"targets as a dict (one per frame) need a kinverse.Model (Model.from_urdf or "
+                         f"Model.from_mjcf), got a {type(model).__name__}; a Robot has one tool: pass it one (4, 4) "
+                         "target")
     return model
 
 

@@ -93,9 +93,8 @@ def solve_batch(
         SolverError: as :func:`solve`, and for bad seeds, workers or chunk size.
     """
     if isinstance(targets, Mapping):  # {frame: (N, 4, 4) or (N, 3)} on a whole Model: kinverse.solve.multi
-        if method != "lm" or joint_limits != "reject":
-            raise SolverError("several frames are solved with method 'lm' and joint_limits 'reject'")
         return solve_frames_batch(robot, targets, q0, tasks=task, seeds=seeds, seed=seed, workers=workers,  # type: ignore
+                                  method=method, joint_limits=joint_limits,
                                   chunk_size=chunk_size, position_tolerance=position_tolerance,
                                   orientation_tolerance=orientation_tolerance, max_iterations=max_iterations,
                                   max_restarts=max_restarts, time_budget=time_budget,

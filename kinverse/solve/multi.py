@@ -155,6 +155,12 @@ def _params(s: SolverSettings) -> FloatArray:
     return params
 
 
+def _check_method(method: str, joint_limits: str) -> None:
+    if method != "lm" or joint_limits != "reject":
+        raise SolverError(f"several frames are solved with method 'lm' and joint_limits 'reject', got "
+                          f"{method!r} and {joint_limits!r}")
+
+
 def _start(model: Any, q0: ArrayLike | None, subset: JointSubset, name: str = "q0") -> FloatArray:
     """q0 (n,) checked to lie within the limits, with the locked values written in."""
     if q0 is None:
@@ -253,9 +259,7 @@ def solve_frames(
     """
     start = time.perf_counter()
     check_model(model)
-    if method != "lm" or joint_limits != "reject":
-        raise SolverError(f"several frames are solved with method 'lm' and joint_limits 'reject', got "
-                          f"{method!r} and {joint_limits!r}")
+    _check_method(method, joint_limits)
     goal = frame_targets(model, targets, tasks, check_rigid=False)
     bad = first_bad_pose(goal.poses, ROTATION_TOLERANCE)
     if bad >= 0:
@@ -337,6 +341,8 @@ def solve_frames_batch(
     max_restarts: int = 500,
     attempt_iterations: int = 30,
     time_budget: float | None = None,
+    method: str = "lm",
+    joint_limits: str = "reject",
 ) -> FramesBatchResult:
     """Many target sets: row i is what :func:`solve_frames` gives for row i of every frame with ``seeds[i]``.
 
@@ -346,7 +352,8 @@ def solve_frames_batch(
         seeds: Per-row seeds (N,); ``seed + i`` when None.
         workers, chunk_size: As in :func:`kinverse.solve_batch`.
         model, tasks, free, locked, position_tolerance, orientation_tolerance, max_iterations,
-        max_restarts, attempt_iterations, time_budget: As in :func:`solve_frames` (per row).
+        max_restarts, attempt_iterations, time_budget, method, joint_limits: As in
+            :func:`solve_frames` (per row).
 
     Returns:
         A :class:`FramesBatchResult`.
@@ -357,6 +364,7 @@ def solve_frames_batch(
     """
     start = time.perf_counter()
     check_model(model)
+    _check_method(method, joint_limits)
     first, stacked = _batch_targets(model, targets)
     goal = frame_targets(model, first, tasks)
     subset = joint_subset(model, goal.index, free, locked)
