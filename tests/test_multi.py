@@ -238,6 +238,10 @@ def test_non_rigid_pose_gets_the_same_error_in_a_batch(baxter):
 def test_bad_tasks_joints_and_models(baxter):
     _, model = baxter
     T = _target(model)
+    with pytest.raises(SolverError, match="max_jump"):
+        kinverse.solve(model, {"left_gripper": T}, max_jump=0.1)
+    with pytest.raises(SolverError, match="method 'lm'"):
+        kinverse.solve_batch(model, {"left_gripper": T[np.newaxis]}, method="pinv")
     with pytest.raises(SolverError, match="without a target"):
         solve_frames(model, {"left_gripper": T}, tasks={"right_gripper": Task.pose()})
     with pytest.raises(SolverError, match="controls orientation"):

@@ -98,7 +98,8 @@ def solve_batch(
                                   chunk_size=chunk_size, position_tolerance=position_tolerance,
                                   orientation_tolerance=orientation_tolerance, max_iterations=max_iterations,
                                   max_restarts=max_restarts, time_budget=time_budget,
-                                  attempt_iterations=30 if attempt_iterations is None else attempt_iterations)
+                                  attempt_iterations=30 if attempt_iterations is None else attempt_iterations,
+                                  max_jump=max_jump)
     start = time.perf_counter()
     check_robot(robot)
     check_method(method)

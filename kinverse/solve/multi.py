@@ -155,10 +155,13 @@ def _params(s: SolverSettings) -> FloatArray:
     return params
 
 
-def _check_method(method: str, joint_limits: str) -> None:
+def _check_method(method: str, joint_limits: str, max_jump: object) -> None:
     if method != "lm" or joint_limits != "reject":
         raise SolverError(f"several frames are solved with method 'lm' and joint_limits 'reject', got "
                           f"{method!r} and {joint_limits!r}")
+    if max_jump is not None:
+        raise SolverError("max_jump is not supported for several frames; lock joints (locked=...) or "
+                          "solve each frame's chain")
 
 
 def _start(model: Any, q0: ArrayLike | None, subset: JointSubset, name: str = "q0") -> FloatArray:
@@ -226,6 +229,7 @@ def solve_frames(
     seed: int = 0,
     method: str = "lm",
     joint_limits: str = "reject",
+    max_jump: object = None,
 ) -> FramesResult:
     """One configuration of the whole model that puts every frame of ``targets`` at its target.
 
@@ -247,6 +251,7 @@ def solve_frames(
         method: ``"lm"``, the one method for several frames (an argument so that
             :func:`kinverse.solve` can pass its own through).
         joint_limits: ``"reject"``, the one limit mode here (see :mod:`kinverse.solve._multi_lm`).
+        max_jump: None: a bound on |q - q0| is not supported for several frames (refused).
 
     Returns:
         A :class:`FramesResult`; not converging is ``success=False`` with a reason.
@@ -259,7 +264,7 @@ def solve_frames(
     """
     start = time.perf_counter()
     check_model(model)
-    _check_method(method, joint_limits)
+    _check_method(method, joint_limits, max_jump)
     goal = frame_targets(model, targets, tasks, check_rigid=False)
     bad = first_bad_pose(goal.poses, ROTATION_TOLERANCE)
     if bad >= 0:
@@ -343,6 +348,7 @@ def solve_frames_batch(
     time_budget: float | None = None,
     method: str = "lm",
     joint_limits: str = "reject",
+    max_jump: object = None,
 ) -> FramesBatchResult:
     """Many target sets: row i is what :func:`solve_frames` gives for row i of every frame with ``seeds[i]``.
 
@@ -352,7 +358,7 @@ def solve_frames_batch(
         seeds: Per-row seeds (N,); ``seed + i`` when None.
         workers, chunk_size: As in :func:`kinverse.solve_batch`.
         model, tasks, free, locked, position_tolerance, orientation_tolerance, max_iterations,
-        max_restarts, attempt_iterations, time_budget, method, joint_limits: As in
+        max_restarts, attempt_iterations, time_budget, method, joint_limits, max_jump: As in
             :func:`solve_frames` (per row).
 
     Returns:
@@ -364,7 +370,7 @@ def solve_frames_batch(
     """
     start = time.perf_counter()
     check_model(model)
-    _check_method(method, joint_limits)
+    _check_method(method, joint_limits, max_jump)
     first, stacked = _batch_targets(model, targets)
     goal = frame_targets(model, first, tasks)
     subset = joint_subset(model, goal.index, free, locked)

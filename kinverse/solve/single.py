@@ -115,7 +115,8 @@ def solve(
         return solve_frames(robot, target, q0, tasks=task, method=method, joint_limits=joint_limits,  # type: ignore
                             position_tolerance=position_tolerance, orientation_tolerance=orientation_tolerance,
                             max_iterations=max_iterations, max_restarts=max_restarts, time_budget=time_budget,
-                            attempt_iterations=30 if attempt_iterations is None else attempt_iterations, seed=seed)
+                            attempt_iterations=30 if attempt_iterations is None else attempt_iterations, seed=seed,
+                            max_jump=max_jump)
     start = time.perf_counter()
     check_robot(robot)
     check_method(method)
