@@ -173,7 +173,12 @@ def test_set2_rail_run_is_free_of_the_stop_and_the_original_is_not(report):
 def test_feed_forward_like_for_like_and_an_active_dls(report):
     for set_name in ("set1", "set2"):
         names = {r.scheme for r in report.runs if r.set == set_name}
-        assert {"plain", "adjusted", "plain_ff", "adjusted_ff", "pinv", "dls", "dls_active"} <= names
+        assert {"plain", "adjusted", "plain_ff", "adjusted_ff", "pinv", "dls", "dls_active", "pinv_noff",
+                "dls_noff"} <= names
+    # Without its feed-forward the pseudo-inverse loop lags by speed / k (first order, cruise).
+    assert report.get("set1", "pinv_noff").max_error == pytest.approx(report.settings.speed / report.settings.gain,
+                                                                       rel=0.02)
+    assert report.get("set1", "pinv").max_error < 1e-2 * report.get("set1", "pinv_noff").max_error
     # The feed-forward lowers the transpose schemes' error; the adjustment still helps with it.
     assert report.get("set1", "adjusted_ff").max_error < report.get("set1", "plain_ff").max_error
     # The active DLS damps where sigma_min of the position Jacobian drops below its threshold.

@@ -13,6 +13,7 @@ from kinverse._io import progress
 from kinverse.clik.controllers import DampedLeastSquares, JacobianTranspose, PseudoInverse
 from kinverse.clik.loop import TrackResult, track
 from kinverse.clik.tasks import Task
+from kinverse.clik.trajectories import Trajectory
 from kinverse.model import robots
 from kinverse.model.robot import Robot
 from kinverse.paper.design import GainBound, gain_bound_experiment
@@ -31,7 +32,8 @@ class Run:
         set: ``"set1"``, ``"set2"``, or ``"set2_rail"`` (set 2 with the stated rail range).
         scheme: ``"plain"`` (curve 1), ``"adjusted"`` (curve 2), and for context
             ``"plain_ff"``, ``"adjusted_ff"`` (the same with the desired velocity fed forward),
-            ``"pinv"``, ``"dls"`` (damping inactive on these lines) and ``"dls_active"``.
+            ``"pinv"``, ``"dls"`` (damping inactive on these lines), ``"dls_active"``, and
+            ``"pinv_noff"``, ``"dls_noff"`` (without the desired velocity fed forward).
         controller: The controller's repr.
         result: The full record of the loop.
         max_error: Peak tracking error norm [m].
@@ -142,6 +144,16 @@ def _controllers(robot: Robot, q0: FloatArray, settings: Settings, context: bool
         yield "plain_ff", JacobianTranspose(settings.gain, feedforward=True)
         yield "adjusted_ff", JacobianTranspose(shared, robust=True, threshold=settings.threshold, feedforward=True)
         yield "dls_active", DampedLeastSquares(settings.gain, **ACTIVE_DLS)  # type: ignore[arg-type]
+        # The inverse laws always add the desired velocity; fed a trajectory without it they
+        # run on the error alone, as the paper's transpose scheme does.
+        yield "pinv_noff", PseudoInverse(settings.gain)
+        yield "dls_noff", DampedLeastSquares(settings.gain, damping=settings.threshold**2, rule="singular_value",
+                                             threshold=settings.threshold)
+
+
+def _without_feedforward(trajectory: Trajectory) -> Trajectory:
+    """The same desired poses with zero desired velocity: a law's feed-forward term vanishes."""
+    return Trajectory(t=trajectory.t, poses=trajectory.poses, twists=np.zeros_like(trajectory.twists))
 
 
 def _sweep_point(settings: Settings, distance: float, gain: float) -> SweepPoint:
@@ -231,7 +243,8 @@ def run(settings: Settings | None = None, show_progress: bool | None = None) -> 
                                           set2(settings, settings.rail_range if kind == RAIL_SET else None))
         required = settings.speed / settings.distance if kind == "set1" else None
         for scheme, controller in _controllers(robot, q0, settings, settings.context):
-            result = track(robot, trajectory, q0, controller, task=Task.position())
+            desired = _without_feedforward(trajectory) if scheme.endswith("_noff") else trajectory
+            result = track(robot, desired, q0, controller, task=Task.position())
             runs[kind, scheme] = _measure(kind, scheme, controller, result, closest, required)
     rule = (f"shared base gain k = {settings.gain:g} 1/s; plain K = k I; adjusted k_i = k max(||j_i(q0)||, eps) with "
             f"eps = {settings.threshold:g} m, so both apply the same joint gains at the initial configuration q0; "

@@ -144,7 +144,7 @@ def figure_context(report: Any) -> Any:
         ax.set_ylabel("||e|| [mm]")
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=7)
-    fig.suptitle("All schemes: transpose without/with adjusting (also with the desired velocity fed forward, _ff, "
-                 "like pinv and dls), pseudo-inverse, damped least squares (dls: damping inactive; dls_active: "
-                 "sigma_min threshold 0.2 m)\n" + parameters_text(report), fontsize=8)
+    fig.suptitle("All schemes: transpose without/with adjusting, pseudo-inverse, damped least squares; _ff: with the "
+                 "desired velocity fed forward (pinv and dls always are), _noff: without it;\ndls: damping inactive "
+                 "on these lines, dls_active: sigma_min threshold 0.2 m; " + parameters_text(report), fontsize=8)
     return fig
