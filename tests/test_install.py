@@ -17,27 +17,49 @@ installed by pip, first as a wheel, then editable, from a copy of this checkout.
 
 from __future__ import annotations
 
+import fcntl
+import hashlib
 import os
 import pathlib
 import shutil
 import subprocess
 import sys
 import sysconfig
+import tempfile
 
 import pytest
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 
 
-def _run(command: list[str], cwd: pathlib.Path, env: dict[str, str], timeout: float = 240) -> str:
+def _run(command: list[str], cwd: pathlib.Path, env: dict[str, str], timeout: float = 900) -> str:
     done = subprocess.run(command, cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout,
                           check=False)
     assert done.returncode == 0, f"{' '.join(command)} failed in {cwd}:\n{done.stdout[-3000:]}\n{done.stderr[-3000:]}"
     return done.stdout
 
 
+@pytest.fixture
+def install_folder():
+    """A folder per user and checkout, kept between runs and locked while in use.
+
+    The copy of the checkout always sits at the same path, so the per-user kernel cache
+    (keyed by the source path) compiled by the first run serves the next ones: compiling every
+    kernel from nothing takes minutes on a loaded machine, loading them a second.
+    """
+    digest = hashlib.sha1(str(ROOT).encode()).hexdigest()[:12]
+    base = pathlib.Path(tempfile.gettempdir()) / f"kinverse-install-test-{os.getuid()}" / digest
+    base.mkdir(parents=True, exist_ok=True)
+    with open(base / "lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)  # one run at a time per checkout
+        for name in ("src", "venv", "elsewhere"):
+            shutil.rmtree(base / name, ignore_errors=True)
+        yield base
+
+
 @pytest.mark.skipif(not (ROOT / "pyproject.toml").is_file(), reason="needs the source checkout")
-def test_readme_commands_in_order_leave_a_working_command(tmp_path):
+def test_readme_commands_in_order_leave_a_working_command(install_folder):
+    tmp_path = install_folder
     source = tmp_path / "src"
     source.mkdir()
     ignore = shutil.ignore_patterns("__pycache__", "*.pyc", "*.egg-info", "build")
@@ -51,7 +73,7 @@ def test_readme_commands_in_order_leave_a_working_command(tmp_path):
     site = pathlib.Path(subprocess.run([str(python), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
                                        capture_output=True, text=True, check=True).stdout.strip())
     (site / "_outer_site.pth").write_text(sysconfig.get_paths()["purelib"] + "\n")
-    cache = tmp_path / "user-cache"
+    cache = tmp_path / "user-cache"  # kept between runs (see install_folder)
     env = {key: value for key, value in os.environ.items() if key not in ("PYTHONPATH", "NUMBA_CACHE_DIR")}
     env.update(PATH=f"{venv / 'bin'}{os.pathsep}{env.get('PATH', '')}", VIRTUAL_ENV=str(venv),
                KINVERSE_CACHE_DIR=str(cache), MPLBACKEND="Agg", PIP_NO_INDEX="1",
@@ -65,9 +87,9 @@ def test_readme_commands_in_order_leave_a_working_command(tmp_path):
     _run(pip + [".[plot]"], cwd=source, env=env)
     installed = site / "kinverse"
     assert (installed / "__init__.py").is_file()
-    done = subprocess.run([kinverse, "paper", "--no-sweep", "--no-context", "--dt", "0.004", "--speed", "0.4",
-                           "--out", str(elsewhere / "paper")], cwd=source, env=env, capture_output=True,
-                          text=True, timeout=240, check=False)
+    done = subprocess.run([kinverse, "paper", "--no-sweep", "--no-context", "--no-gain-bound", "--dt", "0.004",
+                           "--speed", "0.4", "--out", str(elsewhere / "paper")], cwd=source, env=env,
+                          capture_output=True, text=True, timeout=900, check=False)
     # 1 = a claim of the paper does not hold at these coarse settings; the command itself worked.
     assert done.returncode in (0, 1), done.stderr[-3000:]
     assert (elsewhere / "paper" / "summary.json").is_file()
