@@ -167,7 +167,7 @@ def main(argv=None) -> int:
 
     lines = ["# Two-hand solve on Baxter: kinverse (both arms at once) vs TRAC-IK (each arm separately)", "",
              f"- Command: `PYTHONPATH=. /work/venv-bench/bin/python benchmarks/bench_multi.py"
-             f"{' --quick' if args.quick else ''}` (from the repository root)"]
+             f"{''.join(' ' + a for a in (sys.argv[1:] if argv is None else argv))}` (from the repository root)"]
     lines += [f"- {line}" for line in header if line]
     lines += [f"- Protocol: {args.targets} target pairs (left_gripper, right_gripper full poses) from configurations "
               "uniform within the limits (default_rng(42)), target = kinverse FK (vs pinocchio: "
