@@ -13,6 +13,7 @@ Subcommands, one module each in this package (each has ``--help`` with worked ex
 - ``jacobian``: Jacobian, column norms, manipulability and singularity report
 - ``ik``: joint values that put the tool at a target
 - ``track``: follow a line, circle or timed path in closed loop; write q(t) and plots
+- ``path``: a joint path through a timed tool path, without jumps, and where it breaks
 - ``paper``: reproduce the paper's DEXTER experiments
 - ``reach``: workspace and reachability map, locally or on a Dask cluster
 - ``bench``: run a benchmark script from a source checkout
@@ -40,7 +41,7 @@ from kinverse.exceptions import KinverseError
 __all__ = ["COMMANDS", "build_parser", "main"]
 
 #: The subcommands, in the order ``--help`` lists them; each is the module ``kinverse.cli.NAME``.
-COMMANDS = ("robots", "fk", "jacobian", "ik", "track", "paper", "reach", "bench", "view")
+COMMANDS = ("robots", "fk", "jacobian", "ik", "track", "path", "paper", "reach", "bench", "view")
 
 
 def build_parser() -> argparse.ArgumentParser:

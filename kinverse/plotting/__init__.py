@@ -10,7 +10,8 @@ No module here parses command lines: the CLI calls these functions.
 
 Modules: :mod:`~kinverse.plotting.track` (series, tracking error, joints, conditioning, the
 standard figures of a run), :mod:`~kinverse.plotting.arm` (the arm in 3-D, animations),
-:mod:`~kinverse.plotting.paper` (the figures of ``kinverse paper``).
+:mod:`~kinverse.plotting.paper` (the figures of ``kinverse paper``), :mod:`~kinverse.plotting.path`
+(joint paths of :func:`kinverse.solve_path`).
 
 Typical use, on a run of :func:`kinverse.track`::
 
@@ -21,6 +22,7 @@ Typical use, on a run of :func:`kinverse.track`::
 
 from kinverse.plotting._base import positions, save_figure
 from kinverse.plotting.arm import plot_arm, save_animation
+from kinverse.plotting.path import path_figures, plot_path_comparison, plot_path_errors
 from kinverse.plotting.track import (
     plot_conditioning,
     plot_joints,
@@ -30,9 +32,12 @@ from kinverse.plotting.track import (
 )
 
 __all__ = [
+    "path_figures",
     "plot_arm",
     "plot_conditioning",
     "plot_joints",
+    "plot_path_comparison",
+    "plot_path_errors",
     "plot_series",
     "plot_tracking_error",
     "positions",

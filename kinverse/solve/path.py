@@ -70,7 +70,8 @@ class PathBreak:
         jump: max_i |q_after_i - q_before_i| [rad] or [m] (inf when out of reach).
         sigma_min: Smallest singular value of the task Jacobian at ``q_before``.
         resume: When there is no continuation (``q_after`` None), the first later sample
-            solved again, from the closest configurations in between (None if none).
+            solved again (None if none); the samples in between keep the closest
+            configuration within the step bound, unsolved.
     """
 
     index: int
@@ -231,25 +232,33 @@ def solve_path(
     stats = np.empty((N, _lm.N_STATS))
     breaks: list[PathBreak] = []
     k0, q_prev = 0, q_start
+    pending: PathBreak | None = None  # a run of samples without any solution, not yet over
     while k0 < N:
         k = follow(robot._packed, poses, q_prev, k0, robot._limit_pairs, jump,  # type: ignore[attr-defined]
                    task._kernel_array, settings.params, q_out, stats)
+        if pending is not None and k != k0:  # the samples came back within reach of the branch
+            breaks.append(replace(pending, resume=k0))
+            pending = None
         if k < 0:
             break
         q_before = q_start if k == 0 else q_out[k - 1].copy()
         brk = _classify(robot, poses[k], times[k], k, q_before, q_out[k], jump, task, threshold, settings)
-        if brk.q_after is None:  # no solution at all: keep the closest q, resume where the samples are solvable
-            resume = _skip_unsolvable(robot, poses, k, q_out, stats, task, settings)
-            breaks.append(replace(brk, resume=resume))
-            k0 = N if resume is None else resume + 1
+        if brk.q_after is None:
+            # No solution at all: keep the closest configuration within the step bound (the
+            # kernel's), and go on from it; the break closes at the next sample solved.
+            if pending is None:
+                pending = brk
         else:
+            if pending is not None:  # solved again, on another branch: both breaks are recorded
+                breaks.append(replace(pending, resume=k))
+                pending = None
             breaks.append(brk)
             q_out[k] = brk.q_after
             stats[k, _lm.S_POSITION_ERROR], stats[k, _lm.S_ORIENTATION_ERROR] = _errors(robot, poses[k],
                                                                                         brk.q_after, task)
             stats[k, _lm.S_REASON] = 0
-            k0 = k + 1
-        q_prev = q_out[k0 - 1].copy()
+        k0 = k + 1
+        q_prev = q_out[k].copy()
         if on_break == "stop" and k0 < N:
             q_out[k0:] = q_out[k0 - 1]
             stats[k0:, _lm.S_REASON] = -1
@@ -257,6 +266,8 @@ def solve_path(
                 stats[i, _lm.S_POSITION_ERROR], stats[i, _lm.S_ORIENTATION_ERROR] = _errors(robot, poses[i],
                                                                                             q_out[i], task)
             break
+    if pending is not None:
+        breaks.append(pending)  # never solved again
     success = stats[:, _lm.S_REASON] == 0
     fields = [times, q_out, success, np.ascontiguousarray(stats[:, _lm.S_POSITION_ERROR]),
               np.ascontiguousarray(stats[:, _lm.S_ORIENTATION_ERROR]), jump.copy()]
@@ -299,18 +310,3 @@ def _classify(robot: Robot, T_d: FloatArray, time: float, k: int, q_before: Floa
         why = "step"
     q_after.setflags(write=False)
     return PathBreak(k, float(time), why, q_before.copy(), q_after, float(np.abs(q_after - q_before).max()), sigma)
-
-
-def _skip_unsolvable(robot: Robot, poses: FloatArray, k: int, q_out: FloatArray, stats: FloatArray, task: Task,
-                     settings: SolverSettings) -> int | None:
-    """The first sample after k solved again (each solved from the previous closest q), or None."""
-    for i in range(k + 1, poses.shape[0]):
-        target = poses[i] if task.has_orientation else poses[i, :3, 3]
-        r = solve(robot, target, q_out[i - 1], task=task, position_tolerance=settings.position_tolerance,
-                  orientation_tolerance=settings.orientation_tolerance, max_restarts=20, seed=i)
-        q_out[i] = r.q
-        stats[i, _lm.S_POSITION_ERROR], stats[i, _lm.S_ORIENTATION_ERROR] = r.position_error, r.orientation_error
-        stats[i, _lm.S_REASON] = 0 if r.success else 1
-        if r.success:
-            return i
-    return None
