@@ -47,7 +47,20 @@ from kinverse.model import robots
 from kinverse.model.robot import DHRow, Joint, Mimic, Robot
 from kinverse.model.tree import Model
 from kinverse.reach import ReachabilityMap, reachability
-from kinverse.solve import BatchResult, PathResult, SolveResult, analytic, solutions, solve, solve_batch, solve_path
+from kinverse.solve import (
+    BatchResult,
+    PathResult,
+    SolveResult,
+    analytic,
+    TaskDirections,
+    TimedPath,
+    retime,
+    solutions,
+    solve,
+    solve_batch,
+    solve_path,
+    task_directions,
+)
 from kinverse.solve.starts import solve_multistart
 # several frames at once and task priority
 from kinverse.clik.priority import (  # noqa: I001
@@ -101,6 +114,10 @@ __all__ = [
     "solve_path",
     "PathResult",
     "analytic",
+    "retime",
+    "TimedPath",
+    "task_directions",
+    "TaskDirections",
     "SolveResult",
     "BatchResult",
     # several frames at once and task priority

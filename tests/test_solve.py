@@ -392,7 +392,8 @@ def test_bad_batch_parameters_and_tasks():
 
 
 def test_public_api():
-    for name in ("solve", "solve_batch", "SolveResult", "BatchResult"):
+    for name in ("solve", "solve_batch", "SolveResult", "BatchResult", "solutions", "solve_path", "PathResult",
+                 "retime", "TimedPath", "task_directions", "TaskDirections"):
         assert name in kinverse.__all__ and hasattr(kinverse, name)
     result = solve(robots.load("planar2r"), robots.load("planar2r").fk([0.3, 0.4]))
     with pytest.raises(AttributeError):

@@ -42,11 +42,14 @@ polish), ``_steps`` (one LM step), ``_restarts`` (the restart policy every metho
 """
 
 from kinverse.solve.batch import solve_batch
+from kinverse.solve.directions import TaskDirections, task_directions
 from kinverse.solve.path import BREAK_REASONS, PathBreak, PathResult, solve_path
 from kinverse.solve.results import REASONS, BatchResult, SolveResult
+from kinverse.solve.retime import TimedPath, retime
 from kinverse.solve.settings import ATTEMPT_ITERATIONS, METHODS, JointLimitMode, Method, SolverSettings
 from kinverse.solve.single import solve
 from kinverse.solve.solution_set import solutions
 
 __all__ = ["ATTEMPT_ITERATIONS", "BREAK_REASONS", "METHODS", "REASONS", "BatchResult", "JointLimitMode", "Method",
-           "PathBreak", "PathResult", "SolveResult", "SolverSettings", "solutions", "solve", "solve_batch", "solve_path"]
+           "PathBreak", "PathResult", "SolveResult", "SolverSettings", "TaskDirections", "TimedPath", "retime", "solutions",
+           "solve", "solve_batch", "solve_path", "task_directions"]

@@ -8,6 +8,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from kinverse.clik.tasks import Task
+from kinverse.solve.directions import TaskDirections
 
 __all__ = ["REASONS", "BatchResult", "SolveResult"]
 
@@ -40,6 +41,10 @@ class SolveResult:
             the closest configuration found lies on the bound).
         method: The method used.
         task: The task solved.
+        directions: For a result that did not converge (and a task of rows), which task
+            directions the joints can and cannot move at q and the error left along each
+            (:class:`kinverse.solve.directions.TaskDirections`): a 5-joint arm on a full pose
+            shows rank 5 and one unreachable direction. None for a success.
     """
 
     q: FloatArray
@@ -52,6 +57,7 @@ class SolveResult:
     reason: str
     method: str
     task: Task
+    directions: TaskDirections | None = None
 
 
 @dataclass(frozen=True, eq=False)

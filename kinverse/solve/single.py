@@ -28,6 +28,7 @@ from kinverse.solve._checks import (
 from kinverse.solve._clik import solve_clik
 from kinverse.solve._restarts import MAX_JUMP, TIME_BUDGET
 from kinverse.solve.analytic._solve import solve_analytic, solve_analytic_within
+from kinverse.solve.directions import task_directions
 from kinverse.solve.multi import solve_frames
 from kinverse.solve.results import REASONS, SolveResult
 from kinverse.solve.settings import JointLimitMode, Method, SolverSettings, settings_for
@@ -136,12 +137,12 @@ def solve(
     if max_jump is not None:
         if method != "lm":
             q_start = check_q0(robot, q0)
-        return _solve_within(robot, target, T_d, q0, q_start, check_max_jump(robot, max_jump), task, method,
-                             settings, key, start)
+        return _explained(robot, T_d, _solve_within(robot, target, T_d, q0, q_start, check_max_jump(robot, max_jump),
+                                                    task, method, settings, key, start))
     if method == "analytic":
         return solve_analytic(robot, T_d, q_start, task, settings, start)
     if method != "lm":
-        return solve_clik(robot, T_d, q_start, task, method, settings, key, start)
+        return _explained(robot, T_d, solve_clik(robot, T_d, q_start, task, method, settings, key, start))
     out = np.empty(robot.dof)
     stats = np.empty(_lm.N_STATS)
     if _lm.solve_single(robot._packed, T_d, q_start, key, robot._limit_pairs, task._kernel_array,  # type: ignore[attr-defined]
@@ -152,9 +153,17 @@ def solve(
     s = stats.tolist()
     out.setflags(write=False)
     reason = int(s[_lm.S_REASON])
-    return SolveResult(out, reason == _lm.CONVERGED, s[_lm.S_POSITION_ERROR], s[_lm.S_ORIENTATION_ERROR],
-                       int(s[_lm.S_ITERATIONS]), int(s[_lm.S_RESTARTS]), time.perf_counter() - start,
-                       REASONS[reason], method, task)
+    result = SolveResult(out, reason == _lm.CONVERGED, s[_lm.S_POSITION_ERROR], s[_lm.S_ORIENTATION_ERROR],
+                         int(s[_lm.S_ITERATIONS]), int(s[_lm.S_RESTARTS]), time.perf_counter() - start,
+                         REASONS[reason], method, task)
+    return result if result.success else _explained(robot, T_d, result)
+
+
+def _explained(robot: Robot, T_d: FloatArray, result: SolveResult) -> SolveResult:
+    """A failed result with the task directions its q can and cannot move (:mod:`~kinverse.solve.directions`)."""
+    if result.success or result.task.axis is not None:
+        return result
+    return replace(result, directions=task_directions(robot, result.q, T_d, result.task))
 
 
 def _solve_within(robot: Robot, target: ArrayLike, T_d: FloatArray, q0: ArrayLike | None, q_ref: FloatArray,

@@ -1,0 +1,62 @@
+"""Partial targets: which task directions a configuration can move (kinverse.task_directions and the
+``directions`` of a failed solve), checked against the Jacobian computed independently."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from kinverse import InputError, robots, solve, task_directions
+from kinverse.clik.tasks import Task
+from kinverse.transforms import so3_log
+
+
+def test_a_locked_joint_leaves_one_unreachable_direction_holding_the_error():
+    ur5 = robots.load("ur5")
+    arm = ur5.lock({5: 0.0})
+    T_d = ur5.fk(np.array([0.1, -1.2, 1.4, -1.6, -1.5, 0.7]))  # needs the locked joint at 0.7
+    r = solve(arm, T_d, max_restarts=20)
+    assert not r.success and r.directions is not None
+    d = r.directions
+    assert d.rank == 5 and d.unreachable.shape == (1, 6) and not d.full_rank
+    J = arm.jacobian(r.q)  # independent: the unreachable direction is orthogonal to every column
+    assert np.abs(d.unreachable @ J).max() < 1e-6
+    T = arm.fk(r.q)
+    e = np.concatenate([T_d[:3, 3] - T[:3, 3], so3_log(T_d[:3, :3] @ T[:3, :3].T)])
+    assert np.allclose(d.error, e)
+    assert d.error_achieved < 1e-5 < d.error_unreachable  # what is left, no motion from q reduces
+    assert abs(d.error_unreachable - np.linalg.norm(e)) < 1e-5
+    assert "unreachable:" in d.describe()
+
+
+def test_a_planar_arm_on_a_full_pose_reports_the_out_of_plane_directions():
+    robot = robots.load("planar3r")
+    T_d = robot.fk(np.array([0.3, 0.4, -0.2]))
+    T_d[2, 3] += 0.1  # out of the plane
+    r = solve(robot, T_d, task=Task.pose(), max_restarts=3)
+    assert not r.success
+    d = r.directions
+    assert d.rank == 3 and len(d.unreachable) == 3
+    # The plane's directions (x, y, rz) are achieved; z, rx, ry are not.
+    span = d.achieved.T @ d.achieved
+    assert np.allclose(np.diag(span), [1, 1, 0, 0, 0, 1], atol=1e-9)
+    assert d.error_unreachable == pytest.approx(0.1, abs=1e-6)
+
+
+def test_success_has_no_report_and_singular_configurations_lose_rank():
+    ur5 = robots.load("ur5")
+    q = np.array([0.1, -1.2, 1.4, -1.6, -1.5, 0.7])
+    assert solve(ur5, ur5.fk(q)).directions is None
+    d = task_directions(ur5, ur5.home, ur5.fk(ur5.home))  # home is stretched out: singular
+    assert d.rank < 6 and d.error_unreachable < 1e-12
+    assert d.singular_values.shape == (6,) and np.all(np.diff(d.singular_values) <= 1e-12)
+
+
+def test_bad_input():
+    ur5 = robots.load("ur5")
+    with pytest.raises(InputError):
+        task_directions(ur5, ur5.home[:3], ur5.fk(ur5.home))
+    with pytest.raises(InputError):
+        task_directions(ur5, ur5.home, np.zeros((4, 4)))
+    with pytest.raises(InputError, match="axis"):
+        task_directions(ur5, ur5.home, ur5.fk(ur5.home), Task.position_and_axis("z"))
