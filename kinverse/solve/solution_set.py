@@ -27,14 +27,9 @@ from kinverse._validate import positive_int, positive_scalar
 from kinverse.clik.tasks import Task
 from kinverse.exceptions import SolverError
 from kinverse.model.robot import Robot
-from kinverse.solve import _restarts
+from kinverse.solve import _restarts, analytic
 from kinverse.solve._checks import check_q0, check_robot, check_seed, check_target, task_for
 from kinverse.solve.batch import solve_batch
-
-try:  # the closed forms; written in parallel with this module
-    from kinverse.solve import analytic
-except ImportError:  # pragma: no cover - until kinverse.solve.analytic is on main
-    analytic = None  # type: ignore[assignment]
 
 __all__ = ["solutions"]
 
@@ -125,7 +120,7 @@ def solutions(
         count = positive_int(count, "count (solutions wanted)", error=SolverError)
     tolerance = positive_scalar(tolerance, "tolerance [rad or m]", error=SolverError)
     key = int(check_seed(seed))
-    if is_pose and task.name == "pose" and analytic is not None and analytic.supports(robot):
+    if is_pose and task.name == "pose" and analytic.supports(robot):
         Q = np.asarray(analytic.all_solutions(robot, T_d), dtype=float).reshape(-1, robot.dof)
         Q = distinct(robot, Q, tolerance)
     else:
