@@ -9,6 +9,8 @@ nav:
   - Errors: errors.md
   - Robots and whole-robot models: model.md
   - Closed-loop IK: clik.md
+  - Solvers and joint paths: solve.md
+  - Closed forms: analytic.md
   - Closed-form IK: analytic.md
   - Several frames, task priority: priority.md
   - Reachability: reachability.md

@@ -88,7 +88,7 @@ def column_norms(J: ArrayLike, rows: Sequence[int] | None = None) -> FloatArray:
 
 def singular_values(J: ArrayLike, rows: Sequence[int] | None = None) -> FloatArray:
     """Singular values of the (selected rows of the) Jacobian, largest first, shape (..., min(m, n))."""
-    return np.linalg.svd(_select(J, rows), compute_uv=False)  # type: ignore[no-any-return]
+    return np.linalg.svd(_select(J, rows), compute_uv=False).astype(np.float64, copy=False)
 
 
 def manipulability(J: ArrayLike, rows: Sequence[int] | None = None) -> FloatArray | float:
@@ -207,7 +207,7 @@ def singularity_report(
         raise InputError(f"singularity_report takes one configuration (n,), got shape {q.shape}")
     row_list = tuple(range(6)) if rows is None else tuple(int(r) for r in _row_index(rows, 6))
     J = _select(robot.jacobian(q), row_list)
-    sigma = np.linalg.svd(J, compute_uv=False)
+    sigma = np.linalg.svd(J, compute_uv=False).astype(np.float64, copy=False)
     full = min(J.shape)
     rank = int(np.sum(sigma > tolerance * sigma[0])) if sigma[0] > 0 else 0
     norms = np.linalg.norm(J, axis=0)

@@ -84,7 +84,7 @@ def _file(path: str, as_json: bool) -> int:
               for name, lo, hi, v in zip(model.joint_names, model.lower, model.upper, model.velocity_limits)]
     mimic = [{"joint": name, "source": source, "multiplier": m, "offset": o}
              for name, (source, m, o) in model.mimic.items()]
-    data = {"name": model.name, "source": model.description.source, "dof": model.dof, "joints": joints,
+    data: dict[str, Any] = {"name": model.name, "source": model.description.source, "dof": model.dof, "joints": joints,
             "mimic": mimic, "locked": [{"joint": n, "value": v} for n, v in model.locked],
             "frames": list(model.frames)}
     if as_json:
@@ -97,8 +97,8 @@ def _file(path: str, as_json: bool) -> int:
         cells = [f"{row[k]:10.4f}" if row[k] is not None else f"{'-':>10s}" for k in ("lower", "upper")]
         vel = f"{row['velocity']:9.3f}" if row["velocity"] is not None else f"{'-':>9s}"
         print(f"{row['name']:28s} {cells[0]} {cells[1]} {vel}")
-    for row in mimic:
-        print(f"mimic: {row['joint']} = {row['multiplier']:g} * {row['source']} + {row['offset']:g}")
+    for coupling in mimic:
+        print(f"mimic: {coupling['joint']} = {coupling['multiplier']:g} * {coupling['source']} + {coupling['offset']:g}")
     for row in data["locked"]:
         print(f"locked: {row['joint']} = {row['value']:g} (equal limits)")
     print("frames: " + ", ".join(model.frames))

@@ -156,7 +156,7 @@ class Trajectory:
 
     @property
     def duration(self) -> float:
-        """t[-1] - t[0] [s]."""
+        """Time from the first to the last sample, ``t[-1] - t[0]`` [s]."""
         return float(self.t[-1] - self.t[0])
 
     @property
@@ -181,7 +181,7 @@ def _times(duration: float, dt: float) -> FloatArray:
     if duration / dt > 1e8:
         raise InputError(f"duration / dt = {duration / dt:.3g} samples is too many (limit 1e8)")
     N = math.ceil(duration / dt - 1e-9) + 1
-    return np.arange(N) * dt
+    return np.arange(N, dtype=np.float64) * dt
 
 
 def _scaling(profile: str, t: FloatArray, duration: float) -> tuple[FloatArray, FloatArray]:
@@ -251,6 +251,7 @@ def line(start: ArrayLike, end: ArrayLike, duration: float, dt: float, profile: 
         return _assemble(t, p, np.broadcast_to(R_hold, (t.size, 3, 3)), v, np.zeros_like(v))
     if orientation is not None:
         raise InputError("orientation is only for position endpoints; poses carry their own")
+    assert R1 is not None  # both endpoints are poses here (checked above)
     phi = so3_log(R0.T @ R1)
     R = np.stack([R0 @ so3_exp(si * phi) for si in s])
     w = sdot[:, None] * (R0 @ phi)
@@ -269,7 +270,9 @@ def arc(center: ArrayLike, start: ArrayLike, angle: float, normal: ArrayLike, du
         start: Start point (3,) [m], not on the axis.
         angle: Swept angle [rad], non-zero.
         normal: Axis direction (3,), non-zero.
-        duration, dt, profile: As for :func:`line`.
+        duration: Time to travel [s], as for :func:`line`.
+        dt: Sampling step [s].
+        profile: ``"quintic"``, ``"trapezoidal"`` or ``"linear"``.
         orientation: Tool orientation (3, 3) held along the arc (identity by default).
     """
     c = _vector(center, (3,), "arc center")

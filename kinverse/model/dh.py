@@ -93,7 +93,7 @@ def dh_joints(rows: Sequence[DHRow | Mapping[str, object]], convention: str,
         else:
             origin = transform(rotation=rot_x(row.alpha)) @ transform(position=(row.a, 0.0, 0.0)) @ offset
         joints.append(Joint(name=row.name or f"joint{i + 1}", kind=row.kind, origin=origin,
-                            axis=(0.0, 0.0, 1.0), lower=row.lower, upper=row.upper, velocity=row.velocity))
+                            axis=np.array([0.0, 0.0, 1.0]), lower=row.lower, upper=row.upper, velocity=row.velocity))
     return tuple(joints), (before @ tool if convention == "standard" else tool)
 
 

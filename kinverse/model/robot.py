@@ -328,11 +328,11 @@ class Robot:
 
     def with_tool(self, tool: ArrayLike) -> Robot:
         """The same robot with another tool transform (4, 4)."""
-        return dataclasses.replace(self, tool=tool)
+        return dataclasses.replace(self, tool=rigid(tool, f"tool transform of robot {self.name!r}"))
 
     def with_base(self, base: ArrayLike) -> Robot:
         """The same robot standing on another base transform (4, 4)."""
-        return dataclasses.replace(self, base=base)
+        return dataclasses.replace(self, base=rigid(base, f"base transform of robot {self.name!r}"))
 
     # ------------------------------------------------------------------ constructors
     @classmethod
@@ -356,8 +356,9 @@ class Robot:
         """
         tool_T = np.eye(4) if tool is None else rigid(tool, f"tool transform of robot {name!r}")
         joints, tool_T = dh_joints(rows, convention, tool_T)
-        return cls(joints=joints, base=np.eye(4) if base is None else base, tool=tool_T, name=name,
-                   source=source, home=home)
+        return cls(joints=joints, tool=tool_T, name=name, source=source,
+                   base=np.eye(4) if base is None else rigid(base, f"base transform of robot {name!r}"),
+                   home=None if home is None else real_array(home, f"home of robot {name!r}", error=ModelError))
 
     @classmethod
     def from_description(cls, description: Description, base_link: str | None = None,

@@ -99,13 +99,13 @@ class Model:
         if len(free_root) > 1:
             raise d.error(f"{len(free_root)} floating joints at the root {listing(j.name for j in free_root)}; "
                           "a Model has one floating base")
-        rows.append((root, np.eye(4), (0, 0, 0), 0.0, -1, ""))
+        rows.append((root, np.eye(4), (0.0, 0.0, 0.0), 0.0, -1, ""))
         position = {root: 0}
         floating_parent = 0
         if self.floating:
             # Before the root's only free joint, or above the root itself.
             start = 0 if free_root else -1
-            virtual = []
+            virtual: list[tuple[str, FloatArray, tuple[float, ...], float, int, str]] = []
             for name, kind, axis in FLOATING:
                 virtual.append((f"({name})", np.eye(4), axis, kind, start, name))
                 coords.append((name, -math.inf, math.inf, math.inf))
@@ -114,7 +114,7 @@ class Model:
                 rows += virtual
                 floating_parent = len(rows) - 1
             else:
-                rows = virtual + [(root, np.eye(4), (0, 0, 0), 0.0, len(virtual) - 1, "")]
+                rows = virtual + [(root, np.eye(4), (0.0, 0.0, 0.0), 0.0, len(virtual) - 1, "")]
                 position = {root: len(rows) - 1}
         held: dict[str, float] = {}
         order = []
@@ -148,16 +148,17 @@ class Model:
                 if kind and source in held:
                     # Locked (or mimicking a locked joint): a fixed frame at its value.
                     motion = spec.joint().motion(m * held[source] + o)
-                    rows.append((spec.child, spec.origin @ motion, (0, 0, 0), 0.0, parent, ""))
+                    rows.append((spec.child, spec.origin @ motion, (0.0, 0.0, 0.0), 0.0, parent, ""))
                     links.append((parent, -1, 1.0, 0.0))
                 else:
-                    rows.append((spec.child, spec.origin, tuple(spec.axis), kind, parent, source))
+                    ax = spec.axis
+                    rows.append((spec.child, spec.origin, (float(ax[0]), float(ax[1]), float(ax[2])), kind, parent, source))
                     links.append((parent, coordinate[source] if kind else -1, m if kind else 1.0, o if kind else 0.0))
             position[spec.child] = len(rows) - 1
         frame_data = np.zeros((len(rows), 4, 4))
-        for k, (_, origin, axis, kind, _, _) in enumerate(rows):
+        for k, (_, origin, row_axis, kind, _, _) in enumerate(rows):
             frame_data[k] = origin
-            frame_data[k, 3, :3] = axis
+            frame_data[k, 3, :3] = row_axis
             frame_data[k, 3, 3] = kind
         names = [row[0] for row in rows]
         public = [k for k, name in enumerate(names) if not name.startswith("(") and name not in d.hidden]
@@ -241,7 +242,8 @@ class Model:
                 raise ModelError(f"frame {near_matches(name, self.frames, 'frame')}")
             out[i] = k
         needed = np.zeros(len(self.links), dtype=np.bool_)
-        for k in out:
+        for start in out:
+            k = int(start)
             while k >= 0 and not needed[k]:
                 needed[k] = True
                 k = int(self.links[k, 0])

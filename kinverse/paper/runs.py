@@ -11,6 +11,7 @@ from numpy.typing import NDArray
 
 from kinverse._io import progress
 from kinverse.clik.controllers import DampedLeastSquares, JacobianTranspose, PseudoInverse
+from kinverse.clik.laws import Law
 from kinverse.clik.loop import TrackResult, track
 from kinverse.clik.tasks import Task
 from kinverse.clik.trajectories import Trajectory
@@ -133,7 +134,7 @@ def _measure(set_name: str, scheme: str, controller: object, result: TrackResult
     )
 
 
-def _controllers(robot: Robot, q0: FloatArray, settings: Settings, context: bool) -> Iterator[tuple[str, object]]:
+def _controllers(robot: Robot, q0: FloatArray, settings: Settings, context: bool) -> Iterator[tuple[str, Law]]:
     shared = shared_gains(robot, q0, settings)
     yield "plain", JacobianTranspose(settings.gain)
     yield "adjusted", JacobianTranspose(shared, robust=True, threshold=settings.threshold)

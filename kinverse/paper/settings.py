@@ -69,7 +69,7 @@ class Settings:
             feed-forward (like for like), and a damped least squares whose damping is active
             where the line passes the singularity.
         rail_range: Set 2 is run a second time ("set2_rail") with the rail travel stated as
-            [-rail_range, rail_range] [m], so that no scheme reaches the rail's stop; the
+            ``[-rail_range, rail_range]`` [m], so that no scheme reaches the rail's stop; the
             original run ("set2") keeps the assumed +-0.5 m.
         gain_bound: Run the design-tool experiment (:mod:`kinverse.paper.design`).
     """

@@ -78,9 +78,13 @@ def solve_batch(
         workers: Threads; ``os.cpu_count()`` when None.
         chunk_size: Targets per task of the pool; when None about a quarter of
             N / workers, at most 1024.
-        position_tolerance, orientation_tolerance, max_iterations, max_restarts,
-        attempt_iterations, time_budget, joint_limits: As in :func:`solve`, per target
-            (the time budget applies to each target) [m], [rad], [s].
+        position_tolerance: As in :func:`solve`, per target [m].
+        orientation_tolerance: As in :func:`solve`, per target [rad].
+        max_iterations: As in :func:`solve`, per target.
+        max_restarts: As in :func:`solve`, per target.
+        attempt_iterations: As in :func:`solve`, per target.
+        time_budget: As in :func:`solve`, applied to each target [s].
+        joint_limits: As in :func:`solve`.
         max_jump: As in :func:`solve`, a scalar or (n,) bound on |q - q0| around each
             row's q0 (reason code ``REASONS.index("max_jump")`` where none was found).
 

@@ -196,8 +196,10 @@ def solve_path(
             (the remaining samples keep the last configuration, unsolved).
         singular_threshold: sigma_min of the task Jacobian below which a break is put down
             to a singularity.
-        position_tolerance, orientation_tolerance: Per sample [m], [rad].
-        max_iterations, max_restarts: Per sample (restarts stay within the step bound).
+        position_tolerance: Per sample [m].
+        orientation_tolerance: Per sample [rad].
+        max_iterations: Per sample.
+        max_restarts: Per sample (restarts stay within the step bound).
 
     Returns:
         A :class:`PathResult`.
@@ -286,13 +288,14 @@ def _classify(robot: Robot, T_d: FloatArray, time: float, k: int, q_before: Floa
     """Why sample k has no solution within the step bound, with the continuation (None: no solution at all)."""
     sigma = _sigma_min(robot, q_before, task)
     target = T_d if task.has_orientation else T_d[:3, 3]
-    tolerances = {"position_tolerance": settings.position_tolerance,
-                  "orientation_tolerance": settings.orientation_tolerance}
-    found = solutions(robot, target, q0=q_before, count=1, task=task, **tolerances)
+    found = solutions(robot, target, q0=q_before, count=1, task=task,
+                      position_tolerance=settings.position_tolerance,
+                      orientation_tolerance=settings.orientation_tolerance)
     if len(found):
         q_after = np.array(found[0])
     else:  # a last look, with the solver's full restarts, before calling it out of reach
-        r = solve(robot, target, q_before, task=task, seed=k, **tolerances)
+        r = solve(robot, target, q_before, task=task, seed=k, position_tolerance=settings.position_tolerance,
+                  orientation_tolerance=settings.orientation_tolerance)
         if not r.success:
             why = "joint_limit" if r.reason == "joint_limits" else "out_of_reach"
             return PathBreak(k, float(time), why, q_before.copy(), None, np.inf, sigma)

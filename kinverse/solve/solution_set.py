@@ -94,7 +94,8 @@ def solutions(
         seed: Seed of the multi-start search, an integer in [0, 2**64).
         task: As in :func:`kinverse.solve`; the closed forms serve the full pose only.
         tolerance: Two solutions closer than this on every joint are one [rad] or [m].
-        position_tolerance, orientation_tolerance: Accuracy of each solution [m], [rad].
+        position_tolerance: Accuracy of each solution [m].
+        orientation_tolerance: Accuracy of each solution [rad].
 
     Returns:
         A read-only (k, n) array, k = 0 when no solution was found (out of reach).

@@ -348,7 +348,9 @@ def all_solutions(
     Args:
         robot: A robot with a spherical wrist or three parallel axes.
         target: Tool pose (4, 4) in the world frame.
-        q0, turns, within_limits: As in :func:`analyze`.
+        q0: As in :func:`analyze`.
+        turns: As in :func:`analyze`.
+        within_limits: As in :func:`analyze`.
 
     Returns:
         Joint values (k, n) [rad] or [m], read-only; k = 0 when none exists.
