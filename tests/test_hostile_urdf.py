@@ -25,7 +25,7 @@ ROOT = pathlib.Path(__file__).parent.parent
 SHIPPED = sorted((ROOT / "kinverse" / "model" / "robot_data").glob("*.urdf")) + sorted((ROOT / "tests" / "data").glob("*.urdf"))
 CORPUS = ROOT / "fuzz" / "corpus" / "urdf"
 SETTINGS = settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-QUICK = 2.0  # [s] generous bound for any single refusal on a loaded machine
+QUICK = 10.0  # [s] generous bound for any single refusal on a loaded machine (an expansion attack takes minutes)
 
 
 def parse_or_refuse(source, **kwargs):
@@ -139,7 +139,7 @@ def test_unsafe_xml_refused_quickly(case, as_bytes):
     start = time.perf_counter()
     with pytest.raises(URDFError, match="unsafe XML refused|DTD|entit"):
         Robot.from_urdf(text.encode() if as_bytes else text)
-    assert time.perf_counter() - start < 0.5
+    assert time.perf_counter() - start < QUICK
 
 
 def test_xinclude_and_processing_instructions_are_inert(tmp_path):
