@@ -1,14 +1,24 @@
-"""Files written safely, and a progress display for long runs.
+"""Files read and written safely, and a progress display for long runs.
 
-Every output file is written to a temporary name in its folder and renamed when complete,
-so an interrupted run never leaves a truncated file that looks complete; an existing file
-is replaced only when the caller says so (``force``).
+Reading: every file kinverse reads (path files, URDF, MJCF) goes through
+:func:`read_file`: regular files only (a FIFO would block forever, a device such as
+``/dev/zero`` would never end), opened without blocking and checked again with ``fstat``
+on the open descriptor (so a path swapped for a FIFO after the first check cannot block
+either), and read with a size cap counted in bytes actually read, not trusted from
+``stat``. Numbers in text files are read by :func:`parse_number`: plain ASCII decimal
+notation only (Python's ``float`` would also take ``"1_0"`` as 10 and Arabic-Indic digits).
+
+Writing: every output file is written to a temporary name in its folder and renamed when
+complete, so an interrupted run never leaves a truncated file that looks complete; an
+existing file is replaced only when the caller says so (``force``).
 """
 
 from __future__ import annotations
 
 import os
 import pathlib
+import re
+import stat
 import sys
 import time
 import uuid
@@ -17,9 +27,102 @@ from typing import TextIO, TypeVar
 
 from kinverse.exceptions import InputError
 
-__all__ = ["prepare_folder", "progress", "write_atomic"]
+__all__ = ["parse_number", "prepare_folder", "progress", "read_file", "read_text", "write_atomic"]
 
 T = TypeVar("T")
+
+_KINDS = ((stat.S_ISDIR, "a folder"), (stat.S_ISFIFO, "a FIFO (named pipe)"), (stat.S_ISCHR, "a character device"),
+          (stat.S_ISBLK, "a block device"), (stat.S_ISSOCK, "a socket"))
+# Decimal notation as a spreadsheet or a C program writes it, plus inf/nan words (refused
+# later as non-finite with a clearer message); ASCII digits only.
+_NUMBER = re.compile(r"\s*[+-]?(?:(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?|inf|infinity|nan)\s*", re.ASCII | re.IGNORECASE)
+
+
+def _kind(mode: int) -> str:
+    return next((text for test, text in _KINDS if test(mode)), "not a regular file")
+
+
+def read_file(path: str | os.PathLike[str], limit: int, what: str,
+              error: type[Exception] = InputError) -> bytes:
+    """The bytes of a regular file of at most ``limit`` bytes, or a clear ``error``.
+
+    Args:
+        path: The file; symbolic links are followed, but what they lead to must be a
+            regular file.
+        limit: Largest size accepted [bytes].
+        what: What the file is, for messages ("path file", "URDF file").
+        error: The kinverse exception class to raise.
+
+    Raises:
+        error: if the file does not exist or cannot be read, is a folder, a FIFO, a device
+            or a socket, or is larger than ``limit`` bytes.
+    """
+    name = os.fspath(path)
+    if isinstance(name, bytes):
+        name = os.fsdecode(name)
+    try:
+        # A first look without opening: opening some devices has effects of its own.
+        mode = os.stat(name).st_mode
+    except (OSError, ValueError) as exc:  # ValueError: a NUL character in the path
+        raise error(f"cannot read {what} {name!r}: {getattr(exc, 'strerror', None) or exc}") from None
+    if not stat.S_ISREG(mode):
+        raise error(f"{what} {name!r} is {_kind(mode)}, not a regular file")
+    try:
+        # O_NONBLOCK: should the path have become a FIFO since, opening it does not wait for a writer.
+        fd = os.open(name, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_NOCTTY", 0)
+                     | getattr(os, "O_CLOEXEC", 0))
+    except OSError as exc:
+        raise error(f"cannot read {what} {name!r}: {exc.strerror or exc}") from None
+    try:
+        info = os.fstat(fd)
+        if not stat.S_ISREG(info.st_mode):
+            raise error(f"{what} {name!r} is {_kind(info.st_mode)}, not a regular file")
+        if info.st_size > limit:
+            raise error(f"{what} {name!r} is {info.st_size} bytes, above the limit of {limit}")
+        chunks = []
+        total = 0
+        try:
+            while total <= limit:
+                block = os.read(fd, min(1 << 20, limit + 1 - total))
+                if not block:
+                    break
+                chunks.append(block)
+                total += len(block)
+        except OSError as exc:
+            raise error(f"cannot read {what} {name!r}: {exc.strerror or exc}") from None
+        if total > limit:  # it grew while being read
+            raise error(f"{what} {name!r} is more than {limit} bytes, above the limit of {limit}")
+        return b"".join(chunks)
+    finally:
+        os.close(fd)
+
+
+def read_text(path: str | os.PathLike[str], limit: int, what: str, error: type[Exception] = InputError) -> str:
+    """:func:`read_file` decoded as UTF-8 (a leading byte-order mark, as spreadsheets write, dropped).
+
+    Raises:
+        error: as :func:`read_file`, or if the file is not UTF-8 text.
+    """
+    data = read_file(path, limit, what, error)
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise error(f"{what} {os.fspath(path)!r} is not UTF-8 text (byte {exc.start})") from None
+
+
+def parse_number(text: str) -> float:
+    """A number written in a text file, as a float.
+
+    Plain decimal notation with ASCII digits (``-1.5``, ``2e-3``, ``.5``, ``inf``, ``nan``);
+    Python's ``float`` would also accept ``"1_0"`` (as 10), non-ASCII digits and other
+    forms no file format kinverse reads uses, so those are refused.
+
+    Raises:
+        ValueError: if ``text`` is not such a number.
+    """
+    if not _NUMBER.fullmatch(text):
+        raise ValueError(f"not a number: {text[:40]!r}")
+    return float(text)
 
 
 def prepare_folder(folder: str | os.PathLike[str], names: Iterable[str], force: bool) -> pathlib.Path:

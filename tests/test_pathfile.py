@@ -60,3 +60,83 @@ def test_resample_interpolates_positions_and_slerps_orientations():
 def test_resample_refuses_huge_counts():
     with pytest.raises(InputError, match="2,000,000"):
         pathfile.resample(np.array([0.0, 1e4]), np.stack([np.eye(4)] * 2), 1e-3)
+
+
+# ---------------------------------------------------------------------- values Python alone would accept
+@pytest.mark.parametrize("cell", ["1_0", "0_5", "\u0661"])
+def test_python_only_number_spellings_are_refused_in_csv(tmp_path, cell):
+    path = tmp_path / "p.csv"
+    path.write_text(f"t,x,y,z\n0,0,0,0\n{cell},0.1,0,0\n", encoding="utf-8")
+    with pytest.raises(InputError, match=r"path file .*line 3"):
+        pathfile.read_path_file(path)
+
+
+def test_an_integer_beyond_the_float_range_in_json(tmp_path):
+    path = tmp_path / "p.json"
+    path.write_text('[{"t": 0, "x": 0, "y": 0, "z": 0}, {"t": 1' + "0" * 400 + ', "x": 0, "y": 0, "z": 0}]')
+    with pytest.raises(InputError, match="sample 2 has a t of 401 digits"):
+        pathfile.read_path_file(path)
+    path.write_text('[{"t": 0, "x": 0, "y": 0, "z": 0}, {"t": 1' + "0" * 5000 + ', "x": 0, "y": 0, "z": 0}]')
+    with pytest.raises(InputError, match="not valid JSON"):
+        pathfile.read_path_file(path)
+
+
+def test_fast_and_careful_csv_readers_agree(tmp_path):
+    """A clean file takes numpy's parser; a quoted one the csv module's: the same numbers."""
+    rng = np.random.default_rng(3)
+    data = np.column_stack([np.arange(50) * 0.01, rng.uniform(-1, 1, (50, 3))])
+    plain = "t,x,y,z\n" + "\n".join(",".join(repr(v) for v in row) for row in data.tolist()) + "\n"
+    quoted = "t,x,y,z\n" + "\n".join(",".join(f'"{v!r}"' for v in row) for row in data.tolist()) + "\n"
+    (tmp_path / "a.csv").write_text(plain)
+    (tmp_path / "b.csv").write_text(quoted)
+    ta, xa, _ = pathfile.read_path_file(tmp_path / "a.csv")
+    tb, xb, _ = pathfile.read_path_file(tmp_path / "b.csv")
+    assert np.array_equal(ta, data[:, 0]) and np.array_equal(xa, data[:, 1:])
+    assert np.array_equal(ta, tb) and np.array_equal(xa, xb)
+
+
+# ---------------------------------------------------------------------- vectorized resampling
+def _resample_per_sample(t, poses, dt):
+    """The per-sample loop resample() used before it was vectorized (the reference)."""
+    span = float(t[-1] - t[0])
+    count = int(np.floor(span / dt + 1e-9)) + 1
+    times = t[0] + dt * np.arange(count)
+    if times[-1] < t[-1] - 1e-9 * max(1.0, span):
+        times = np.append(times, t[-1])
+    out = np.tile(np.eye(4), (times.size, 1, 1))
+    for axis in range(3):
+        out[:, axis, 3] = np.interp(times, t, poses[:, axis, 3])
+    segment = np.clip(np.searchsorted(t, times, side="right") - 1, 0, t.size - 2)
+    s = (times - t[segment]) / (t[segment + 1] - t[segment])
+    logs = [so3_log(poses[k, :3, :3].T @ poses[k + 1, :3, :3]) for k in range(t.size - 1)]
+    for i, (k, sk) in enumerate(zip(segment, s)):
+        out[i, :3, :3] = poses[k, :3, :3] @ so3_exp(sk * logs[k])
+    return times - t[0], out
+
+
+def test_resample_equals_the_per_sample_loop():
+    rng = np.random.default_rng(11)
+    t = np.cumsum(rng.uniform(0.05, 0.3, 40))
+    axes = rng.normal(size=(40, 3))
+    angles = rng.uniform(0, np.pi, 40)
+    angles[5], angles[6], angles[7] = 1e-9, np.pi - 1e-6, np.pi  # tiny, near and at a half turn
+    poses = np.stack([transform(so3_exp(a * w / np.linalg.norm(w)), rng.uniform(-1, 1, 3))
+                      for a, w in zip(angles, axes)])
+    times, out = pathfile.resample(t, poses, 0.01)
+    ref_times, ref = _resample_per_sample(t, poses, 0.01)
+    assert np.array_equal(times, ref_times)
+    np.testing.assert_allclose(out, ref, rtol=0, atol=1e-12)
+
+
+def test_path_poses_equal_the_per_sample_quaternion_matrices(tmp_path):
+    from kinverse.transforms import quaternion_to_matrix
+
+    rng = np.random.default_rng(2)
+    q = rng.normal(size=(30, 4))
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    xyz = rng.uniform(-1, 1, (30, 3))
+    poses = pathfile.path_poses(xyz, q, np.eye(3))
+    np.testing.assert_allclose(poses[:, :3, :3], np.stack([quaternion_to_matrix(v) for v in q]), rtol=0, atol=1e-15)
+    assert np.array_equal(poses[:, :3, 3], xyz) and np.array_equal(poses[:, 3], np.tile([0, 0, 0, 1.0], (30, 1)))
+    held = pathfile.path_poses(xyz, None, so3_exp([0.1, 0.2, 0.3]))
+    assert np.array_equal(held[:, :3, :3], np.broadcast_to(so3_exp([0.1, 0.2, 0.3]), (30, 3, 3)))

@@ -172,3 +172,41 @@ def test_bad_trajectories(case, match):
 def test_bad_constructor_input(call):
     with pytest.raises(InputError):
         call()
+
+
+# ---------------------------------------------------------------------- batched SO(3), vectorized rates
+def _rotation_rates_per_sample(t, R):
+    """The per-sample loop sampled() used before it was vectorized (the reference)."""
+    N = t.size
+    w = np.zeros((N, 3))
+    for k in range(N):
+        a, b = max(k - 1, 0), min(k + 1, N - 1)
+        w[k] = so3_log(R[b] @ R[a].T) / (t[b] - t[a])
+    return w
+
+
+def _rotations_with_edge_angles(rng, n):
+    axes = rng.normal(size=(n, 3))
+    axes /= np.linalg.norm(axes, axis=1, keepdims=True)
+    angles = rng.uniform(0, np.pi, n)
+    angles[:6] = [0.0, 1e-12, 1e-8, 1e-7, np.pi - 1e-5, np.pi]
+    return axes * angles[:, None]
+
+
+def test_batched_exp_and_log_equal_the_scalar_ones():
+    from kinverse.clik.trajectories import so3_exp_batch, so3_log_batch
+
+    w = _rotations_with_edge_angles(np.random.default_rng(4), 200)
+    R = so3_exp_batch(w)
+    np.testing.assert_allclose(R, np.stack([so3_exp(v) for v in w]), rtol=0, atol=1e-15)
+    np.testing.assert_allclose(so3_log_batch(R), np.stack([so3_log(r) for r in R]), rtol=0, atol=1e-12)
+
+
+def test_sampled_rates_equal_the_per_sample_loop():
+    rng = np.random.default_rng(9)
+    t = np.cumsum(rng.uniform(0.01, 0.1, 60))
+    poses = np.tile(np.eye(4), (60, 1, 1))
+    poses[:, :3, :3] = np.stack([so3_exp(v) for v in np.cumsum(rng.normal(0, 0.4, (60, 3)), axis=0)])
+    traj = tr.sampled(t, poses)
+    np.testing.assert_allclose(traj.twists[:, 3:], _rotation_rates_per_sample(t, poses[:, :3, :3]),
+                               rtol=0, atol=1e-12)

@@ -13,13 +13,15 @@ import json
 import math
 import os
 import pathlib
+import warnings
 
 import numpy as np
 
+from kinverse._io import read_text
+from kinverse.clik.trajectories import so3_exp_batch, so3_log_batch
 from kinverse.exceptions import InputError
-from kinverse.transforms import so3_exp, so3_log
 
-__all__ = ["MAX_COORDINATE", "MAX_PATH_BYTES", "read_path_file", "resample"]
+__all__ = ["MAX_COORDINATE", "MAX_PATH_BYTES", "path_poses", "read_path_file", "resample"]
 
 #: Largest coordinate accepted in a path file [m]: beyond it the file is not a robot path.
 MAX_COORDINATE = 1.0e3
@@ -44,35 +46,28 @@ def read_path_file(path: str | os.PathLike[str]) -> tuple[np.ndarray, np.ndarray
         (N, 4) wxyz, or ``None`` when the file has no orientation columns.
 
     Raises:
-        InputError: for an unreadable file, an unknown format, wrong or missing columns,
-            non-numbers, NaN or infinite values, coordinates beyond 1 km, quaternions far
-            from unit norm, fewer than two samples, or times that do not increase.
+        InputError: for an unreadable file or one that is not a regular file (a FIFO, a
+            device), an unknown format, wrong or missing columns, non-numbers (including
+            Python-only spellings such as ``1_0``), NaN or infinite values, coordinates
+            beyond 1 km, quaternions far from unit norm, fewer than two samples, or times
+            that do not increase.
     """
     p = pathlib.Path(path)
     suffix = p.suffix.lower()
     if suffix not in (".csv", ".json"):
         raise InputError(f"path file {str(p)!r}: expected a .csv or .json file, "
                          f"got {suffix or 'no extension'!r}")
-    try:
-        size = p.stat().st_size
-        if size > MAX_PATH_BYTES:
-            raise InputError(f"path file {str(p)!r} is {size / 2**20:.0f} MiB; the limit is "
-                             f"{MAX_PATH_BYTES // 2**20} MiB")
-        text = p.read_text(encoding="utf-8-sig")  # a byte-order mark, as spreadsheets write, is dropped
-    except OSError as exc:
-        raise InputError(f"cannot read path file {str(p)!r}: {exc.strerror or exc}") from None
-    except UnicodeDecodeError:
-        raise InputError(f"path file {str(p)!r} is not UTF-8 text") from None
+    text = read_text(p, MAX_PATH_BYTES, "path file")
     where = f"path file {str(p)!r}"
     if suffix == ".csv":
-        columns, rows = _csv_rows(text, where)
+        columns, data = _csv_rows(text, where)
     else:
-        columns, rows = _json_rows(text, where)
+        columns, data = _json_rows(text, where)
     expected = set(_PATH_COLUMNS)
     with_quaternion = expected | set(_QUATERNION_COLUMNS)
     if set(columns) not in (expected, with_quaternion) or len(set(columns)) != len(columns):
         raise InputError(f"{where}: columns must be t,x,y,z or t,x,y,z,qw,qx,qy,qz; got {','.join(columns)}")
-    data = np.array(rows, dtype=float).reshape(len(rows), len(columns))
+    data = data.reshape(len(data), len(columns))
     if len(data) < 2:
         raise InputError(f"{where}: needs at least two samples, got {len(data)}")
     bad = np.argwhere(~np.isfinite(data))
@@ -106,7 +101,39 @@ def read_path_file(path: str | os.PathLike[str]) -> tuple[np.ndarray, np.ndarray
     return t, xyz, quaternions
 
 
-def _csv_rows(text: str, where: str) -> tuple[list[str], list[list[float]]]:
+def _line_of(text: str, position: int) -> int:
+    return text.count("\n", 0, position) + 1
+
+
+def _csv_rows(text: str, where: str) -> tuple[list[str], np.ndarray]:
+    # Python's float() also reads "1_0" as 10 and non-ASCII digits; no spreadsheet writes
+    # either, so both are refused here, once, for the whole file.
+    if "_" in text:
+        raise InputError(f"{where}: line {_line_of(text, text.index('_'))} has an underscore; numbers are "
+                         "written in plain decimal notation (1_0 is not 10)")
+    if not text.isascii():
+        first = next(i for i, ch in enumerate(text) if not ch.isascii())
+        raise InputError(f"{where}: line {_line_of(text, first)} has a non-ASCII character {text[first]!r}; "
+                         "a path file holds a header and plain decimal numbers")
+    header_line, _, body = text.partition("\n")
+    if '"' not in header_line and body.strip():
+        # numpy's parser reads a clean file several times faster than the csv module; any
+        # irregularity (quotes, a wrong field count, a non-number) goes to the careful
+        # reader below, which names the line.
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("error")
+                data = np.loadtxt(io.StringIO(body), delimiter=",", comments=None, ndmin=2, dtype=float)
+        except (ValueError, UserWarning):
+            pass
+        else:
+            columns = [c.strip().lower() for c in header_line.split(",")]
+            if data.shape[1] == len(columns):
+                return columns, data
+    return _csv_rows_careful(text, where)
+
+
+def _csv_rows_careful(text: str, where: str) -> tuple[list[str], np.ndarray]:
     reader = csv.reader(io.StringIO(text))
     try:
         header = next(reader)
@@ -130,13 +157,13 @@ def _csv_rows(text: str, where: str) -> tuple[list[str], list[list[float]]]:
                                  f"{','.join(fields)[:80]!r}") from None
     except csv.Error as exc:
         raise InputError(f"{where}: not a CSV file ({exc})") from None
-    return columns, rows
+    return columns, np.array(rows, dtype=float).reshape(len(rows), len(columns))
 
 
-def _json_rows(text: str, where: str) -> tuple[list[str], list[list[float]]]:
+def _json_rows(text: str, where: str) -> tuple[list[str], np.ndarray]:
     try:
         samples = json.loads(text)
-    except (json.JSONDecodeError, RecursionError) as exc:
+    except (ValueError, RecursionError) as exc:  # ValueError: also an integer of more than 4300 digits
         raise InputError(f"{where}: not valid JSON ({str(exc)[:80]})") from None
     if not isinstance(samples, list) or not samples or not all(isinstance(s, dict) for s in samples):
         raise InputError(f"{where}: expected a JSON list of objects with keys t, x, y, z "
@@ -152,9 +179,36 @@ def _json_rows(text: str, where: str) -> tuple[list[str], list[list[float]]]:
             if isinstance(value, bool) or not isinstance(value, (int, float)):
                 raise InputError(f"{where}: sample {k} has a {name} that is not a number: "
                                  f"{str(value)[:40]!r}")
-            row.append(float(value))
+            try:
+                row.append(float(value))
+            except OverflowError:  # an integer beyond the float range
+                raise InputError(f"{where}: sample {k} has a {name} of {len(str(abs(value)))} digits, "
+                                 "beyond the range of a float") from None
         rows.append(row)
-    return [c.lower() for c in columns], rows
+    return [c.lower() for c in columns], np.array(rows, dtype=float).reshape(len(rows), len(columns))
+
+
+def path_poses(xyz: np.ndarray, quaternions: np.ndarray | None, rotation: np.ndarray) -> np.ndarray:
+    """Poses (N, 4, 4) of a path read by :func:`read_path_file`, all at once.
+
+    Args:
+        xyz: Positions (N, 3) [m].
+        quaternions: Unit quaternions (N, 4) wxyz, or None to hold ``rotation``.
+        rotation: The tool rotation (3, 3) held where the file gives no orientation.
+    """
+    poses = np.tile(np.eye(4), (len(xyz), 1, 1))
+    poses[:, :3, 3] = xyz
+    if quaternions is None:
+        poses[:, :3, :3] = rotation
+        return poses
+    w, x, y, z = (quaternions / np.linalg.norm(quaternions, axis=1, keepdims=True)).T
+    # The matrix of kinverse.transforms.quaternion_to_matrix, for every sample.
+    poses[:, :3, :3] = np.stack([
+        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], axis=-1),
+        np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], axis=-1),
+        np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], axis=-1),
+    ], axis=-2)
+    return poses
 
 
 def resample(t: np.ndarray, poses: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
@@ -187,7 +241,8 @@ def resample(t: np.ndarray, poses: np.ndarray, dt: float) -> tuple[np.ndarray, n
         out[:, axis, 3] = np.interp(times, t, poses[:, axis, 3])
     segment = np.clip(np.searchsorted(t, times, side="right") - 1, 0, t.size - 2)
     s = (times - t[segment]) / (t[segment + 1] - t[segment])
-    logs = [so3_log(poses[k, :3, :3].T @ poses[k + 1, :3, :3]) for k in range(t.size - 1)]
-    for i, (k, sk) in enumerate(zip(segment, s)):
-        out[i, :3, :3] = poses[k, :3, :3] @ so3_exp(sk * logs[k])
+    R = poses[:, :3, :3]
+    # R(s) = R_k exp(s log(R_k^T R_k+1)) on segment k, every sample at once.
+    logs = so3_log_batch(np.swapaxes(R[:-1], 1, 2) @ R[1:])
+    out[:, :3, :3] = R[segment] @ so3_exp_batch(s[:, None] * logs[segment])
     return times - t[0], out

@@ -30,7 +30,7 @@ from numpy.typing import ArrayLike, NDArray
 from kinverse._validate import real_array, real_scalar
 from kinverse.exceptions import InputError
 from kinverse.model.robot import Robot
-from kinverse.transforms import so3_exp, so3_log
+from kinverse.transforms import so3_log
 
 __all__ = [
     "PROFILES",
@@ -42,6 +42,8 @@ __all__ = [
     "linear_scaling",
     "quintic",
     "sampled",
+    "so3_exp_batch",
+    "so3_log_batch",
     "trapezoidal",
 ]
 
@@ -91,6 +93,61 @@ PROFILES: dict[str, Callable[[ArrayLike], tuple[FloatArray, FloatArray]]] = {
     "trapezoidal": trapezoidal,
     "linear": linear_scaling,
 }
+
+
+# ---------------------------------------------------------------------- batched SO(3)
+def _skew(w: FloatArray) -> FloatArray:
+    K = np.zeros(w.shape[:-1] + (3, 3))
+    K[..., 0, 1], K[..., 0, 2], K[..., 1, 2] = -w[..., 2], w[..., 1], -w[..., 0]
+    K[..., 1, 0], K[..., 2, 0], K[..., 2, 1] = w[..., 2], -w[..., 1], w[..., 0]
+    return K
+
+
+def so3_exp_batch(w: ArrayLike) -> FloatArray:
+    """Rotation matrices (N, 3, 3) of rotation vectors ``w`` (N, 3) [rad] (Rodrigues).
+
+    The batched :func:`kinverse.transforms.so3_exp`: the same formula and the same
+    second-order branch below 1e-8 rad, equal to it to rounding.
+    """
+    w = np.asarray(w, dtype=float)
+    theta = np.linalg.norm(w, axis=-1)
+    K = _skew(w)
+    KK = K @ K
+    small = theta < 1e-8
+    safe = np.where(small, 1.0, theta)
+    a = np.where(small, 1.0, np.sin(safe) / safe)
+    b = np.where(small, 0.5, (1.0 - np.cos(safe)) / safe**2)
+    return np.eye(3) + a[..., None, None] * K + b[..., None, None] * KK
+
+
+def so3_log_batch(R: ArrayLike) -> FloatArray:
+    """Rotation vectors (N, 3) [rad] of rotation matrices ``R`` (N, 3, 3), angles in [0, pi].
+
+    The batched :func:`kinverse.transforms.so3_log`, with its three branches (near the
+    identity, general, near a half turn), equal to it to rounding.
+    """
+    R = np.asarray(R, dtype=float)
+    v = np.stack([R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0], R[..., 1, 0] - R[..., 0, 1]], axis=-1)
+    s = 0.5 * np.linalg.norm(v, axis=-1)
+    c = 0.5 * (np.trace(R, axis1=-2, axis2=-1) - 1.0)
+    theta = np.arctan2(s, c)
+    small = theta < 1e-7
+    general = ~small & (theta < math.pi - 1e-4)
+    out = np.where(small[..., None], 0.5 * v * (1.0 + theta * theta / 6.0)[..., None],
+                   (theta / (2.0 * np.where(general, s, 1.0)))[..., None] * v)
+    half = ~small & ~general
+    if np.any(half):
+        # Near a half turn the axis comes from the symmetric part, as in so3_log.
+        Rh, ch, vh = R[half], c[half], v[half]
+        B = 0.5 * (Rh + np.swapaxes(Rh, -1, -2)) - ch[:, None, None] * np.eye(3)
+        k = np.argmax(np.diagonal(B, axis1=-2, axis2=-1), axis=-1)
+        row = np.take_along_axis(B, k[:, None, None], axis=1)[:, 0]
+        diag = np.take_along_axis(np.diagonal(B, axis1=-2, axis2=-1), k[:, None], axis=1)[:, 0]
+        axis = row / np.sqrt(np.maximum(diag, 1e-300))[:, None]
+        axis /= np.linalg.norm(axis, axis=-1, keepdims=True)
+        axis = np.where((np.einsum("ni,ni->n", axis, vh) < 0)[:, None], -axis, axis)
+        out[half] = theta[half][:, None] * axis
+    return out
 
 
 # ---------------------------------------------------------------------- the data
@@ -253,7 +310,7 @@ def line(start: ArrayLike, end: ArrayLike, duration: float, dt: float, profile: 
         raise InputError("orientation is only for position endpoints; poses carry their own")
     assert R1 is not None  # both endpoints are poses here (checked above)
     phi = so3_log(R0.T @ R1)
-    R = np.stack([R0 @ so3_exp(si * phi) for si in s])
+    R = R0 @ so3_exp_batch(s[:, None] * phi)
     w = sdot[:, None] * (R0 @ phi)
     return _assemble(t, p, R, v, w)
 
@@ -324,13 +381,11 @@ def circle(center: ArrayLike, radius: float, normal: ArrayLike, duration: float,
 def _rotation_rates(t: FloatArray, R: FloatArray) -> FloatArray:
     """World angular velocities (N, 3) of sampled rotations, central differences inside."""
     N = t.size
-    w = np.zeros((N, 3))
     if N < 2:
-        return w
-    for k in range(N):
-        a, b = max(k - 1, 0), min(k + 1, N - 1)
-        w[k] = so3_log(R[b] @ R[a].T) / (t[b] - t[a])
-    return w
+        return np.zeros((N, 3))
+    k = np.arange(N)
+    a, b = np.maximum(k - 1, 0), np.minimum(k + 1, N - 1)
+    return so3_log_batch(R[b] @ np.swapaxes(R[a], 1, 2)) / (t[b] - t[a])[:, None]
 
 
 def sampled(t: ArrayLike, poses_or_positions: ArrayLike) -> Trajectory:

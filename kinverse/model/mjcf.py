@@ -31,6 +31,7 @@ import defusedxml.ElementTree as SafeET
 import numpy as np
 from defusedxml import DefusedXmlException
 
+from kinverse._io import read_file
 from kinverse.exceptions import MJCFError, require
 from kinverse.model.description import Description, JointSpec
 from kinverse.model.joints import Mimic
@@ -45,22 +46,9 @@ _EQ_JOINT = 2
 
 
 def _read(path: str) -> bytes:
-    try:
-        size = os.path.getsize(path)
-    except (OSError, ValueError) as exc:
-        raise MJCFError(f"cannot read MJCF file {path!r}: {getattr(exc, 'strerror', None) or exc}") from None
-    if not os.path.isfile(path):
-        raise MJCFError(f"MJCF path {path!r} is not a regular file")
-    if size > MAX_MJCF_BYTES:
-        raise MJCFError(f"MJCF file {path!r} is {size} bytes, above the limit of {MAX_MJCF_BYTES}")
-    try:
-        with open(path, "rb") as handle:
-            data = handle.read(MAX_MJCF_BYTES + 1)
-    except OSError as exc:
-        raise MJCFError(f"cannot read MJCF file {path!r}: {exc.strerror or exc}") from None
-    if len(data) > MAX_MJCF_BYTES:
-        raise MJCFError(f"MJCF file {path!r} is above the limit of {MAX_MJCF_BYTES} bytes")
-    return data
+    # The one read rule (kinverse._io.read_file): regular files only, opened without blocking
+    # and checked again on the descriptor, reads capped by the bytes actually read.
+    return read_file(path, MAX_MJCF_BYTES, "MJCF file", MJCFError)
 
 
 def _parse(text: str | bytes, where: str) -> ET.Element:

@@ -32,6 +32,7 @@ import defusedxml.ElementTree as SafeET
 import numpy as np
 from defusedxml import DefusedXmlException
 
+from kinverse._io import read_file
 from kinverse.exceptions import URDFError
 from kinverse.model.description import Description, JointSpec
 from kinverse.model.joints import Mimic, plain
@@ -64,24 +65,8 @@ def _read_source(urdf: str | os.PathLike[str] | bytes) -> str | bytes:
         # A byte order mark left by a decoder would be taken for text before the root.
         text = urdf.lstrip("\ufeff")
     elif isinstance(urdf, (str, os.PathLike)):
-        path = os.fspath(urdf)
-        if isinstance(path, bytes):
-            path = os.fsdecode(path)
-        try:
-            size = os.path.getsize(path)
-        except (OSError, ValueError) as exc:  # ValueError: a NUL character in the path
-            reason = getattr(exc, "strerror", None) or exc
-            raise URDFError(f"cannot read URDF file {path!r}: {reason}") from None
-        if size > MAX_URDF_BYTES:
-            raise URDFError(f"URDF file {path!r} is {size} bytes, above the limit of {MAX_URDF_BYTES}")
-        if not os.path.isfile(path):
-            # A FIFO or a device would block the read (or never end): only regular files.
-            raise URDFError(f"URDF path {path!r} is not a regular file")
-        try:
-            with open(path, "rb") as handle:
-                text = handle.read(MAX_URDF_BYTES + 1)
-        except OSError as exc:
-            raise URDFError(f"cannot read URDF file {path!r}: {exc.strerror or exc}") from None
+        # Regular files only, bounded reads: a FIFO would block, a device never end.
+        text = read_file(urdf, MAX_URDF_BYTES, "URDF file", URDFError)
     else:
         raise URDFError(f"URDF must be a path or the URDF text, got {type(urdf).__name__}")
     if len(text) > MAX_URDF_BYTES:
