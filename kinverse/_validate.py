@@ -185,3 +185,41 @@ def as_poses(T: ArrayLike, name: str = "poses") -> FloatArray:
             raise InputError(f"{name}{list(index)} is not a rigid transform (rotation block not orthonormal "
                              f"with det +1, |R R^T - I| = {float(deviation[index]):.3g})")
     return T
+
+
+#: Half-width of the window an unlimited joint is sampled over: [rad] for revolute joints
+#: (one full turn, -pi..pi), [m] for prismatic ones (a length, not an angle).
+UNLIMITED_REVOLUTE_HALF_RANGE = math.pi
+UNLIMITED_PRISMATIC_HALF_RANGE = 1.0
+
+
+def sampling_window(lower: ArrayLike, upper: ArrayLike, prismatic: ArrayLike) -> tuple[FloatArray, FloatArray]:
+    """The finite box (lo (n,), hi (n,)) that :func:`sample_within_limits` draws from.
+
+    A finite limit is kept. A joint without limits gets [-h, h], h = pi rad for a revolute
+    joint and 1 m for a prismatic one; a joint limited on one side only gets a window of
+    width 2 h from its finite limit.
+    """
+    lower = np.asarray(lower, dtype=float)
+    upper = np.asarray(upper, dtype=float)
+    half = np.where(np.asarray(prismatic, dtype=bool), UNLIMITED_PRISMATIC_HALF_RANGE, UNLIMITED_REVOLUTE_HALF_RANGE)
+    lo = np.where(np.isfinite(lower), lower, np.where(np.isfinite(upper), upper - 2.0 * half, -half))
+    hi = np.where(np.isfinite(upper), upper, np.where(np.isfinite(lower), lower + 2.0 * half, half))
+    return lo, hi
+
+
+def sample_within_limits(lower: ArrayLike, upper: ArrayLike, prismatic: ArrayLike, rng: np.random.Generator,
+                         count: int) -> FloatArray:
+    """``count`` configurations (count, n) drawn uniformly within the joint limits.
+
+    The one rule for sampling joints, unlimited ones included (see :func:`sampling_window`):
+    configuration i is ``lo + (hi - lo) * u_i`` with ``u = rng.random((count, n))``.
+
+    Args:
+        lower, upper: Joint limits (n,) [rad or m]; infinite where a joint has none.
+        prismatic: Which joints (n,) are prismatic.
+        rng: The random generator (its state advances by count * n doubles).
+        count: Number of configurations.
+    """
+    lo, hi = sampling_window(lower, upper, prismatic)
+    return lo + (hi - lo) * rng.random((count, lo.size))

@@ -25,20 +25,19 @@ import kinverse
 from kinverse import cli, robots
 from kinverse.clik.tasks import Task
 from kinverse.exceptions import InputError, MissingDependencyError, SolverError
+from kinverse.plotting.reach import plot_points, plot_slice
 from kinverse.reach import (
     MAX_PROBLEMS,
     Grid,
     ReachabilityMap,
-    _rotation_with_axis,
-    plot_points,
-    plot_slice,
     reach_region,
     reachability,
     so3_grid,
     sphere_grid,
     sure_reach,
 )
-from kinverse.reach._engine import joint_margin
+from kinverse.reach.engine import joint_margin
+from kinverse.reach.orientations import rotation_with_axis as _rotation_with_axis
 from kinverse.solve import solve_batch
 
 

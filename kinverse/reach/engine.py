@@ -1,34 +1,32 @@
-"""The engine behind :func:`kinverse.reachability`: chunks, where they run, and the store.
+"""The engine behind :func:`kinverse.reachability`: chunks and where they run.
 
-Private. A :class:`Job` holds everything a worker needs; :func:`run_chunk` turns one
-chunk of voxels into per-voxel results with :func:`kinverse.solve_batch`; the chunk
-runners send chunks to this process, to Dask's local schedulers or to a
-``dask.distributed`` cluster; :class:`Sink` keeps the map in memory and mirrors each
-finished chunk into a Zarr store, whose metadata identifies the map for resuming.
+A :class:`Job` holds everything a worker needs; :func:`run_chunk` turns one chunk of
+voxels into per-voxel results with :func:`kinverse.solve_batch`; the chunk runners send
+chunks to this process, to Dask's local schedulers or to a ``dask.distributed`` cluster,
+and hand each finished chunk back to this process (which alone writes the store,
+:mod:`kinverse.reach.store`).
 """
 
 from __future__ import annotations
 
-import hashlib
-import json
-import math
 import os
+import socket
 import sys
 import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, replace
-from typing import TYPE_CHECKING, Any, Literal, get_args
+from typing import Any, Literal, get_args
 
 import numpy as np
 from numpy.typing import NDArray
 
+from kinverse._validate import positive_int, positive_scalar
 from kinverse.clik.tasks import Task
 from kinverse.exceptions import InputError, MissingDependencyError, SolverError, require
 from kinverse.kinematics import manipulability
 from kinverse.model.robot import Robot
-
-if TYPE_CHECKING:
-    from kinverse.reach import Grid
+from kinverse.reach.grid import Grid
+from kinverse.solve import solve_batch
 
 FloatArray = NDArray[np.float64]
 Scheduler = Literal["threads", "processes", "in-process"]
@@ -36,8 +34,8 @@ Scheduler = Literal["threads", "processes", "in-process"]
 #: Named local schedulers; anything else must be a ``dask.distributed`` address.
 SCHEDULERS: tuple[str, ...] = get_args(Scheduler)
 _ADDRESS_PREFIXES = ("tcp://", "tls://", "ucx://", "inproc://", "ws://", "wss://")
-STORE_FORMAT = 1
-FORMAT_KEY = "kinverse_reach"
+#: One chunk's result: (chunk, reached count (V,), best manipulability (V,), best joint margin (V,), seconds).
+ChunkResult = tuple[int, NDArray[np.int32], NDArray[np.float64], NDArray[np.float64], float]
 
 
 @dataclass(frozen=True, eq=False)
@@ -110,10 +108,8 @@ def joint_margin(robot: Robot, q: FloatArray) -> FloatArray:
     return np.clip(margin.min(axis=1), 0.0, 0.5)
 
 
-def run_chunk(job: Job, chunk: int) -> tuple[int, NDArray[np.int32], FloatArray, FloatArray, float]:
+def run_chunk(job: Job, chunk: int) -> ChunkResult:
     """Solve one chunk: (chunk, reached count (V,), best manipulability (V,), best joint margin (V,), seconds)."""
-    from kinverse.solve import solve_batch
-
     start = time.perf_counter()
     lo, hi = job.span(chunk)
     V, K = hi - lo, job.orientations
@@ -141,13 +137,13 @@ def run_chunk(job: Job, chunk: int) -> tuple[int, NDArray[np.int32], FloatArray,
 
 
 # ---------------------------------------------------------------------- engine
-def chunks_in_process(job: Job, missing: list[int]) -> Iterator[tuple]:
+def chunks_in_process(job: Job, missing: list[int]) -> Iterator[ChunkResult]:
     for chunk in missing:
         yield run_chunk(job, chunk)
 
 
 def chunks_dask_local(job: Job, missing: list[int], scheduler: str, workers: int,
-                       on_result: Callable[[tuple], None]) -> None:
+                       on_result: Callable[[ChunkResult], None]) -> None:
     dask = require("dask", "reach")
     from dask.callbacks import Callback
 
@@ -163,8 +159,6 @@ def chunks_dask_local(job: Job, missing: list[int], scheduler: str, workers: int
 
 
 def connect(address: str, timeout: float) -> Any:
-    import socket
-
     distributed = require("distributed", "reach")
     hint = "start one with 'dask scheduler', or pass scheduler=None for a local run"
     if address.startswith(("tcp://", "tls://")):
@@ -183,7 +177,7 @@ def connect(address: str, timeout: float) -> Any:
                          f"({type(exc).__name__}: {str(exc)[:200]}); {hint}") from None
 
 
-def chunks_distributed(job: Job, missing: list[int], client: Any, token: str) -> Iterator[tuple]:
+def chunks_distributed(job: Job, missing: list[int], client: Any, token: str) -> Iterator[ChunkResult]:
     distributed = require("distributed", "reach")
     futures = [client.submit(run_chunk, job, c, key=f"kinverse-reach-{token}-{c}", pure=False)
                for c in missing]
@@ -201,138 +195,13 @@ def chunks_distributed(job: Job, missing: list[int], client: Any, token: str) ->
         client.cancel([f for f in futures if not f.done()])
 
 
-# ---------------------------------------------------------------------- store
-def fingerprint(robot: Robot) -> str:
-    h = hashlib.sha256()
-    for arr in (robot._packed, robot.lower, robot.upper, robot.home):  # type: ignore[attr-defined]
-        h.update(np.ascontiguousarray(arr, dtype=float).tobytes())
-    h.update(",".join(robot.joint_names).encode())
-    return h.hexdigest()[:32]
-
-
-def metadata(job: Job) -> dict[str, Any]:
-    from kinverse import __version__
-
-    return {
-        "format": STORE_FORMAT,
-        "robot": {"name": job.robot.name, "dof": job.robot.dof, "joints": list(job.robot.joint_names),
-                  "fingerprint": fingerprint(job.robot)},
-        "grid": job.grid.describe(),
-        "orientations": {"mode": job.mode, "axis": job.axis, "count": job.orientations,
-                         "digest": hashlib.sha256(np.ascontiguousarray(job.rotations).tobytes()).hexdigest()[:32]},
-        "solver": {**dict(job.solver), "seed": job.seed},
-        "chunk_voxels": job.chunk_voxels,
-        "manipulability_rows": list(job.rows),
-        "reach_bound": {"centre": list(job.bound[0]),
-                        "radius": job.bound[1] if math.isfinite(job.bound[1]) else None},
-        "kinverse_version": __version__,
-    }
-
-
-IDENTITY_KEYS = ("format", "robot", "grid", "orientations", "solver", "chunk_voxels", "manipulability_rows",
-                 "reach_bound")
-
-
-class Sink:
-    """The map's arrays in memory, mirrored chunk by chunk into an optional Zarr store."""
-
-    def __init__(self, job: Job, path: str | None, meta: dict[str, Any], overwrite: bool) -> None:
-        n_vox, n_chunks = job.grid.size, job.chunks
-        self.job = job
-        self.count = np.zeros(n_vox, dtype=np.int32)
-        self.manip = np.zeros(n_vox)
-        self.margin = np.zeros(n_vox)
-        self.seconds = np.zeros(n_chunks)
-        self.done = np.zeros(n_chunks, dtype=bool)
-        self.group: Any = None
-        if path is None:
-            return
-        zarr = require("zarr", "reach")
-        exists = os.path.exists(path)
-        if exists and not overwrite:
-            self.group = self._open_existing(zarr, path, meta)
-            d = self.group
-            self.done[:] = d["done"][:]
-            self.count[:] = d["count"][:]
-            self.manip[:] = d["manipulability"][:]
-            self.margin[:] = d["joint_margin"][:]
-            self.seconds[:] = d["chunk_seconds"][:]
-            return
-        if exists:
-            import shutil
-
-            if not (os.path.isdir(path) and os.path.isfile(os.path.join(path, "zarr.json"))):
-                raise InputError(f"{path!r} exists and is not a Zarr store; refusing to delete it "
-                                 "(choose another path)")
-            shutil.rmtree(path)
-        try:
-            g = zarr.open_group(path, mode="w")
-        except OSError as exc:
-            raise InputError(f"cannot create the store {path!r}: {exc}") from None
-        c = job.chunk_voxels
-        g.create_array("count", shape=(n_vox,), chunks=(c,), dtype="int32", fill_value=0)
-        g.create_array("manipulability", shape=(n_vox,), chunks=(c,), dtype="float64", fill_value=0.0)
-        g.create_array("joint_margin", shape=(n_vox,), chunks=(c,), dtype="float64", fill_value=0.0)
-        g.create_array("chunk_seconds", shape=(n_chunks,), chunks=(1,), dtype="float64", fill_value=0.0)
-        g.create_array("done", shape=(n_chunks,), chunks=(1,), dtype="bool", fill_value=False)
-        rot = g.create_array("rotations", shape=job.rotations.shape, dtype="float64", fill_value=0.0)
-        rot[...] = job.rotations
-        # The identity is written last: a store without it was never properly started.
-        g.attrs.update({FORMAT_KEY: meta})
-        self.group = g
-
-    @staticmethod
-    def _open_existing(zarr: Any, path: str, meta: dict[str, Any]) -> Any:
-        attrs = read_attrs(zarr, path)
-        if FORMAT_KEY not in attrs:
-            raise InputError(f"{path!r} exists and is not a kinverse reachability store; "
-                             "choose another path (or overwrite=True / --overwrite for a half-created one)")
-        stored = attrs[FORMAT_KEY]
-        differ = [k for k in IDENTITY_KEYS if json.dumps(stored.get(k), sort_keys=True)
-                  != json.dumps(meta[k], sort_keys=True)]
-        if differ:
-            details = "; ".join(f"{k}: store has {json.dumps(stored.get(k), sort_keys=True)[:200]}, "
-                                f"this run has {json.dumps(meta[k], sort_keys=True)[:200]}" for k in differ)
-            raise InputError(f"the store {path!r} was written for another {', '.join(differ)} and cannot be "
-                             f"resumed by this run ({details}); use another path or overwrite=True "
-                             "(--overwrite) to start over")
-        return zarr.open_group(path, mode="r+")
-
-    def write(self, result: tuple) -> None:
-        chunk, count, manip, margin, seconds = result
-        lo, hi = self.job.span(chunk)
-        self.count[lo:hi] = count
-        self.manip[lo:hi] = manip
-        self.margin[lo:hi] = margin
-        self.seconds[chunk] = seconds
-        self.done[chunk] = True
-        if self.group is not None:
-            g = self.group
-            g["count"][lo:hi] = count
-            g["manipulability"][lo:hi] = manip
-            g["joint_margin"][lo:hi] = margin
-            g["chunk_seconds"][chunk] = seconds
-            # Marked done only once its data is on disk: an interruption in between recomputes it.
-            g["done"][chunk] = True
-
-
-def read_attrs(zarr: Any, path: str) -> dict[str, Any]:
-    try:
-        return dict(zarr.open_group(path, mode="r").attrs)
-    except Exception:  # noqa: BLE001  # not a Zarr group at all (zarr raises several types)
-        return {}
-
-
 def with_threads(job: Job, threads: int) -> Job:
     return replace(job, threads=threads)
 
 
 def resolve_scheduler(scheduler: object, workers: int | None, timeout: float) -> tuple[str, Any, bool, int]:
     """(kind, client or None, whether we own the client, local worker count)."""
-    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, (int, np.integer))
-                                or workers < 1):
-        raise SolverError(f"workers must be a positive integer, got {workers!r}")
-    n = int(workers) if workers is not None else (os.cpu_count() or 1)
+    n = positive_int(workers, "workers", error=SolverError) if workers is not None else (os.cpu_count() or 1)
     if scheduler is None:
         try:
             import dask  # noqa: F401
@@ -349,8 +218,8 @@ def resolve_scheduler(scheduler: object, workers: int | None, timeout: float) ->
                               f"or a dask.distributed address starting with one of {list(_ADDRESS_PREFIXES)}")
         if workers is not None:
             raise SolverError("workers applies to local schedulers only; a cluster's size is its own")
-        positive_float(timeout, "connect_timeout", "s")
-        return "distributed", connect(scheduler, float(timeout)), True, n
+        seconds = positive_scalar(timeout, "connect_timeout [s]", error=SolverError)
+        return "distributed", connect(scheduler, seconds), True, n
     distributed = sys.modules.get("distributed")
     if distributed is not None and isinstance(scheduler, distributed.Client):
         if workers is not None:
@@ -358,13 +227,3 @@ def resolve_scheduler(scheduler: object, workers: int | None, timeout: float) ->
         return "distributed", scheduler, False, n
     raise SolverError(f"scheduler must be None, one of {list(SCHEDULERS)}, a dask.distributed address "
                       f"or a distributed.Client, got {type(scheduler).__name__}")
-
-
-def positive_float(value: object, name: str, unit: str) -> float:
-    try:
-        v = float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        raise SolverError(f"{name} must be a positive number [{unit}], got {value!r}") from None
-    if not 0.0 < v < math.inf:
-        raise SolverError(f"{name} must be a positive finite number [{unit}], got {value!r}")
-    return v
