@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import logging
 import os
 
 import numpy as np
@@ -80,11 +81,19 @@ def run(args: argparse.Namespace) -> int:
         require("matplotlib", "plot")  # fail before the run, not after
         prepare_folder(args.plot, PLOTS, force=args.force)
     region = None if args.region is None else np.reshape(args.region, (2, 3))
-    rmap = reachability(robot, region=region, voxel=args.voxel, mode=args.mode, orientations=args.orientations,
-                        approach=args.approach, axis=args.axis, seed=args.seed, max_restarts=args.max_restarts,
-                        max_iterations=args.max_iterations, chunk_voxels=args.chunk_voxels,
-                        force=args.allow_large, scheduler=args.scheduler, workers=args.workers,
-                        connect_timeout=args.timeout, store=args.store, overwrite=args.overwrite)
+    try:
+        rmap = reachability(robot, region=region, voxel=args.voxel, mode=args.mode, orientations=args.orientations,
+                            approach=args.approach, axis=args.axis, seed=args.seed, max_restarts=args.max_restarts,
+                            max_iterations=args.max_iterations, chunk_voxels=args.chunk_voxels,
+                            force=args.allow_large, scheduler=args.scheduler, workers=args.workers,
+                            connect_timeout=args.timeout, store=args.store, overwrite=args.overwrite)
+    except KeyboardInterrupt:
+        # Zarr's I/O runs on an asyncio loop in a thread of its own: a store operation cut
+        # short leaves tasks that asyncio reports, one line each, when the interpreter exits.
+        # The store needs none of them (a chunk counts only once its digest and flag are
+        # written), so the program ends with the CLI's one line, not thousands.
+        logging.getLogger("asyncio").setLevel(logging.CRITICAL)
+        raise
     summary = rmap.summary()
     if args.plot is not None:
         for file, draw in zip(PLOTS, (plot_slice, plot_points)):

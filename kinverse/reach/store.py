@@ -273,9 +273,11 @@ class Store:
         except Exception as exc:  # noqa: BLE001
             raise InputError(f"cannot open the store {path!r} for writing ({type(exc).__name__}: {exc})") from None
         specs = _expected(job.chunks, job.grid.size, job.chunk_voxels, job.orientations)
+        created = set()
         for name, spec in specs.items():
             arr, _ = _open_array(group, name, spec)
             if arr is None:
+                created.add(name)
                 full = os.path.join(path, name)
                 if os.path.isdir(full) and not os.path.islink(full):
                     shutil.rmtree(full)
@@ -292,6 +294,13 @@ class Store:
             self._clear_chunk_keys("rotations", None)
             rotations[...] = job.rotations
         self.group = group
+        flags = os.path.join(path, "done", "c")
+        if created & {"done", "digest"} or not (os.path.isdir(flags) and os.listdir(flags)):
+            # Nothing can be done yet: no need to read thousands of absent chunks.
+            self.count, self.manip = np.zeros(job.grid.size, np.int32), np.zeros(job.grid.size)
+            self.margin, self.seconds = np.zeros(job.grid.size), np.zeros(job.chunks)
+            self.done = np.zeros(job.chunks, dtype=bool)
+            return
         contents = _load(group, meta, self.token)
         self.count, self.manip, self.margin = contents.count, contents.manip, contents.margin
         self.seconds, self.done = contents.seconds, contents.done
