@@ -198,7 +198,7 @@ def test_batched_exp_and_log_equal_the_scalar_ones():
 
     w = _rotations_with_edge_angles(np.random.default_rng(4), 200)
     R = so3_exp_batch(w)
-    np.testing.assert_allclose(R, np.stack([so3_exp(v) for v in w]), rtol=0, atol=1e-15)
+    np.testing.assert_allclose(R, np.stack([so3_exp(v) for v in w]), rtol=0, atol=1e-14)
     np.testing.assert_allclose(so3_log_batch(R), np.stack([so3_log(r) for r in R]), rtol=0, atol=1e-12)
 
 

@@ -1,22 +1,20 @@
 """``kinverse reach``: a workspace and reachability map, locally or on a Dask cluster.
 
-Registered by the CLI with :func:`register`; the work is :func:`kinverse.reachability`,
-the figures :mod:`kinverse.plotting.reach`.
+The work is :func:`kinverse.reachability`, the figures :mod:`kinverse.plotting.reach`;
+the figures are written as a set (:class:`kinverse._outputs.OutputSet`), never over an
+earlier run's without ``--force``.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import logging
-import os
 
 import numpy as np
 
-from kinverse._io import prepare_folder, write_atomic
+from kinverse._outputs import OutputSet
+from kinverse.cli._common import add_command, load_robot, print_json
 from kinverse.exceptions import require
-from kinverse.model import robots
-from kinverse.model.robot import Robot
 from kinverse.plotting.reach import plot_points, plot_slice
 from kinverse.reach import MAX_PROBLEMS, MODES, SCHEDULERS, reachability
 
@@ -27,16 +25,14 @@ PLOTS = ("reach_slice.png", "reach_points.png")
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     """Add ``kinverse reach`` to the CLI's subcommands."""
-    text = "workspace and reachability map, locally or on a Dask cluster"
-    p = sub.add_parser("reach", help=text, description=text[0].upper() + text[1:] + ".",
-                       formatter_class=argparse.RawDescriptionHelpFormatter,
-                       epilog="examples:\n  kinverse reach panda --voxel 0.1 --store panda.zarr --plot pictures\n"
-                              "  kinverse reach panda --mode axis --approach 0 0 -1 --scheduler tcp://head:8786\n"
-                              "  kinverse reach planar2r --mode position --voxel 0.05 --json\n\n"
-                              "A store is resumed by the same command: chunks missing or damaged in it are "
-                              "computed again.\n--overwrite replaces a store kinverse made for other settings; "
-                              "a folder it did not make is never deleted.\n"
-                              "Ctrl-C stops the run (exit 130); the chunks already stored are kept.")
+    p = add_command(sub, "reach", "workspace and reachability map, locally or on a Dask cluster",
+                    "examples:\n  kinverse reach panda --voxel 0.1 --store panda.zarr --plot pictures\n"
+                    "  kinverse reach panda --mode axis --approach 0 0 -1 --scheduler tcp://head:8786\n"
+                    "  kinverse reach planar2r --mode position --voxel 0.05 --json\n\n"
+                    "A store is resumed by the same command: chunks missing or damaged in it are computed "
+                    "again.\n--overwrite replaces a store kinverse made for other settings; a folder it did not "
+                    "make is never deleted.\nCtrl-C stops the run (exit 130); the chunks already stored are kept.",
+                    run)
     p.add_argument("robot", help="a built-in robot name (see 'kinverse robots') or a URDF path")
     p.add_argument("--base-link", help="URDF base link (default: the root)")
     p.add_argument("--tip-link", help="URDF tip link (default: the single leaf)")
@@ -66,20 +62,15 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--max-iterations", type=int, default=5000, help="IK iterations per problem (default 5000)")
     p.add_argument("--plot", metavar="FOLDER",
                    help=f"write {' and '.join(PLOTS)} there (refused if they exist, unless --force)")
-    p.add_argument("--json", action="store_true", help="machine-readable output (JSON on stdout)")
-    # SUPPRESS keeps the top-level value when the flag is not repeated after the subcommand.
-    p.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help="show the traceback of an error")
-    p.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:
     """Run ``kinverse reach``; 0 on success."""
-    name = args.robot
-    robot = (Robot.from_urdf(name, base_link=args.base_link, tip_link=args.tip_link)
-             if name.endswith(".urdf") or "/" in name else robots.load(name))
+    robot = load_robot(args)
+    outputs = None
     if args.plot is not None:
         require("matplotlib", "plot")  # fail before the run, not after
-        prepare_folder(args.plot, PLOTS, force=args.force)
+        outputs = OutputSet(args.plot, PLOTS, force=args.force)
     region = None if args.region is None else np.reshape(args.region, (2, 3))
     try:
         rmap = reachability(robot, region=region, voxel=args.voxel, mode=args.mode, orientations=args.orientations,
@@ -95,13 +86,14 @@ def run(args: argparse.Namespace) -> int:
         logging.getLogger("asyncio").setLevel(logging.CRITICAL)
         raise
     summary = rmap.summary()
-    if args.plot is not None:
-        for file, draw in zip(PLOTS, (plot_slice, plot_points)):
-            figure = draw(rmap).figure
-            write_atomic(os.path.join(args.plot, file), lambda tmp, f=figure: f.savefig(tmp, format="png", dpi=120))
-        summary["plots"] = [os.path.join(args.plot, f) for f in PLOTS]
+    if outputs is not None:
+        with outputs:
+            for file, draw in zip(PLOTS, (plot_slice, plot_points)):
+                figure = draw(rmap).figure
+                outputs.write(file, lambda tmp, f=figure: f.savefig(tmp, format="png", dpi=120))
+        summary["plots"] = [str(outputs.folder / f) for f in PLOTS]
     if args.json:
-        print(json.dumps(summary, indent=2))
+        print_json(summary)
         return 0
     s = summary
     print(f"{s['robot']} {s['mode']} map: {s['shape'][0]}x{s['shape'][1]}x{s['shape'][2]} voxels of "

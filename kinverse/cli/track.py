@@ -24,12 +24,11 @@ from kinverse.cli._common import (
 )
 from kinverse.clik import laws, trajectories
 from kinverse.clik.loop import track
-from kinverse.clik.pathfile import read_path_file, resample
+from kinverse.clik.pathfile import path_poses, read_path_file, resample
 from kinverse.clik.tasks import Task
 from kinverse.exceptions import InputError, SolverError, require
 from kinverse.model.robot import Robot
 from kinverse.solve.starts import solve_multistart
-from kinverse.transforms import quaternion_to_matrix
 
 __all__ = ["register", "run"]
 
@@ -108,12 +107,7 @@ def _trajectory(args: argparse.Namespace, robot: Robot, q0: np.ndarray,
     rotation = robot.fk(q0)[:3, :3]
     if path is not None:
         t, xyz, quaternions = path
-        poses = np.tile(np.eye(4), (len(t), 1, 1))
-        poses[:, :3, 3] = xyz
-        if quaternions is not None:
-            poses[:, :3, :3] = [quaternion_to_matrix(qv) for qv in quaternions]
-        else:
-            poses[:, :3, :3] = rotation
+        poses = path_poses(xyz, quaternions, rotation)  # every sample at once
         try:
             return trajectories.sampled(*resample(t, poses, args.dt))
         except InputError as exc:

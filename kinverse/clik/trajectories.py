@@ -96,28 +96,29 @@ PROFILES: dict[str, Callable[[ArrayLike], tuple[FloatArray, FloatArray]]] = {
 
 
 # ---------------------------------------------------------------------- batched SO(3)
-def _skew(w: FloatArray) -> FloatArray:
-    K = np.zeros(w.shape[:-1] + (3, 3))
-    K[..., 0, 1], K[..., 0, 2], K[..., 1, 2] = -w[..., 2], w[..., 1], -w[..., 0]
-    K[..., 1, 0], K[..., 2, 0], K[..., 2, 1] = w[..., 2], -w[..., 1], w[..., 0]
-    return K
-
-
 def so3_exp_batch(w: ArrayLike) -> FloatArray:
     """Rotation matrices (N, 3, 3) of rotation vectors ``w`` (N, 3) [rad] (Rodrigues).
 
-    The batched :func:`kinverse.transforms.so3_exp`: the same formula and the same
-    second-order branch below 1e-8 rad, equal to it to rounding.
+    The batched :func:`kinverse.transforms.so3_exp`: R = I + a K + b K², K = [w]x, with
+    a = sin θ / θ, b = (1 - cos θ) / θ² (a = 1, b = 1/2 below 1e-8 rad, its second-order
+    branch), written out element by element through K² = w wᵀ - θ² I; equal to it to rounding.
     """
-    w = np.asarray(w, dtype=float)
-    theta = np.linalg.norm(w, axis=-1)
-    K = _skew(w)
-    KK = K @ K
+    w = np.asarray(w, dtype=float).reshape(-1, 3)
+    x, y, z = w[:, 0], w[:, 1], w[:, 2]
+    theta = np.sqrt(x * x + y * y + z * z)
     small = theta < 1e-8
     safe = np.where(small, 1.0, theta)
     a = np.where(small, 1.0, np.sin(safe) / safe)
-    b = np.where(small, 0.5, (1.0 - np.cos(safe)) / safe**2)
-    return np.eye(3) + a[..., None, None] * K + b[..., None, None] * KK
+    b = np.where(small, 0.5, (1.0 - np.cos(safe)) / (safe * safe))
+    R = np.empty((w.shape[0], 3, 3))
+    R[:, 0, 0] = 1.0 - b * (y * y + z * z)
+    R[:, 1, 1] = 1.0 - b * (x * x + z * z)
+    R[:, 2, 2] = 1.0 - b * (x * x + y * y)
+    bxy, bxz, byz = b * x * y, b * x * z, b * y * z
+    R[:, 0, 1], R[:, 1, 0] = bxy - a * z, bxy + a * z
+    R[:, 0, 2], R[:, 2, 0] = bxz + a * y, bxz - a * y
+    R[:, 1, 2], R[:, 2, 1] = byz - a * x, byz + a * x
+    return R
 
 
 def so3_log_batch(R: ArrayLike) -> FloatArray:
@@ -153,10 +154,13 @@ def so3_log_batch(R: ArrayLike) -> FloatArray:
 # ---------------------------------------------------------------------- the data
 def _rigid_batch(poses: FloatArray, what: str) -> None:
     R = poses[:, :3, :3]
-    dev = np.abs(R @ np.swapaxes(R, 1, 2) - np.eye(3)).max(axis=(1, 2))
-    det = np.linalg.det(R)
+    dev = np.abs((R @ np.swapaxes(R, 1, 2) - np.eye(3)).reshape(-1, 9)).max(axis=1)
+    # The determinant written out: numpy's LU per 3x3 matrix costs several times more.
+    det = (R[:, 0, 0] * (R[:, 1, 1] * R[:, 2, 2] - R[:, 1, 2] * R[:, 2, 1])
+           - R[:, 0, 1] * (R[:, 1, 0] * R[:, 2, 2] - R[:, 1, 2] * R[:, 2, 0])
+           + R[:, 0, 2] * (R[:, 1, 0] * R[:, 2, 1] - R[:, 1, 1] * R[:, 2, 0]))
     bottom = np.abs(poses[:, 3] - np.array([0.0, 0.0, 0.0, 1.0])).max(axis=1)
-    bad = np.flatnonzero((dev > 1e-6) | (det < 0) | (bottom > 1e-12))
+    bad = np.flatnonzero((dev > 1e-6) | (det < 0) | (bottom > 1e-12) | np.isnan(dev + det + bottom))
     if bad.size:
         raise InputError(f"{what}: sample {int(bad[0])} is not a rigid transform (rotation not orthonormal "
                          f"with det +1, or last row not [0, 0, 0, 1])")
@@ -416,7 +420,7 @@ def sampled(t: ArrayLike, poses_or_positions: ArrayLike) -> Trajectory:
                          f"to match {N} times, got {x.shape}")
     if not np.all(np.isfinite(poses)):
         raise InputError("sampled trajectory contains NaN or infinite values")
-    _rigid_batch(poses, "sampled trajectory poses")
+    _rigid_batch(poses, "sampled trajectory poses")  # before the rates, which assume rotations
     v = np.gradient(poses[:, :3, 3], t, axis=0)
     w = _rotation_rates(t, poses[:, :3, :3])
     return Trajectory(t, poses, np.hstack([v, w]))
