@@ -39,7 +39,7 @@ _NUMBER = re.compile(r"\s*[+-]?(?:(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?|inf|infin
 
 
 def _kind(mode: int) -> str:
-    return next((text for test, text in _KINDS if test(mode)), "not a regular file")
+    return next((text for test, text in _KINDS if test(mode)), "of another kind")
 
 
 def read_file(path: str | os.PathLike[str], limit: int, what: str,
@@ -66,7 +66,7 @@ def read_file(path: str | os.PathLike[str], limit: int, what: str,
     except (OSError, ValueError) as exc:  # ValueError: a NUL character in the path
         raise error(f"cannot read {what} {name!r}: {getattr(exc, 'strerror', None) or exc}") from None
     if not stat.S_ISREG(mode):
-        raise error(f"{what} {name!r} is {_kind(mode)}, not a regular file")
+        raise error(f"cannot read {what} {name!r}: it is {_kind(mode)}, not a regular file")
     try:
         # O_NONBLOCK: should the path have become a FIFO since, opening it does not wait for a writer.
         fd = os.open(name, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_NOCTTY", 0)
@@ -76,7 +76,7 @@ def read_file(path: str | os.PathLike[str], limit: int, what: str,
     try:
         info = os.fstat(fd)
         if not stat.S_ISREG(info.st_mode):
-            raise error(f"{what} {name!r} is {_kind(info.st_mode)}, not a regular file")
+            raise error(f"cannot read {what} {name!r}: it is {_kind(info.st_mode)}, not a regular file")
         if info.st_size > limit:
             raise error(f"{what} {name!r} is {info.st_size} bytes, above the limit of {limit}")
         chunks = []
