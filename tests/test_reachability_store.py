@@ -287,3 +287,12 @@ def test_error_classes_are_kinverse_errors_not_internal(clean, tmp_path):
     else:
         pytest.fail("a flipped chunk was read as a map")
     assert not os.path.exists(tmp_path / "none") and pytest.raises(InputError, ReachabilityMap.open, tmp_path / "none")
+
+
+def test_repairing_an_array_never_deletes_files_kinverse_did_not_write(panda, clean, tmp_path):
+    path = _copy(clean, tmp_path)
+    _garbage_array_metadata(path, None)
+    (path / "count" / "mine.txt").write_text("mine")
+    with pytest.raises(InputError, match="mine.txt"):
+        reachability(panda, **KWARGS, store=str(path))
+    assert (path / "count" / "mine.txt").read_text() == "mine"

@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import argparse
 import logging
+import warnings
+from typing import Any
 
 import numpy as np
 
@@ -23,7 +25,7 @@ __all__ = ["register", "run"]
 PLOTS = ("reach_slice.png", "reach_points.png")
 
 
-def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+def register(sub: Any) -> None:
     """Add ``kinverse reach`` to the CLI's subcommands."""
     p = add_command(sub, "reach", "workspace and reachability map, locally or on a Dask cluster",
                     "examples:\n  kinverse reach panda --voxel 0.1 --store panda.zarr --plot pictures\n"
@@ -80,17 +82,20 @@ def run(args: argparse.Namespace) -> int:
                             connect_timeout=args.timeout, store=args.store, overwrite=args.overwrite)
     except KeyboardInterrupt:
         # Zarr's I/O runs on an asyncio loop in a thread of its own: a store operation cut
-        # short leaves tasks that asyncio reports, one line each, when the interpreter exits.
-        # The store needs none of them (a chunk counts only once its digest and flag are
-        # written), so the program ends with the CLI's one line, not thousands.
+        # short leaves tasks and coroutines that asyncio and the warnings module report, one
+        # line each, when the interpreter exits. The store needs none of them (a chunk counts
+        # only once its digest and flag are written), so the program ends with the CLI's one
+        # line, not thousands.
         logging.getLogger("asyncio").setLevel(logging.CRITICAL)
+        warnings.filterwarnings("ignore", message="coroutine .* was never awaited", category=RuntimeWarning)
         raise
     summary = rmap.summary()
     if outputs is not None:
         with outputs:
-            for file, draw in zip(PLOTS, (plot_slice, plot_points)):
-                figure = draw(rmap).figure
-                outputs.write(file, lambda tmp, f=figure: f.savefig(tmp, format="png", dpi=120))
+            for file, figure in zip(PLOTS, (plot_slice(rmap).figure, plot_points(rmap).figure)):
+                def save(tmp: str, f: Any = figure) -> None:
+                    f.savefig(tmp, format="png", dpi=120)
+                outputs.write(file, save)
         summary["plots"] = [str(outputs.folder / f) for f in PLOTS]
     if args.json:
         print_json(summary)

@@ -128,12 +128,14 @@ class ReachabilityMap:
         path = os.fspath(store)
         meta, contents = read_store(path)
         grid = Grid(meta["grid"]["lower"], meta["grid"]["voxel"], tuple(meta["grid"]["shape"]))
-        arrays = [contents.count.reshape(grid.shape), contents.manip.reshape(grid.shape),
-                  contents.margin.reshape(grid.shape), contents.seconds, contents.rotations]
-        for a in arrays:
-            a.setflags(write=False)  # type: ignore[union-attr]
-        return cls(meta["robot"]["name"], grid, meta["orientations"]["mode"], arrays[4], arrays[0],  # type: ignore[arg-type]
-                   arrays[1], arrays[2], arrays[3], 0, 0.0, "store", path, meta)
+        if contents.rotations is None:  # read_store refuses such a store; a guard for the type
+            raise InputError(f"the store {path!r} has no readable rotations")
+        count = contents.count.reshape(grid.shape)
+        manip, margin = contents.manip.reshape(grid.shape), contents.margin.reshape(grid.shape)
+        for a in (count, manip, margin, contents.seconds, contents.rotations):
+            a.setflags(write=False)
+        return cls(meta["robot"]["name"], grid, meta["orientations"]["mode"], contents.rotations, count, manip,
+                   margin, contents.seconds, 0, 0.0, "store", path, meta)
 
     def summary(self) -> dict[str, Any]:
         """Headline numbers, JSON-safe."""
@@ -252,13 +254,13 @@ def reachability(robot: Robot, settings: ReachSettings | None = None, *, schedul
     where = kind if client is None else f"dask.distributed {client.scheduler.address}"
     sink: Store | _Memory | None = None
     try:
-        sink = _Memory(job) if path is None else Store(path, job, meta, overwrite)
+        sink = kept = _Memory(job) if path is None else Store(path, job, meta, overwrite)
         missing = [int(c) for c in np.flatnonzero(~sink.done)]
         ticks = progress(range(len(missing)), len(missing), "reach chunks", enabled=show_progress)
         next(ticks, None)
 
         def take(result: ChunkResult) -> None:
-            _keep(sink, result)  # type: ignore[arg-type]
+            _keep(kept, result)
             next(ticks, None)
 
         if missing:
@@ -279,10 +281,10 @@ def reachability(robot: Robot, settings: ReachSettings | None = None, *, schedul
         if own_client:
             client.close()
     shape = job.grid.shape
-    arrays = [sink.count.reshape(shape), sink.manip.reshape(shape), sink.margin.reshape(shape), sink.seconds,
-              job.rotations]
-    arrays = [a.copy() for a in arrays]
-    for a in arrays:
+    count = kept.count.reshape(shape).copy()
+    manip, margin = kept.manip.reshape(shape).copy(), kept.margin.reshape(shape).copy()
+    seconds, rotations = kept.seconds.copy(), job.rotations.copy()
+    for a in (count, manip, margin, seconds, rotations):
         a.setflags(write=False)
-    return ReachabilityMap(robot.name, job.grid, job.mode, arrays[4], arrays[0], arrays[1], arrays[2], arrays[3],
+    return ReachabilityMap(robot.name, job.grid, job.mode, rotations, count, manip, margin, seconds,
                            len(missing), time.perf_counter() - start, where, path, meta)

@@ -52,21 +52,25 @@ from kinverse.reach.store_layout import (
     metadata,
     read_json,
     rotations_digest,
+    strays_in,
 )
 
 __all__ = ["Store", "metadata", "read_store"]
 
 
 # ---------------------------------------------------------------------- reading
-def _expected(job_chunks: int, voxels: int, chunk_voxels: int, orientations: int) -> dict[str, tuple]:
-    specs = {name: ((voxels,), (chunk_voxels,), dtype) for name, dtype in VOXEL_ARRAYS.items()}
+Spec = tuple[tuple[int, ...], tuple[int, ...], str]  # shape, chunks, dtype
+
+
+def _expected(job_chunks: int, voxels: int, chunk_voxels: int, orientations: int) -> dict[str, Spec]:
+    specs: dict[str, Spec] = {name: ((voxels,), (chunk_voxels,), dtype) for name, dtype in VOXEL_ARRAYS.items()}
     specs.update({name: ((job_chunks,), (1,), dtype) for name, dtype in CHUNK_ARRAYS.items()})
     specs["digest"] = ((job_chunks, 32), (1, 32), "uint8")
     specs["rotations"] = ((orientations, 3, 3), (orientations, 3, 3), "float64")
     return specs
 
 
-def _open_array(group: Any, name: str, spec: tuple) -> tuple[Any, str]:
+def _open_array(group: Any, name: str, spec: Spec) -> tuple[Any, str]:
     """(the array, "") or (None, what is wrong with it)."""
     shape, chunks, dtype = spec
     try:
@@ -118,7 +122,7 @@ def _load(group: Any, meta: dict[str, Any], token: str) -> _Contents:
     bad = np.zeros(n_chunks, dtype=bool)
     flags = np.zeros(n_chunks, dtype=bool)
     digests = np.zeros((n_chunks, 32), dtype=np.uint8)
-    targets = {"count": out.count, "manipulability": out.manip, "joint_margin": out.margin,
+    targets: dict[str, NDArray[Any]] = {"count": out.count, "manipulability": out.manip, "joint_margin": out.margin,
                "chunk_seconds": out.seconds, "done": flags, "digest": digests}
     unit = [(k, k + 1) for k in range(n_chunks)]
     for name, spec in _expected(n_chunks, voxels, c, K).items():
@@ -279,6 +283,11 @@ class Store:
             if arr is None:
                 created.add(name)
                 full = os.path.join(path, name)
+                strays = [e for e in _array_strays(path, name)]
+                if strays:
+                    raise InputError(f"the store {path!r} needs its array {name!r} rebuilt, but that folder holds "
+                                     f"files kinverse did not write ({', '.join(strays[:5])}); move them out, "
+                                     "or choose another store path")
                 if os.path.isdir(full) and not os.path.islink(full):
                     shutil.rmtree(full)
                 elif os.path.lexists(full):
@@ -338,6 +347,10 @@ class Store:
 
     def close(self) -> None:
         self.lock.release()
+
+
+def _array_strays(path: str, name: str) -> list[str]:
+    return [e for e in strays_in(path, [name]) if e.startswith(name + os.sep) or e == name]
 
 
 def _write_json(path: str, data: Any) -> None:

@@ -23,7 +23,7 @@ from kinverse.model.robot import Robot
 from kinverse.reach.engine import Job
 
 __all__ = ["FORMAT_KEY", "LOCK", "MARKER", "STORE_FORMAT", "Inspection", "StoreLock", "chunk_digest", "identity",
-           "inspect", "metadata", "rotations_digest"]
+           "inspect", "metadata", "rotations_digest", "strays_in"]
 
 STORE_FORMAT = 2
 FORMAT_KEY = "kinverse_reach"
@@ -104,7 +104,7 @@ def read_json(path: str) -> Any:
         return None
 
 
-def _strays(path: str, entries: list[str]) -> tuple[str, ...]:
+def strays_in(path: str, entries: list[str]) -> tuple[str, ...]:
     """Files under the store that kinverse did not write (chunk keys are digits under ``c/``)."""
     found = [e for e in entries if e not in OWN_ENTRIES]
     for name in ARRAYS:
@@ -147,7 +147,7 @@ def inspect(path: str) -> Inspection:
             meta = attrs[FORMAT_KEY]  # a store of format 1, before the marker
         elif not (os.path.isfile(os.path.join(path, MARKER)) or set(entries) <= {LOCK}):
             return Inspection("foreign", detail="it holds no kinverse store marker")
-    return Inspection("own", meta, _strays(path, entries))
+    return Inspection("own", meta, strays_in(path, entries))
 
 
 def foreign(path: str, detail: str) -> InputError:
