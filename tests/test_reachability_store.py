@@ -40,9 +40,10 @@ def clean(panda, tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def other(panda, tmp_path_factory):
-    """A finished store of the same grid made with other solver settings."""
+    """A finished store of the same grid made with other solver tolerances."""
     path = tmp_path_factory.mktemp("other") / "other.zarr"
-    rmap = reachability(panda, **{**KWARGS, "seed": 7}, store=str(path))
+    rmap = reachability(panda, **{**KWARGS, "position_tolerance": 1e-3, "orientation_tolerance": 1e-2},
+                        store=str(path))
     return path, rmap
 
 
@@ -70,7 +71,7 @@ def _delete_rotations(path, other):
 
 
 def _copy_foreign_chunk(path, other):
-    # The best manipulability differs with the seed; a copied count might be equal by chance.
+    # The best manipulability differs with the tolerances; a copied count might be equal by chance.
     assert _chunk(other, "manipulability").read_bytes() != _chunk(path, "manipulability").read_bytes()
     shutil.copy(_chunk(other, "manipulability"), _chunk(path, "manipulability"))
 
