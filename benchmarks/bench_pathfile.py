@@ -150,7 +150,7 @@ def main(argv=None) -> int:
     lines += machine_lines()
     lines += [f"Command: `PYTHONPATH=. python benchmarks/bench_pathfile.py{' --quick' if args.quick else ''}`", "",
               f"File: {rows:,} rows t,x,y,z (`%.6f`), {size / 2**20:.1f} MiB; resampled at dt = 1 ms.", "",
-              "## Stages (this process, best of %d)" % args.repeats, "", "| stage | seconds |", "|---|---|"]
+              f"## Stages (this process, best of {args.repeats})", "", "| stage | seconds |", "|---|---|"]
     lines += [f"| {name} | {seconds:.3f} |" for name, seconds in stage_rows]
     lines += [f"| **sum of the stages** | **{sum(s for _, s in stage_rows):.3f}** |", "",
               f"## Before vectorization (the old per-sample loops, on the first {min(rows, 100_000):,} rows)", "",

@@ -295,7 +295,7 @@ def joint_subset(model: Any, index: NDArray[np.intp], free: Sequence[str] | None
             raise InputError(f"unknown joint{'s' if len(unknown) > 1 else ''} in {what}: "
                              f"{', '.join(_near(g, names) for g in unknown)}; the model's coordinates are "
                              f"{_listing(names)}")
-    mask = moving_coordinates(model, index).any(axis=0)
+    mask: NDArray[np.bool_] = np.asarray(moving_coordinates(model, index).any(axis=0), dtype=np.bool_)
     if free is not None:
         chosen = np.zeros(len(names), dtype=bool)
         chosen[[names.index(g) for g in free]] = True

@@ -161,7 +161,7 @@ class _Plan:
 def _plan(model: Any, levels: list[Level], steps: int | None, dt: float | None
           ) -> tuple[list[_Plan], FloatArray]:
     """Every level's targets at each time step, and the times (N,) [s]."""
-    times = None
+    times: FloatArray | None = None
     for level in levels:
         for frame, value in (level.targets.items() if isinstance(level.targets, Mapping) else ()):
             if isinstance(value, Trajectory):
@@ -173,7 +173,7 @@ def _plan(model: Any, levels: list[Level], steps: int | None, dt: float | None
     if times is None:
         if steps is None or dt is None:
             raise InputError("fixed targets need dt and a number of steps")
-        times = dt * np.arange(steps + 1)
+        times = np.arange(steps + 1, dtype=np.float64) * dt
     plans = []
     for i, level in enumerate(levels):
         if not isinstance(level.targets, Mapping):
@@ -254,7 +254,9 @@ def priority_step(model: Any, levels: Sequence[Level | Mapping[str, Any]] | Mapp
         q: Current coordinates (n,) (clamped onto the limits).
         dt: Sampling time [s].
         twists: Per level, ``{frame: desired twist (6,) [m/s; rad/s]}`` (the feed-forward) or None.
-        damping, free, locked: As :func:`track_frames`.
+        damping: As :func:`track_frames`.
+        free: As :func:`track_frames`.
+        locked: As :func:`track_frames`.
 
     Returns:
         ``(q_next, qdot)``: q + dt qdot clamped onto the limits (n,), and qdot (n,).
@@ -328,7 +330,8 @@ def track_frames(model: Any, levels: Sequence[Level | Mapping[str, Any]] | Mappi
         dt: Sampling time [s]; the trajectories' own when None.
         steps: Number of steps when every target is fixed (no trajectory).
         damping: lambda of damped least squares at every level (0: pseudo-inverse).
-        free, locked: The joints that may move, as in :func:`kinverse.solve.multi.solve_frames`.
+        free: The joints that may move, as in :func:`kinverse.solve.multi.solve_frames`.
+        locked: The joints held still, as in :func:`kinverse.solve.multi.solve_frames`.
 
     Returns:
         A :class:`FramesTrackResult`.

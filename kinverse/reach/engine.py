@@ -84,8 +84,9 @@ class Job:
         lo, hi = self.span(chunk)
         p = self.grid.centers(lo, hi)[voxels]
         K = self.orientations
-        v = lo + np.flatnonzero(voxels).astype(np.uint64)
-        seeds = (v[:, None] * np.uint64(K) + np.arange(K, dtype=np.uint64)).ravel() + np.uint64(self.seed)
+        v = np.uint64(lo) + np.flatnonzero(voxels).astype(np.uint64)
+        seeds = ((v[:, None] * np.uint64(K) + np.arange(K, dtype=np.uint64)).ravel()
+                 + np.uint64(self.seed)).astype(np.uint64, copy=False)
         if self.mode == "position":
             return p, seeds
         T = np.zeros((p.shape[0], K, 4, 4))

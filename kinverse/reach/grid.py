@@ -65,7 +65,7 @@ class Grid:
         """The grid of ``voxel`` cubes centred on ``region`` that covers it.
 
         Args:
-            region: Box (2, 3) [[x, y, z] lower, [x, y, z] upper] [m]; an axis of zero
+            region: Box (2, 3), ``[[x, y, z] lower, [x, y, z] upper]`` [m]; an axis of zero
                 extent (a planar arm) gets one voxel centred on it.
             voxel: Edge length [m].
 

@@ -57,8 +57,12 @@ class ReachSettings:
         approach: For ``"axis"``: the single approach direction (3,) of the tool ``axis``;
             (0, 0, -1) when neither it nor ``orientations`` is given.
         axis: The tool axis of ``"axis"`` mode.
-        method, position_tolerance, orientation_tolerance, max_iterations, max_restarts,
-        joint_limits: Passed to :func:`kinverse.solve_batch` [m], [rad]. Fewer restarts
+        method: Passed to :func:`kinverse.solve_batch`.
+        position_tolerance: Passed to :func:`kinverse.solve_batch` [m].
+        orientation_tolerance: Passed to :func:`kinverse.solve_batch` [rad].
+        max_iterations: Passed to :func:`kinverse.solve_batch`.
+        joint_limits: Passed to :func:`kinverse.solve_batch`.
+        max_restarts: Passed to :func:`kinverse.solve_batch`. Fewer restarts
             than ``solve``'s 500, as many voxels of a box are unreachable and each such
             problem spends all its restarts; ``count`` is a lower bound (on a slice of a
             Panda pose map, 10 restarts found 96 % and 30 restarts 99.4 % of what 100 found).

@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from kinverse._version import __version__
 from kinverse.exceptions import InputError
 from kinverse.model.robot import Robot
 from kinverse.reach.engine import Job
@@ -53,8 +54,6 @@ def rotations_digest(rotations: NDArray[np.float64]) -> str:
 
 def metadata(job: Job) -> dict[str, Any]:
     """The settings that identify the map (JSON-safe: Python numbers only)."""
-    from kinverse import __version__
-
     return {
         "format": STORE_FORMAT,
         "robot": {"name": job.robot.name, "dof": job.robot.dof, "joints": list(job.robot.joint_names),

@@ -356,10 +356,21 @@ def solve_frames_batch(
         targets: ``{frame: poses (N, 4, 4) or positions (N, 3)}``, the same N for every frame.
         q0: One start configuration (n,) for every row, or None for ``model.home``.
         seeds: Per-row seeds (N,); ``seed + i`` when None.
-        workers, chunk_size: As in :func:`kinverse.solve_batch`.
-        model, tasks, free, locked, position_tolerance, orientation_tolerance, max_iterations,
-        max_restarts, attempt_iterations, time_budget, method, joint_limits, max_jump: As in
-            :func:`solve_frames` (per row).
+        workers: As in :func:`kinverse.solve_batch`.
+        chunk_size: As in :func:`kinverse.solve_batch`.
+        model: As in :func:`solve_frames` (per row).
+        tasks: As in :func:`solve_frames` (per row).
+        free: As in :func:`solve_frames` (per row).
+        locked: As in :func:`solve_frames` (per row).
+        position_tolerance: As in :func:`solve_frames` (per row).
+        orientation_tolerance: As in :func:`solve_frames` (per row).
+        max_iterations: As in :func:`solve_frames` (per row).
+        max_restarts: As in :func:`solve_frames` (per row).
+        attempt_iterations: As in :func:`solve_frames` (per row).
+        time_budget: As in :func:`solve_frames` (per row).
+        method: As in :func:`solve_frames` (per row).
+        joint_limits: As in :func:`solve_frames` (per row).
+        max_jump: As in :func:`solve_frames` (per row).
 
     Returns:
         A :class:`FramesBatchResult`.

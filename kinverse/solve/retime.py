@@ -40,7 +40,7 @@ class TimedPath:
         q: Joint positions (M, n) [rad] or [m].
         qdot: Joint velocities (M, n) [rad/s] or [m/s].
         qddot: Joint accelerations (M, n) [rad/s^2] or [m/s^2].
-        duration: t[-1] [s].
+        duration: ``t[-1]`` [s].
         velocity: The velocity limits used (n,).
         acceleration: The acceleration limits used (n,).
     """
