@@ -356,9 +356,8 @@ class Robot:
         """
         tool_T = np.eye(4) if tool is None else rigid(tool, f"tool transform of robot {name!r}")
         joints, tool_T = dh_joints(rows, convention, tool_T)
-        return cls(joints=joints, tool=tool_T, name=name, source=source,
-                   base=np.eye(4) if base is None else rigid(base, f"base transform of robot {name!r}"),
-                   home=None if home is None else real_array(home, f"home of robot {name!r}", error=ModelError))
+        base_T = np.eye(4) if base is None else rigid(base, f"base transform of robot {name!r}")
+        return cls(joints=joints, base=base_T, tool=tool_T, name=name, source=source, home=home)  # type: ignore[arg-type]
 
     @classmethod
     def from_description(cls, description: Description, base_link: str | None = None,

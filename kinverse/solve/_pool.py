@@ -1,8 +1,7 @@
 """The batch helpers every batch solver shares: the thread pool's shape and the per-target seeds.
 
-Private, used by :func:`kinverse.solve.multi.solve_frames_batch`: the same rules as
-:func:`kinverse.solve_batch` (``kinverse/solve/batch.py`` keeps its own copy for now, and can
-import these instead: :mod:`kinverse.solve.multi` cannot import ``batch``, which dispatches to it).
+Private, used by :func:`kinverse.solve_batch` and :func:`kinverse.solve.multi.solve_frames_batch`, so
+the two follow one rule (a module of its own: ``multi`` cannot import ``batch``, which dispatches to it).
 """
 
 from __future__ import annotations

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 import time
 from collections.abc import Mapping
 from concurrent.futures import ThreadPoolExecutor
@@ -12,7 +11,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from kinverse._validate import ROTATION_TOLERANCE, as_pose, real_array
 from kinverse.clik.tasks import Task
-from kinverse.exceptions import InputError, SolverError
+from kinverse.exceptions import InputError
 from kinverse.model.robot import Robot
 from kinverse.solve import _lm
 from kinverse.solve._checks import (
@@ -21,10 +20,10 @@ from kinverse.solve._checks import (
     check_method,
     check_q0,
     check_robot,
-    check_seed,
     task_for,
 )
 from kinverse.solve._clik import solve_clik
+from kinverse.solve._pool import batch_seeds, pool_shape
 from kinverse.solve._restarts import MAX_JUMP, TIME_BUDGET
 from kinverse.solve.analytic._solve import solve_rows
 from kinverse.solve.multi import solve_frames_batch
@@ -131,8 +130,8 @@ def solve_batch(
         attempt_iterations = default_attempt_iterations(method)
     settings = settings_for(position_tolerance, orientation_tolerance, max_iterations, max_restarts,
                             attempt_iterations, time_budget, joint_limits)
-    seed_array = _batch_seeds(seeds, seed, N)
-    workers, chunk_size = _pool_shape(workers, chunk_size, N)
+    seed_array = batch_seeds(seeds, seed, N)
+    workers, chunk_size = pool_shape(workers, chunk_size, N)
     jump = None if max_jump is None else check_max_jump(robot, max_jump)
 
     q_out = np.empty((N, n))
@@ -208,19 +207,6 @@ def solve_batch(
     return BatchResult(**fields, elapsed=time.perf_counter() - start, method=method, task=task)
 
 
-def _pool_shape(workers: int | None, chunk_size: int | None, N: int) -> tuple[int, int]:
-    """(workers, chunk_size) checked, with their defaults."""
-    if workers is None:
-        workers = os.cpu_count() or 1
-    if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 1:
-        raise SolverError(f"workers must be a positive integer, got {workers!r}")
-    if chunk_size is None:
-        chunk_size = max(1, min(1024, -(-N // (4 * int(workers)))))
-    elif isinstance(chunk_size, bool) or not isinstance(chunk_size, (int, np.integer)) or chunk_size < 1:
-        raise SolverError(f"chunk_size must be a positive integer, got {chunk_size!r}")
-    return int(workers), int(chunk_size)
-
-
 def _batch_q0(robot: Robot, q0: ArrayLike | None, N: int) -> FloatArray:
     if q0 is None:
         return np.array(robot.home, dtype=float)[np.newaxis]
@@ -234,22 +220,3 @@ def _batch_q0(robot: Robot, q0: ArrayLike | None, N: int) -> FloatArray:
         row = int(np.flatnonzero(outside.any(axis=1))[0])
         check_q0(robot, arr[row], f"q0[{row}]")
     return np.ascontiguousarray(arr)
-
-
-def _batch_seeds(seeds: ArrayLike | None, seed: int, N: int) -> NDArray[np.uint64]:
-    if seeds is None:
-        base = int(check_seed(seed))
-        if base + N > 2**64:
-            raise SolverError(f"seed + N must stay below 2**64, got seed {seed} and N {N}")
-        return np.arange(N, dtype=np.uint64) + np.uint64(base)
-    try:
-        arr = np.asarray(seeds)
-    except (TypeError, ValueError):
-        raise SolverError(f"seeds must be N = {N} non-negative integers, got {type(seeds).__name__}") from None
-    if arr.shape != (N,) or not (np.issubdtype(arr.dtype, np.integer) or arr.dtype == object):
-        raise SolverError(f"seeds must be N = {N} integers, got shape {arr.shape} and dtype {arr.dtype}")
-    if np.issubdtype(arr.dtype, np.signedinteger) and (arr < 0).any():
-        raise SolverError("seeds must be non-negative integers")
-    if arr.dtype == object:
-        return np.array([check_seed(s, "seeds[i]") for s in arr], dtype=np.uint64)
-    return np.ascontiguousarray(arr.astype(np.uint64))
