@@ -168,23 +168,39 @@ def as_poses(T: ArrayLike, name: str = "poses") -> FloatArray:
     """Check that ``T`` is a batch of rigid transforms, shape (..., 4, 4), and return a new array.
 
     Raises:
-        InputError: if the shape is wrong, a value is not finite, a last row is not
-            (0, 0, 0, 1), or a rotation block is not a rotation (within ROTATION_TOLERANCE).
+        InputError: as :func:`check_rigid`, or for a wrong shape.
     """
     T = np.array(real_array(T, name, (..., 4, 4), finite=False))
+    check_rigid(T, name)
+    return T
+
+
+def check_rigid(T: FloatArray, name: str) -> None:
+    """Refuse a float array (..., 4, 4) unless every entry is a rigid transform; no copy.
+
+    Raises:
+        InputError: if a value is not finite, a last row is not (0, 0, 0, 1), or a rotation
+            block is not a rotation (|R Rᵀ - I| above ROTATION_TOLERANCE, or det R < 0); the
+            message names the first bad index.
+    """
+    if not T.size:
+        return
     if not np.all(np.isfinite(T)):
         raise InputError(f"{name} contains NaN or infinite values")
-    if T.size and np.abs(T[..., 3, :] - (0.0, 0.0, 0.0, 1.0)).max() > 1e-12:
+    if np.abs(T[..., 3, :] - (0.0, 0.0, 0.0, 1.0)).max() > 1e-12:
         raise InputError(f"{name} must have last rows (0, 0, 0, 1)")
     R = T[..., :3, :3]
-    if T.size:
-        deviation = np.abs(R @ np.swapaxes(R, -1, -2) - np.eye(3)).max(axis=(-1, -2))
-        bad = (deviation > ROTATION_TOLERANCE) | (np.linalg.det(R) < 0)
-        if np.any(bad):
-            index = tuple(int(i) for i in np.argwhere(bad)[0])
-            raise InputError(f"{name}{list(index)} is not a rigid transform (rotation block not orthonormal "
-                             f"with det +1, |R R^T - I| = {float(deviation[index]):.3g})")
-    return T
+    deviation = np.abs(R @ np.swapaxes(R, -1, -2) - np.eye(3)).max(axis=(-1, -2))
+    # The determinant written out: numpy's LU per 3x3 matrix costs several times more, which
+    # shows on path files of a million samples.
+    det = (R[..., 0, 0] * (R[..., 1, 1] * R[..., 2, 2] - R[..., 1, 2] * R[..., 2, 1])
+           - R[..., 0, 1] * (R[..., 1, 0] * R[..., 2, 2] - R[..., 1, 2] * R[..., 2, 0])
+           + R[..., 0, 2] * (R[..., 1, 0] * R[..., 2, 1] - R[..., 1, 1] * R[..., 2, 0]))
+    bad = (deviation > ROTATION_TOLERANCE) | (det < 0)
+    if np.any(bad):
+        index = tuple(int(i) for i in np.argwhere(bad)[0])
+        raise InputError(f"{name}{list(index)} is not a rigid transform (rotation block not orthonormal "
+                         f"with det +1, |R R^T - I| = {float(deviation[index]):.3g})")
 
 
 #: Half-width of the window an unlimited joint is sampled over: [rad] for revolute joints

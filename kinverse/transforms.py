@@ -36,7 +36,9 @@ __all__ = [
     "rot_z",
     "rpy_to_matrix",
     "so3_exp",
+    "so3_exp_batch",
     "so3_log",
+    "so3_log_batch",
     "transform",
     "translation",
 ]
@@ -198,3 +200,58 @@ def so3_log(R: ArrayLike) -> FloatArray:
     if float(axis @ v) < 0:
         axis = -axis
     return theta * axis
+
+
+def so3_exp_batch(w: ArrayLike) -> FloatArray:
+    """Rotation matrices (N, 3, 3) of rotation vectors ``w`` (N, 3) [rad] (Rodrigues).
+
+    The batched :func:`so3_exp`: R = I + a K + b K², K = [w]x, with
+    a = sin θ / θ, b = (1 - cos θ) / θ² (a = 1, b = 1/2 below 1e-8 rad, its second-order
+    branch), written out element by element through K² = w wᵀ - θ² I; equal to it to rounding.
+    """
+    w = np.asarray(w, dtype=float).reshape(-1, 3)
+    x, y, z = w[:, 0], w[:, 1], w[:, 2]
+    theta = np.sqrt(x * x + y * y + z * z)
+    small = theta < 1e-8
+    safe = np.where(small, 1.0, theta)
+    a = np.where(small, 1.0, np.sin(safe) / safe)
+    b = np.where(small, 0.5, (1.0 - np.cos(safe)) / (safe * safe))
+    R = np.empty((w.shape[0], 3, 3))
+    R[:, 0, 0] = 1.0 - b * (y * y + z * z)
+    R[:, 1, 1] = 1.0 - b * (x * x + z * z)
+    R[:, 2, 2] = 1.0 - b * (x * x + y * y)
+    bxy, bxz, byz = b * x * y, b * x * z, b * y * z
+    R[:, 0, 1], R[:, 1, 0] = bxy - a * z, bxy + a * z
+    R[:, 0, 2], R[:, 2, 0] = bxz + a * y, bxz - a * y
+    R[:, 1, 2], R[:, 2, 1] = byz - a * x, byz + a * x
+    return R
+
+
+def so3_log_batch(R: ArrayLike) -> FloatArray:
+    """Rotation vectors (N, 3) [rad] of rotation matrices ``R`` (N, 3, 3), angles in [0, pi].
+
+    The batched :func:`so3_log`, with its three branches (near the
+    identity, general, near a half turn), equal to it to rounding.
+    """
+    R = np.asarray(R, dtype=float)
+    v = np.stack([R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0], R[..., 1, 0] - R[..., 0, 1]], axis=-1)
+    s = 0.5 * np.linalg.norm(v, axis=-1)
+    c = 0.5 * (np.trace(R, axis1=-2, axis2=-1) - 1.0)
+    theta = np.arctan2(s, c)
+    small = theta < 1e-7
+    general = ~small & (theta < math.pi - 1e-4)
+    out = np.where(small[..., None], 0.5 * v * (1.0 + theta * theta / 6.0)[..., None],
+                   (theta / (2.0 * np.where(general, s, 1.0)))[..., None] * v)
+    half = ~small & ~general
+    if np.any(half):
+        # Near a half turn the axis comes from the symmetric part, as in so3_log.
+        Rh, ch, vh = R[half], c[half], v[half]
+        B = 0.5 * (Rh + np.swapaxes(Rh, -1, -2)) - ch[:, None, None] * np.eye(3)
+        k = np.argmax(np.diagonal(B, axis1=-2, axis2=-1), axis=-1)
+        row = np.take_along_axis(B, k[:, None, None], axis=1)[:, 0]
+        diag = np.take_along_axis(np.diagonal(B, axis1=-2, axis2=-1), k[:, None], axis=1)[:, 0]
+        axis = row / np.sqrt(np.maximum(diag, 1e-300))[:, None]
+        axis /= np.linalg.norm(axis, axis=-1, keepdims=True)
+        axis = np.where((np.einsum("ni,ni->n", axis, vh) < 0)[:, None], -axis, axis)
+        out[half] = theta[half][:, None] * axis
+    return out

@@ -194,7 +194,7 @@ def _rotations_with_edge_angles(rng, n):
 
 
 def test_batched_exp_and_log_equal_the_scalar_ones():
-    from kinverse.clik.trajectories import so3_exp_batch, so3_log_batch
+    from kinverse.transforms import so3_exp_batch, so3_log_batch
 
     w = _rotations_with_edge_angles(np.random.default_rng(4), 200)
     R = so3_exp_batch(w)

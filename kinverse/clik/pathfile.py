@@ -18,8 +18,8 @@ import warnings
 import numpy as np
 
 from kinverse._io import read_text
-from kinverse.clik.trajectories import so3_exp_batch, so3_log_batch
 from kinverse.exceptions import InputError
+from kinverse.transforms import so3_exp_batch, so3_log_batch
 
 __all__ = ["MAX_COORDINATE", "MAX_PATH_BYTES", "path_poses", "read_path_file", "resample"]
 

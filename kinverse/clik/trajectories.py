@@ -27,10 +27,10 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from kinverse._validate import real_array, real_scalar
+from kinverse._validate import as_rotation, check_rigid, real_array, real_scalar
 from kinverse.exceptions import InputError
 from kinverse.model.robot import Robot
-from kinverse.transforms import so3_log
+from kinverse.transforms import so3_exp_batch, so3_log, so3_log_batch
 
 __all__ = [
     "PROFILES",
@@ -42,8 +42,6 @@ __all__ = [
     "linear_scaling",
     "quintic",
     "sampled",
-    "so3_exp_batch",
-    "so3_log_batch",
     "trapezoidal",
 ]
 
@@ -95,77 +93,7 @@ PROFILES: dict[str, Callable[[ArrayLike], tuple[FloatArray, FloatArray]]] = {
 }
 
 
-# ---------------------------------------------------------------------- batched SO(3)
-def so3_exp_batch(w: ArrayLike) -> FloatArray:
-    """Rotation matrices (N, 3, 3) of rotation vectors ``w`` (N, 3) [rad] (Rodrigues).
-
-    The batched :func:`kinverse.transforms.so3_exp`: R = I + a K + b K², K = [w]x, with
-    a = sin θ / θ, b = (1 - cos θ) / θ² (a = 1, b = 1/2 below 1e-8 rad, its second-order
-    branch), written out element by element through K² = w wᵀ - θ² I; equal to it to rounding.
-    """
-    w = np.asarray(w, dtype=float).reshape(-1, 3)
-    x, y, z = w[:, 0], w[:, 1], w[:, 2]
-    theta = np.sqrt(x * x + y * y + z * z)
-    small = theta < 1e-8
-    safe = np.where(small, 1.0, theta)
-    a = np.where(small, 1.0, np.sin(safe) / safe)
-    b = np.where(small, 0.5, (1.0 - np.cos(safe)) / (safe * safe))
-    R = np.empty((w.shape[0], 3, 3))
-    R[:, 0, 0] = 1.0 - b * (y * y + z * z)
-    R[:, 1, 1] = 1.0 - b * (x * x + z * z)
-    R[:, 2, 2] = 1.0 - b * (x * x + y * y)
-    bxy, bxz, byz = b * x * y, b * x * z, b * y * z
-    R[:, 0, 1], R[:, 1, 0] = bxy - a * z, bxy + a * z
-    R[:, 0, 2], R[:, 2, 0] = bxz + a * y, bxz - a * y
-    R[:, 1, 2], R[:, 2, 1] = byz - a * x, byz + a * x
-    return R
-
-
-def so3_log_batch(R: ArrayLike) -> FloatArray:
-    """Rotation vectors (N, 3) [rad] of rotation matrices ``R`` (N, 3, 3), angles in [0, pi].
-
-    The batched :func:`kinverse.transforms.so3_log`, with its three branches (near the
-    identity, general, near a half turn), equal to it to rounding.
-    """
-    R = np.asarray(R, dtype=float)
-    v = np.stack([R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0], R[..., 1, 0] - R[..., 0, 1]], axis=-1)
-    s = 0.5 * np.linalg.norm(v, axis=-1)
-    c = 0.5 * (np.trace(R, axis1=-2, axis2=-1) - 1.0)
-    theta = np.arctan2(s, c)
-    small = theta < 1e-7
-    general = ~small & (theta < math.pi - 1e-4)
-    out = np.where(small[..., None], 0.5 * v * (1.0 + theta * theta / 6.0)[..., None],
-                   (theta / (2.0 * np.where(general, s, 1.0)))[..., None] * v)
-    half = ~small & ~general
-    if np.any(half):
-        # Near a half turn the axis comes from the symmetric part, as in so3_log.
-        Rh, ch, vh = R[half], c[half], v[half]
-        B = 0.5 * (Rh + np.swapaxes(Rh, -1, -2)) - ch[:, None, None] * np.eye(3)
-        k = np.argmax(np.diagonal(B, axis1=-2, axis2=-1), axis=-1)
-        row = np.take_along_axis(B, k[:, None, None], axis=1)[:, 0]
-        diag = np.take_along_axis(np.diagonal(B, axis1=-2, axis2=-1), k[:, None], axis=1)[:, 0]
-        axis = row / np.sqrt(np.maximum(diag, 1e-300))[:, None]
-        axis /= np.linalg.norm(axis, axis=-1, keepdims=True)
-        axis = np.where((np.einsum("ni,ni->n", axis, vh) < 0)[:, None], -axis, axis)
-        out[half] = theta[half][:, None] * axis
-    return out
-
-
 # ---------------------------------------------------------------------- the data
-def _rigid_batch(poses: FloatArray, what: str) -> None:
-    R = poses[:, :3, :3]
-    dev = np.abs((R @ np.swapaxes(R, 1, 2) - np.eye(3)).reshape(-1, 9)).max(axis=1)
-    # The determinant written out: numpy's LU per 3x3 matrix costs several times more.
-    det = (R[:, 0, 0] * (R[:, 1, 1] * R[:, 2, 2] - R[:, 1, 2] * R[:, 2, 1])
-           - R[:, 0, 1] * (R[:, 1, 0] * R[:, 2, 2] - R[:, 1, 2] * R[:, 2, 0])
-           + R[:, 0, 2] * (R[:, 1, 0] * R[:, 2, 1] - R[:, 1, 1] * R[:, 2, 0]))
-    bottom = np.abs(poses[:, 3] - np.array([0.0, 0.0, 0.0, 1.0])).max(axis=1)
-    bad = np.flatnonzero((dev > 1e-6) | (det < 0) | (bottom > 1e-12) | np.isnan(dev + det + bottom))
-    if bad.size:
-        raise InputError(f"{what}: sample {int(bad[0])} is not a rigid transform (rotation not orthonormal "
-                         f"with det +1, or last row not [0, 0, 0, 1])")
-
-
 @dataclass(frozen=True, eq=False)
 class Trajectory:
     """Samples of a desired tool motion.
@@ -202,7 +130,7 @@ class Trajectory:
             k = int(np.flatnonzero(np.diff(t) <= 0)[0])
             raise InputError(f"trajectory times must be strictly increasing; t[{k + 1}] = {t[k + 1]} "
                              f"<= t[{k}] = {t[k]}")
-        _rigid_batch(poses, "trajectory poses")
+        check_rigid(poses, "trajectory poses")
         for name, arr in (("t", t), ("poses", poses), ("twists", twists)):
             arr.setflags(write=False)
             object.__setattr__(self, name, arr)
@@ -264,7 +192,7 @@ def _endpoint(value: ArrayLike, what: str) -> tuple[FloatArray, FloatArray | Non
     arr = real_array(value, what, finite=False)
     if arr.shape == (4, 4):
         pose = _vector(arr, (4, 4), what)
-        _rigid_batch(pose[None], what)
+        check_rigid(pose, what)
         return pose[:3, 3], pose[:3, :3]
     return _vector(arr, (3,), f"{what} (a position (3,) or a pose (4, 4))"), None
 
@@ -307,8 +235,7 @@ def line(start: ArrayLike, end: ArrayLike, duration: float, dt: float, profile: 
     if R0 is None:
         R_hold = np.eye(3) if orientation is None else _vector(orientation, (3, 3), "orientation")
         if orientation is not None:
-            _rigid_batch(np.block([[R_hold, np.zeros((3, 1))], [np.zeros((1, 3)), np.ones((1, 1))]])[None],
-                         "orientation")
+            as_rotation(R_hold, "orientation")
         return _assemble(t, p, np.broadcast_to(R_hold, (t.size, 3, 3)), v, np.zeros_like(v))
     if orientation is not None:
         raise InputError("orientation is only for position endpoints; poses carry their own")
@@ -420,7 +347,7 @@ def sampled(t: ArrayLike, poses_or_positions: ArrayLike) -> Trajectory:
                          f"to match {N} times, got {x.shape}")
     if not np.all(np.isfinite(poses)):
         raise InputError("sampled trajectory contains NaN or infinite values")
-    _rigid_batch(poses, "sampled trajectory poses")  # before the rates, which assume rotations
+    check_rigid(poses, "sampled trajectory poses")  # before the rates, which assume rotations
     v = np.gradient(poses[:, :3, 3], t, axis=0)
     w = _rotation_rates(t, poses[:, :3, :3])
     return Trajectory(t, poses, np.hstack([v, w]))
