@@ -190,6 +190,8 @@ def check_rigid(T: FloatArray, name: str) -> None:
     if np.abs(T[..., 3, :] - (0.0, 0.0, 0.0, 1.0)).max() > 1e-12:
         raise InputError(f"{name} must have last rows (0, 0, 0, 1)")
     R = T[..., :3, :3]
+    if R.ndim == 3 and np.array_equal(R, np.broadcast_to(R[0], R.shape)):
+        R = R[:1]  # one rotation held over a path: checking it once suffices
     deviation = np.abs(R @ np.swapaxes(R, -1, -2) - np.eye(3)).max(axis=(-1, -2))
     # The determinant written out: numpy's LU per 3x3 matrix costs several times more, which
     # shows on path files of a million samples.

@@ -140,3 +140,23 @@ def test_path_poses_equal_the_per_sample_quaternion_matrices(tmp_path):
     assert np.array_equal(poses[:, :3, 3], xyz) and np.array_equal(poses[:, 3], np.tile([0, 0, 0, 1.0], (30, 1)))
     held = pathfile.path_poses(xyz, None, so3_exp([0.1, 0.2, 0.3]))
     assert np.array_equal(held[:, :3, :3], np.broadcast_to(so3_exp([0.1, 0.2, 0.3]), (30, 3, 3)))
+
+
+@pytest.mark.parametrize("held", [np.eye(3), so3_exp([0.3, -1.2, 2.0])])
+def test_a_held_orientation_is_kept_exactly_and_turns_at_no_rate(held):
+    """The held-orientation shortcut of resample and sampled against the slerp of a rotation
+    that differs from the held one by rounding only (so the general formulas run)."""
+    from kinverse import trajectories
+
+    t = np.array([0.0, 0.4, 1.0, 1.3])
+    poses = np.stack([transform(held, [0.1 * k, 0.2, -0.05 * k]) for k in range(4)])
+    times, out = pathfile.resample(t, poses, 0.05)
+    assert np.array_equal(out[:, :3, :3], np.broadcast_to(held, (times.size, 3, 3)))
+    nudged = poses.copy()
+    nudged[2, :3, :3] = so3_exp(so3_log(held) * (1 + 1e-15)) if np.any(held != np.eye(3)) else so3_exp([1e-15, 0, 0])
+    assert not np.array_equal(nudged, poses)
+    _, general = pathfile.resample(t, nudged, 0.05)
+    np.testing.assert_allclose(out, general, rtol=0, atol=1e-13)
+    trajectory = trajectories.sampled(times, out)
+    assert np.array_equal(trajectory.twists[:, 3:], np.zeros((times.size, 3)))
+    np.testing.assert_allclose(trajectories.sampled(times, general).twists, trajectory.twists, rtol=0, atol=1e-12)

@@ -140,11 +140,15 @@ def _write_q_csv(path: str, robot: Robot, result: Any) -> None:
     actual = robot.fk(result.q)[:, :3, 3]
     header = (["t"] + [f"q_{n}" for n in robot.joint_names] + [f"qdot_{n}" for n in robot.joint_names]
               + ["x_desired", "y_desired", "z_desired", "x", "y", "z", "error_norm"])
-    table = np.column_stack([result.t, result.q, result.qdot, desired, actual, result.error_norm])
+    columns = (result.t[:, None], result.q, result.qdot, desired, actual, result.error_norm[:, None])
+    # Numbers need no quoting: one format string per row, written in blocks of rows so the
+    # text of a million-step run never sits in memory at once.
+    row = ",".join(["%.10g"] * len(header)) + "\r\n"
     with open(path, "w", newline="") as handle:
-        writer = csv.writer(handle)
-        writer.writerow(header)
-        writer.writerows([[f"{v:.10g}" for v in row] for row in table])
+        csv.writer(handle).writerow(header)
+        for start in range(0, len(result.t), 20_000):
+            block = np.hstack([c[start:start + 20_000] for c in columns]).tolist()
+            handle.write("".join(map(row.__mod__, map(tuple, block))))
 
 
 def _event_text(event: Any, robot: Robot) -> str:

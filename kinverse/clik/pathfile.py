@@ -196,7 +196,8 @@ def path_poses(xyz: np.ndarray, quaternions: np.ndarray | None, rotation: np.nda
         quaternions: Unit quaternions (N, 4) wxyz, or None to hold ``rotation``.
         rotation: The tool rotation (3, 3) held where the file gives no orientation.
     """
-    poses = np.tile(np.eye(4), (len(xyz), 1, 1))
+    poses = np.zeros((len(xyz), 4, 4))
+    poses[:, 3, 3] = 1.0
     poses[:, :3, 3] = xyz
     if quaternions is None:
         poses[:, :3, :3] = rotation
@@ -236,12 +237,16 @@ def resample(t: np.ndarray, poses: np.ndarray, dt: float) -> tuple[np.ndarray, n
     times = t[0] + dt * np.arange(count)
     if times[-1] < t[-1] - 1e-9 * max(1.0, span):
         times = np.append(times, t[-1])
-    out = np.tile(np.eye(4), (times.size, 1, 1))
+    out = np.zeros((times.size, 4, 4))
+    out[:, 3, 3] = 1.0
     for axis in range(3):
         out[:, axis, 3] = np.interp(times, t, poses[:, axis, 3])
+    R = poses[:, :3, :3]
+    if np.array_equal(R, np.broadcast_to(R[0], R.shape)):
+        out[:, :3, :3] = R[0]  # a held orientation (a file of positions): nothing to slerp
+        return times - t[0], out
     segment = np.clip(np.searchsorted(t, times, side="right") - 1, 0, t.size - 2)
     s = (times - t[segment]) / (t[segment + 1] - t[segment])
-    R = poses[:, :3, :3]
     # R(s) = R_k exp(s log(R_k^T R_k+1)) on segment k, every sample at once.
     logs = so3_log_batch(np.swapaxes(R[:-1], 1, 2) @ R[1:])
     out[:, :3, :3] = R[segment] @ so3_exp_batch(s[:, None] * logs[segment])

@@ -312,8 +312,8 @@ def circle(center: ArrayLike, radius: float, normal: ArrayLike, duration: float,
 def _rotation_rates(t: FloatArray, R: FloatArray) -> FloatArray:
     """World angular velocities (N, 3) of sampled rotations, central differences inside."""
     N = t.size
-    if N < 2:
-        return np.zeros((N, 3))
+    if N < 2 or np.array_equal(R, np.broadcast_to(R[0], R.shape)):
+        return np.zeros((N, 3))  # a held orientation turns at no rate
     k = np.arange(N)
     a, b = np.maximum(k - 1, 0), np.minimum(k + 1, N - 1)
     return so3_log_batch(R[b] @ np.swapaxes(R[a], 1, 2)) / (t[b] - t[a])[:, None]
