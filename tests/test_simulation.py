@@ -397,6 +397,35 @@ def test_position_and_axis_task_runs_the_python_loop(law):
     np.testing.assert_allclose(res.desired[0, 3:], T_d[:3, 2])
 
 
+def _through_the_singularity():
+    robot, _, q0 = _dexter_set1()
+    close = tr.line([-0.3, 0.005, 0.2], [0.3, 0.005, 0.2], 4.0, 1e-3, profile="linear")
+    q_start = kv.converge(robot, close.poses[0], q0, kv.PseudoInverse(1.0), max_iterations=100).q[-1]
+    return robot, close, q_start, kv.JacobianTranspose(50.0, robust=True, threshold=0.02), None
+
+
+def _into_a_limit():
+    robot = robots.load("panda")
+    q0 = robot.home.copy()
+    q0[3] = robot.upper[3] - 0.5
+    q_path = np.linspace(q0, q0 + np.r_[0, 0, 0, 0.52, 0, 0, 0], 300)
+    traj = tr.joint_path(robot, np.arange(300) * 1e-2, q_path)
+    return robot, traj, q0, kv.PseudoInverse(50.0), kv.Task.pose()
+
+
+@pytest.mark.parametrize("case", [_through_the_singularity, _into_a_limit])
+@pytest.mark.parametrize("block", [1, 7, 64])
+def test_events_in_blocks_equal_events_over_the_whole_run(monkeypatch, case, block):
+    """Episodes that straddle a block boundary are one event, recorded at their first step."""
+    from kinverse.clik import result as result_module
+
+    robot, traj, q0, law, task = case()
+    whole = kv.track(robot, traj, q0, law, task=task).events
+    assert len({e.kind for e in whole}) >= 2  # there is something to compare
+    monkeypatch.setattr(result_module, "_EVENT_BLOCK", block)
+    assert kv.track(robot, traj, q0, law, task=task).events == whole
+
+
 def test_near_limit_events():
     robot = robots.load("panda")
     q0 = robot.home.copy()

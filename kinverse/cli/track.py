@@ -205,6 +205,7 @@ def run(args: argparse.Namespace) -> int:
             if args.gif:
                 outputs.write("run.gif", lambda tmp: plotting.save_animation(
                     robot, result.t, result.q, tmp, desired=result.desired_poses, show_progress=None))
+        files = [*outputs.names[:-1], "summary.json", outputs.names[-1]]  # summary.json comes next
         summary = {
             "robot": robot.name,
             "controller": args.controller,
@@ -224,7 +225,7 @@ def run(args: argparse.Namespace) -> int:
             "q_final": np.asarray(result.q[-1]).tolist(),
             "events": [{"step": e.step, "kind": e.kind,
                         "joint": None if e.joint < 0 else robot.joint_names[e.joint]} for e in result.events],
-            "files": [str(outputs.folder / name) for name in outputs.names],
+            "files": [str(outputs.folder / name) for name in files],
         }
         outputs.write("summary.json", lambda tmp: pathlib.Path(tmp).write_text(to_json(summary) + "\n"))
     if args.json:

@@ -17,6 +17,9 @@ __all__ = ["Event", "TrackResult"]
 
 FloatArray = NDArray[np.float64]
 
+#: Steps per block when events are computed (bounds the memory of long runs).
+_EVENT_BLOCK = 50_000
+
 
 class Event(NamedTuple):
     """A step where the run got near a singularity or a joint limit.
@@ -120,9 +123,22 @@ class TrackResult:
     @cached_property
     def events(self) -> tuple[Event, ...]:
         """Near-singularity and near-limit episodes, by step."""
-        if self.q.shape[0] == 0:
-            return ()
-        J = self.robot.jacobian(self.q)
+        events: list[Event] = []
+        previous: dict[str, NDArray[np.bool_]] = {}
+        # In blocks of steps: a million-step run never holds every Jacobian at once.
+        for start in range(0, self.q.shape[0], _EVENT_BLOCK):
+            for kind, f in self._flags(slice(start, start + _EVENT_BLOCK)):
+                before = previous.get(kind, np.zeros((1, f.shape[1]), bool))
+                rising = f & ~np.vstack([before, f[:-1]])
+                previous[kind] = f[-1:]
+                for step, joint in zip(*np.nonzero(rising)):
+                    events.append(Event(start + int(step), kind, -1 if kind == "rank" else int(joint)))
+        return tuple(sorted(events))
+
+    def _flags(self, steps: slice) -> list[tuple[str, NDArray[np.bool_]]]:
+        """(kind, flags (k, n) or (k, 1)) of every event kind over the steps ``steps``."""
+        q, qdot = self.q[steps], self.qdot[steps]
+        J = self.robot.jacobian(q)
         if self.task.axis is None:
             rows = list(self.task.rows)
             J = J[:, rows] * self.task.weights[rows][None, :, None]
@@ -132,20 +148,15 @@ class TrackResult:
         flags.append(("rank", (sv[:, -1] < self.singular_threshold)[:, None]))
         lo, hi = self.robot.lower, self.robot.upper
         span = np.where(np.isfinite(hi - lo), hi - lo, np.inf)
-        near = np.minimum(self.q - lo, hi - self.q) < 0.01 * span
+        near = np.minimum(q - lo, hi - q) < 0.01 * span
         flags.append(("limit", near))
-        flags.append(("clamped", (self.q == lo) | (self.q == hi)))
+        flags.append(("clamped", (q == lo) | (q == hi)))
         if self.velocity_limits is not None:
             vmax = self.robot.velocity_limits
             # The policy puts the saturating joints exactly at their limit (rounding aside).
-            at = np.abs(self.qdot) >= vmax * (1.0 - 1e-9)
+            at = np.abs(qdot) >= vmax * (1.0 - 1e-9)
             flags.append((f"velocity_{'scaled' if self.velocity_limits == 'scale' else 'clipped'}", at))
-        events = []
-        for kind, f in flags:
-            rising = f & ~np.vstack([np.zeros((1, f.shape[1]), bool), f[:-1]])
-            for step, joint in zip(*np.nonzero(rising)):
-                events.append(Event(int(step), kind, -1 if kind == "rank" else int(joint)))
-        return tuple(sorted(events))
+        return flags
 
     def __repr__(self) -> str:
         return (f"TrackResult(status={self.status!r}, steps={self.steps}, "
