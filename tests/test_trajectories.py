@@ -210,3 +210,20 @@ def test_sampled_rates_equal_the_per_sample_loop():
     traj = tr.sampled(t, poses)
     np.testing.assert_allclose(traj.twists[:, 3:], _rotation_rates_per_sample(t, poses[:, :3, :3]),
                                rtol=0, atol=1e-12)
+
+
+def test_sampled_builds_what_the_public_constructor_accepts_and_freezes_it():
+    rng = np.random.default_rng(3)
+    t = np.cumsum(rng.uniform(0.01, 0.1, 30))
+    poses = np.stack([transform(so3_exp(rng.normal(size=3)), rng.uniform(-1, 1, 3)) for _ in t])
+    given = poses.copy()
+    traj = tr.sampled(t, poses)
+    again = tr.Trajectory(traj.t, traj.poses, traj.twists)  # the public checks accept it unchanged
+    for a, b in ((traj.t, again.t), (traj.poses, again.poses), (traj.twists, again.twists)):
+        assert np.array_equal(a, b) and not a.flags.writeable
+    assert poses.flags.writeable and np.array_equal(poses, given)  # the caller's array untouched
+
+
+def test_sampled_refuses_twists_that_overflow():
+    with pytest.raises(InputError, match="twists"):
+        tr.sampled([0.0, 1e-300], [[-1e308, 0.0, 0.0], [1e308, 0.0, 0.0]])

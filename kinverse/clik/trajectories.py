@@ -135,6 +135,16 @@ class Trajectory:
             arr.setflags(write=False)
             object.__setattr__(self, name, arr)
 
+    @classmethod
+    def _owned(cls, t: FloatArray, poses: FloatArray, twists: FloatArray) -> Trajectory:
+        """A trajectory of new arrays that a constructor here built and checked as
+        ``__post_init__`` would: frozen in place, neither copied nor checked twice."""
+        self = object.__new__(cls)
+        for name, arr in (("t", t), ("poses", poses), ("twists", twists)):
+            arr.setflags(write=False)
+            object.__setattr__(self, name, arr)
+        return self
+
     def __len__(self) -> int:
         return int(self.t.size)
 
@@ -348,9 +358,12 @@ def sampled(t: ArrayLike, poses_or_positions: ArrayLike) -> Trajectory:
     if not np.all(np.isfinite(poses)):
         raise InputError("sampled trajectory contains NaN or infinite values")
     check_rigid(poses, "sampled trajectory poses")  # before the rates, which assume rotations
-    v = np.gradient(poses[:, :3, 3], t, axis=0)
-    w = _rotation_rates(t, poses[:, :3, :3])
-    return Trajectory(t, poses, np.hstack([v, w]))
+    with np.errstate(over="ignore", invalid="ignore"):  # refused just below, by name
+        twists = np.hstack([np.gradient(poses[:, :3, 3], t, axis=0), _rotation_rates(t, poses[:, :3, :3])])
+    if not np.all(np.isfinite(twists)):
+        raise InputError("sampled trajectory twists overflow: samples too far apart for their times")
+    # t and the poses are this function's copies, checked above as Trajectory would check them.
+    return Trajectory._owned(t, np.ascontiguousarray(poses), twists)
 
 
 def joint_path(robot: Robot, t: ArrayLike, q: ArrayLike) -> Trajectory:
