@@ -60,3 +60,34 @@ def test_bad_input():
         task_directions(ur5, ur5.home, np.zeros((4, 4)))
     with pytest.raises(InputError, match="axis"):
         task_directions(ur5, ur5.home, ur5.fk(ur5.home), Task.position_and_axis("z"))
+
+
+@pytest.mark.parametrize("position_only", [False, True])
+def test_failed_rows_of_a_batch_carry_the_directions_solve_gives(position_only):
+    from kinverse import solve_batch
+
+    ur5 = robots.load("ur5")
+    arm = ur5.lock({5: 0.0})
+    rng = np.random.default_rng(5)
+    Q = rng.uniform(-2.0, 2.0, (6, 6))
+    Q[::2, 5] = 0.0  # even rows reachable by the locked arm, odd rows need joint 6 away from 0
+    targets = ur5.fk(Q)
+    if position_only:
+        targets = targets[:, :3, 3] + np.array([0.0, 0.0, 2.0]) * (np.arange(6) % 2)[:, None]  # odd rows out of reach
+    given = targets.copy()
+    batch = solve_batch(arm, targets, max_restarts=20)
+    targets[...] = 0.0  # the batch kept its own copy of the failed targets
+    assert not batch.success.all() and batch.success.any()
+    for i in range(len(batch)):
+        row, alone = batch[i], solve(arm, given[i], max_restarts=20, seed=int(batch.seeds[i]))
+        assert row.success == alone.success
+        if row.success:
+            assert row.directions is None
+            continue
+        assert row.directions is not None and alone.directions is not None
+        np.testing.assert_allclose(row.directions.error, alone.directions.error, atol=1e-12)
+        assert row.directions.rank == alone.directions.rank
+    last = batch[-1]
+    assert (last.directions is None) == batch.success[-1]
+    with pytest.raises(IndexError):
+        batch[len(batch)]

@@ -202,9 +202,11 @@ def solve_batch(
         "time": np.ascontiguousarray(stats[:, _lm.S_TIME]),
         "seeds": seed_array,
     }
-    for a in fields.values():
+    failed_targets = arr[~fields["success"]].copy()  # a copy: the caller may change its array
+    for a in (*fields.values(), failed_targets):
         a.setflags(write=False)
-    return BatchResult(**fields, elapsed=time.perf_counter() - start, method=method, task=task)
+    return BatchResult(**fields, elapsed=time.perf_counter() - start, method=method, task=task, robot=robot,
+                       failed_targets=failed_targets)
 
 
 def _batch_q0(robot: Robot, q0: ArrayLike | None, N: int) -> FloatArray:

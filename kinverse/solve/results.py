@@ -2,13 +2,18 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from functools import cached_property
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
 
 from kinverse.clik.tasks import Task
-from kinverse.solve.directions import TaskDirections
+from kinverse.solve.directions import TaskDirections, task_directions
+
+if TYPE_CHECKING:
+    from kinverse.model.robot import Robot
 
 __all__ = ["REASONS", "BatchResult", "SolveResult"]
 
@@ -78,6 +83,10 @@ class BatchResult:
         elapsed: Wall-clock time of the whole call [s].
         method: The method used.
         task: The task solved.
+        robot: The robot solved for (None when not recorded).
+        failed_targets: The targets of the rows that did not converge, in row order, as
+            given ((F, 4, 4) poses or (F, 3) positions), kept so that a failed row's
+            :attr:`SolveResult.directions` can be worked out when it is looked at.
     """
 
     q: FloatArray
@@ -92,9 +101,15 @@ class BatchResult:
     elapsed: float
     method: str
     task: Task
+    robot: Robot | None = field(default=None, repr=False)
+    failed_targets: FloatArray | None = field(default=None, repr=False)
 
     def __len__(self) -> int:
         return int(self.success.shape[0])
+
+    @cached_property
+    def _failed_rows(self) -> NDArray[np.intp]:
+        return np.flatnonzero(~self.success)
 
     @property
     def reason_names(self) -> tuple[str, ...]:
@@ -107,11 +122,22 @@ class BatchResult:
         return float(self.success.mean()) if len(self) else 1.0
 
     def __getitem__(self, i: int) -> SolveResult:
-        """Row i as a :class:`SolveResult` (its ``time`` is the solver time of that row)."""
+        """Row i as a :class:`SolveResult` (its ``time`` is the solver time of that row).
+
+        A failed row carries its :attr:`SolveResult.directions`, as :func:`kinverse.solve`
+        gives them, when the batch recorded its robot and failed targets.
+        """
+        i = range(len(self))[i]  # negative indices count from the end; IndexError past it
         q = self.q[i].copy()
         q.setflags(write=False)
-        return SolveResult(q, bool(self.success[i]), float(self.position_error[i]),
+        success = bool(self.success[i])
+        directions = None
+        if not success and self.robot is not None and self.failed_targets is not None \
+                and self.task.axis is None:
+            k = int(np.searchsorted(self._failed_rows, i))  # row i's place among the failed rows
+            directions = task_directions(self.robot, q, self.failed_targets[k], self.task)
+        return SolveResult(q, success, float(self.position_error[i]),
                            float(self.orientation_error[i]), int(self.iterations[i]),
                            int(self.restarts[i]), float(self.time[i]), REASONS[self.reason[i]],
-                           self.method, self.task)
+                           self.method, self.task, directions)
 
