@@ -427,12 +427,8 @@ def test_events_in_blocks_equal_events_over_the_whole_run(monkeypatch, case, blo
 
 
 def test_near_limit_events():
-    robot = robots.load("panda")
-    q0 = robot.home.copy()
-    q0[3] = robot.upper[3] - 0.5
-    q_path = np.linspace(q0, q0 + np.r_[0, 0, 0, 0.49, 0, 0, 0], 200)
-    traj = tr.joint_path(robot, np.arange(200) * 1e-2, q_path)
-    res = kv.track(robot, traj, q0, kv.PseudoInverse(50.0), task=kv.Task.pose())
+    robot, traj, q0, law, task = _into_a_limit()
+    res = kv.track(robot, traj, q0, law, task=task)
     limit = [e for e in res.events if e.kind == "limit"]
     assert limit and limit[0].joint == 3
     # Independent: the first step within 1 % of the range of the upper limit.
