@@ -142,8 +142,8 @@ def test_link_poses_of_a_dh_robot_follow_its_frames() -> None:
 
 
 # ---------------------------------------------------------------------- the loop thread
-@pytest.mark.parametrize("law, tolerance", [("robust transpose", 0.02), ("transpose", 0.02),
-                                             ("pseudo-inverse", 1e-4), ("DLS", 1e-4)])
+@pytest.mark.parametrize("law, tolerance", [("transpose-robust", 0.02), ("transpose", 0.02),
+                                             ("pinv", 1e-4), ("dls", 1e-4)])
 def test_the_loop_thread_follows_a_target(law: str, tolerance: float) -> None:
     """Within a few seconds of wall time the arm's tool (by FK) is at the target: the inverse
     laws to 0.1 mm; the transpose laws, which converge linearly (about 2 s of loop time here), to
@@ -178,7 +178,7 @@ def test_a_target_set_while_the_loop_comes_to_rest_is_followed() -> None:
     """The loop rests once the arm stops; a target set during the tick that found the rest
     must not be lost (it was, before the target carried a version)."""
     robot = robots.load("panda")
-    follower = Follower(robot, robot.home, settings=LoopSettings(law="pseudo-inverse", gain=50.0))
+    follower = Follower(robot, robot.home, settings=LoopSettings(law="pinv", gain=50.0))
     follower.warm_up()
     follower.start()
     try:
@@ -225,14 +225,15 @@ def test_serve_lifecycle_meshes_and_refusals(tmp_path: pathlib.Path) -> None:
         assert any("capsules" in n and "fore" in n for n in viewer.notes)
         with pytest.raises(InputError, match="taken"):
             serve("planar2r", port=viewer.port, block=False)
-        target = viewer.robot.fk([0.3, 0.4])  # two joints: a target the arm can reach
-        viewer.configure(law="pseudo-inverse", gain=50.0)
-        viewer.set_target(target)
+        assert isinstance(viewer.robot, kinverse.Model) and viewer.frames == ("tip",)  # the whole robot, its leaf
+        target = viewer.robot.fk([0.3, 0.4], "tip")  # two joints: a target the arm can reach
+        viewer.configure(law="pinv", gain=50.0)
+        viewer.set_target(target, "tip")
         deadline = time.monotonic() + 20
-        while time.monotonic() < deadline and np.linalg.norm(viewer.robot.fk(viewer.q)[:3, 3] - target[:3, 3]) > 1e-3:
+        while time.monotonic() < deadline and np.linalg.norm(viewer.robot.fk(viewer.q, "tip")[:3, 3] - target[:3, 3]) > 1e-3:
             time.sleep(0.05)
-        assert np.linalg.norm(viewer.robot.fk(viewer.q)[:3, 3] - target[:3, 3]) < 1e-3
-        assert viewer.follower.settings.law == "pseudo-inverse"
+        assert np.linalg.norm(viewer.robot.fk(viewer.q, "tip")[:3, 3] - target[:3, 3]) < 1e-3
+        assert viewer.follower.settings.law == "pinv"
     finally:
         viewer.close()
     assert _port_free(viewer.port)
@@ -288,7 +289,9 @@ def test_kinverse_view_prints_the_url_serves_the_page_and_stops_on_ctrl_c(tmp_pa
 
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(pathlib.Path(__file__).parents[1]),
                                                        os.environ.get("PYTHONPATH", "")]))
-    process = subprocess.Popen([sys.executable, "-m", "kinverse", "view", "puma560", "--no-browser", "--json"],
+    urdf = _two_link_urdf(tmp_path / "pkg", "../meshes/upper.stl")
+    process = subprocess.Popen([sys.executable, "-m", "kinverse", "view", str(urdf), "--frame", "tip", "--frame", "upper",
+                                "--no-browser", "--json"],
                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, cwd=tmp_path)
     try:
         assert process.stdout is not None
@@ -296,7 +299,8 @@ def test_kinverse_view_prints_the_url_serves_the_page_and_stops_on_ctrl_c(tmp_pa
         assert line, process.stderr.read() if process.stderr else ""
         started = json.loads(line)
         assert started["url"] == f"http://127.0.0.1:{started['port']}"
-        assert any("capsules" in n for n in started["notes"])
+        assert any("capsules" in n and "fore" in n for n in started["notes"])
+        assert started["frames"] == ["tip", "upper"]  # a gizmo per --frame, in order
         with urllib.request.urlopen(started["url"], timeout=30) as page:
             assert page.status == 200 and b"<html" in page.read(4096).lower()
         process.send_signal(signal.SIGINT)
@@ -317,6 +321,13 @@ def test_kinverse_view_refuses_bad_usage(capsys: pytest.CaptureFixture[str], tmp
     assert "built-in robots" in capsys.readouterr().err
     assert main(["view", "--run", str(tmp_path / "nothing"), "--no-browser"]) == 2
     assert "no such folder" in capsys.readouterr().err
+    assert main(["view", "puma560", "--frame", "link3", "--no-browser"]) == 2
+    assert "frames need a URDF or MJCF file" in capsys.readouterr().err
+    urdf = _two_link_urdf(tmp_path / "pkg", "../meshes/upper.stl")
+    assert main(["view", str(urdf), "--frame", "tipp", "--no-browser"]) == 2
+    assert "tipp" in capsys.readouterr().err
+    assert main(["view", str(urdf), "--frame", "tip", "--tip-link", "tip", "--no-browser"]) == 2
+    assert "not both" in capsys.readouterr().err
 
 
 def test_a_client_that_never_reads_does_not_stall_the_loop() -> None:
@@ -326,7 +337,7 @@ def test_a_client_that_never_reads_does_not_stall_the_loop() -> None:
     from websockets.sync.client import connect
 
     robot = robots.load("panda")
-    viewer = serve(robot, block=False, settings=LoopSettings(law="pseudo-inverse", gain=50.0))
+    viewer = serve(robot, block=False, settings=LoopSettings(law="pinv", gain=50.0))
     stalled = connect(f"ws://127.0.0.1:{viewer.port}", subprotocols=[f"viser-v{viser.__version__}"],
                       open_timeout=30)
     try:
@@ -358,16 +369,204 @@ def test_a_robot_whose_links_are_not_in_its_description_is_drawn_as_capsules() -
         viewer.close()
 
 
-def test_an_mjcf_file_is_served_as_capsules() -> None:
-    pytest.importorskip("mujoco", reason="MJCF needs the mujoco package (the mjcf extra)")
-    path = pathlib.Path(__file__).parents[1] / "examples" / "data" / "puma560_position.xml"
+SHARE = "cmeel.prefix/share/example-robot-data/robots"
+
+
+def _example_robot(rest: str) -> pathlib.Path:
+    import sysconfig
+
+    path = pathlib.Path(sysconfig.get_paths()["purelib"]) / SHARE / rest
     if not path.is_file():
-        pytest.skip(f"{path} is not in this checkout")
-    viewer = serve(path, block=False)
+        pytest.skip(f"example-robot-data is not installed ({rest})")
+    return path
+
+
+def _pose(handle: object) -> np.ndarray:
+    """The pose (4, 4) of a viser node relative to its parent."""
+    from kinverse.transforms import quaternion_to_matrix, transform
+
+    return transform(quaternion_to_matrix(np.asarray(handle.wxyz, dtype=float)),  # type: ignore[attr-defined]
+                     np.asarray(handle.position, dtype=float))  # type: ignore[attr-defined]
+
+
+def _hold(viewer: object, q: np.ndarray) -> None:
+    """Put the robot at q and pose the scene there (the loop rests: the targets sit on the frames)."""
+    viewer.configure(running=False)  # type: ignore[attr-defined]
+    viewer.set_q(q)  # type: ignore[attr-defined]
+    viewer.scene.set_q(q)  # type: ignore[attr-defined]
+
+
+def test_a_whole_urdf_tree_is_drawn_and_every_frame_follows_its_target() -> None:
+    """Baxter whole: every link node where the model's FK puts it, a gizmo per frame, sliders for
+    the independent coordinates only (the mimic fingers follow), and both hands driven at once."""
+    path = _example_robot("baxter_description/urdf/baxter.urdf")
+    viewer = serve(path, frames=["left_gripper", "right_gripper"], block=False)
+    model = viewer.robot
     try:
-        assert viewer.robot.dof == 6 and viewer.scene.meshes_drawn == 0
-        assert any("MJCF" in n and "capsules" in n for n in viewer.notes)
-        reference = kinverse.Robot.from_mjcf(path)
-        assert np.allclose(viewer.robot.fk(viewer.q), reference.fk(viewer.q))
+        assert isinstance(model, kinverse.Model) and model.mimic  # two mimic finger joints
+        assert viewer.frames == ("left_gripper", "right_gripper") and set(viewer.gizmos) == set(viewer.frames)
+        assert viewer.scene.frames.names == model.frames and viewer.scene.meshes_drawn > 10
+        assert [s.label for s in viewer.panel.sliders] == list(model.joint_names)
+        rng = np.random.default_rng(5)
+        q = rng.uniform(model.lower, model.upper)
+        _hold(viewer, q)
+        expected = model.fk(q)
+        for name, handle, T in zip(model.frames, viewer.scene.links, expected):
+            assert np.allclose(_pose(handle), T, atol=1e-6), name
+        deadline = time.monotonic() + 5
+        while time.monotonic() < deadline and not all(
+                np.allclose(_pose(viewer.gizmos[f]), model.fk(q, f), atol=1e-6) for f in viewer.frames):
+            time.sleep(0.05)
+        for frame in viewer.frames:
+            assert np.allclose(_pose(viewer.gizmos[frame]), model.fk(q, frame), atol=1e-6), frame
+        # Both hands at once: targets a few cm off, reached together by the multi-frame loop.
+        viewer.set_q(model.home)
+        viewer.configure(running=True, law="pinv", gain=50.0)
+        goals = {}
+        for frame, shift in zip(viewer.frames, ([0.04, 0.03, -0.05], [-0.03, -0.04, 0.04])):
+            goals[frame] = model.fk(model.home, frame)
+            goals[frame][:3, 3] += shift
+            viewer.set_target(goals[frame], frame)
+
+        def worst() -> float:
+            return max(float(np.linalg.norm(model.fk(viewer.q, f)[:3, 3] - T[:3, 3])) for f, T in goals.items())
+        deadline = time.monotonic() + 20
+        while time.monotonic() < deadline and worst() > 1e-4:
+            time.sleep(0.05)
+        assert worst() < 1e-4, viewer.follower.snapshot().status
+        assert np.all(viewer.q >= model.lower) and np.all(viewer.q <= model.upper)
+        with pytest.raises(InputError, match="no target"):
+            viewer.set_target(np.eye(4), "head")
     finally:
         viewer.close()
+    assert not _viewer_threads()
+
+
+def test_tree_frames_are_checked_and_chosen() -> None:
+    from kinverse.viewer.tree_frames import default_frames
+
+    path = _example_robot("baxter_description/urdf/baxter.urdf")
+    with pytest.raises(ModelError, match="left_grippr"):
+        serve(path, frames=["left_grippr"], block=False)
+    with pytest.raises(InputError, match="not both"):
+        serve(path, frames=["left_gripper"], tip_link="left_gripper", block=False)
+    with pytest.raises(InputError, match="built-in"):
+        serve("panda", frames=["panda_hand"], block=False)
+    assert not _viewer_threads()
+    model = kinverse.Model.from_urdf(path)
+    chosen = default_frames(model)
+    # One end per branch: the head and the two grippers (not the elbows' visual leaves, not two fingers).
+    assert len(chosen) == 3 and sum("gripper" in f for f in chosen) == 2
+
+
+_MESH_MJCF = """<mujoco model="shapes">
+  <asset><mesh name="wedge" file="wedge.stl" scale="1 2 1"/></asset>
+  <worldbody>
+    <geom type="plane" size="1 1 0.1"/>
+    <body name="base" pos="0 0 0.1">
+      <geom type="box" size="0.1 0.05 0.02" rgba="1 0 0 1"/>
+      <body name="arm" pos="0.1 0 0.05" quat="0.9 0.1 0.3 0.2">
+        <joint name="j1" type="hinge" axis="0 0 1" pos="0.02 0 0" range="-2 2"/>
+        <joint name="j2" type="hinge" axis="0 1 0" range="-1 1"/>
+        <geom type="mesh" mesh="wedge" pos="0.1 0.02 0" euler="0.3 0 0.5"/>
+        <geom type="ellipsoid" size="0.03 0.02 0.01" pos="0 0.05 0"/>
+        <geom type="capsule" fromto="0 0 0 0.2 0.05 0" size="0.01" group="3"/>
+        <body name="hand" pos="0.2 0 0">
+          <joint name="j3" type="slide" axis="1 0 0" range="0 0.1"/>
+          <geom type="cylinder" fromto="0 0 0 0 0.1 0.1" size="0.02"/>
+          <geom type="sphere" size="0.02" pos="0 0 0.05"/>
+          <site name="tool" pos="0.05 0 0"/>
+        </body>
+      </body>
+    </body>
+  </worldbody>
+</mujoco>"""
+
+
+def _mesh_model(folder: pathlib.Path) -> pathlib.Path:
+    wedge = trimesh.Trimesh([[0, 0, 0], [0.1, 0, 0], [0, 0.05, 0], [0, 0, 0.08]], [[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]])
+    wedge.export(folder / "wedge.stl")
+    (folder / "shapes.xml").write_text(_MESH_MJCF)
+    return folder / "shapes.xml"
+
+
+def _gym(name: str) -> pathlib.Path:
+    gymnasium = pytest.importorskip("gymnasium")
+    return pathlib.Path(gymnasium.__file__).parent / "envs" / "mujoco" / "assets" / name
+
+
+@pytest.mark.parametrize("which", ["shapes", "pusher.xml", "ant.xml"])
+def test_mjcf_geoms_are_placed_where_mujoco_puts_them(tmp_path: pathlib.Path, which: str) -> None:
+    """Every geom MuJoCo's viewer shows is drawn, at MuJoCo's geom_xpos / geom_xmat after
+    mj_kinematics (the ant on its floating base too), meshes with MuJoCo's own vertices."""
+    mujoco = pytest.importorskip("mujoco", reason="MJCF needs the mujoco package (the mjcf extra)")
+    path = _mesh_model(tmp_path) if which == "shapes" else _gym(which)
+    viewer = serve(path, block=False)
+    model = viewer.robot
+    try:
+        mm = mujoco.MjModel.from_xml_path(str(path))
+        data = mujoco.MjData(mm)
+        shown = {g for g in range(mm.ngeom) if mm.geom_group[g] <= 2 and mm.geom_rgba[g][3] > 0
+                 and mm.geom_type[g] != mujoco.mjtGeom.mjGEOM_PLANE}
+        assert {visual.tag for _, visual, _ in viewer.scene.visuals} == shown
+        rng = np.random.default_rng(11)
+        q = rng.uniform(np.where(np.isfinite(model.lower), model.lower, -1.0),
+                        np.where(np.isfinite(model.upper), model.upper, 1.0))
+        _hold(viewer, q)
+        qpos = mm.qpos0.copy()
+        for j in range(mm.njnt):
+            if mm.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE:  # the floating base: the root body's pose
+                T = model.fk(q, mujoco.mj_id2name(mm, mujoco.mjtObj.mjOBJ_BODY, int(mm.jnt_bodyid[j])))
+                quat = np.empty(4)
+                mujoco.mju_mat2Quat(quat, T[:3, :3].reshape(-1))
+                qpos[mm.jnt_qposadr[j]:mm.jnt_qposadr[j] + 7] = np.concatenate([T[:3, 3], quat])
+            else:
+                qpos[mm.jnt_qposadr[j]] = q[model.joint_names.index(mujoco.mj_id2name(mm, mujoco.mjtObj.mjOBJ_JOINT, j))]
+        data.qpos[:] = qpos
+        mujoco.mj_kinematics(mm, data)
+        links = viewer.scene.links
+        for k, visual, handle in viewer.scene.visuals:
+            world = _pose(links[k]) @ _pose(handle)
+            g = visual.tag
+            assert np.allclose(world[:3, 3], data.geom_xpos[g], atol=1e-6), (which, g)
+            assert np.allclose(world[:3, :3], data.geom_xmat[g].reshape(3, 3), atol=1e-6), (which, g)
+            if visual.kind == "triangles":
+                mesh = int(mm.geom_dataid[g])
+                va, vn = mm.mesh_vertadr[mesh], mm.mesh_vertnum[mesh]
+                assert np.allclose(np.asarray(handle.vertices), mm.mesh_vert[va:va + vn], atol=1e-6)
+        if which == "shapes":
+            assert viewer.scene.meshes_drawn == 1 and viewer.frames == ("hand",)
+            assert any("plane" in n for n in viewer.notes)
+    finally:
+        viewer.close()
+    assert not _viewer_threads()
+
+
+def test_every_registered_law_is_offered_and_runs_in_the_viewer() -> None:
+    """The panel's laws are the registry's; a law a user registers is offered and drives the arm."""
+    from kinverse.clik import laws
+
+    class Halved(laws.PseudoInverse):  # a user's law: half the pseudo-inverse step
+        def joint_velocity(self, q, J, e, xdot_d):  # type: ignore[no-untyped-def, override]
+            return 0.5 * np.linalg.pinv(J) @ (xdot_d + 50.0 * e)
+
+    laws.register("halved", lambda gain: Halved(gain), description="test law")
+    try:
+        robot = robots.load("panda")
+        viewer = serve(robot, block=False)
+        try:
+            assert tuple(viewer.panel.law.options) == laws.names()
+            viewer.configure(law="halved")
+            target = robot.fk(robot.home)
+            target[:3, 3] += [0.03, -0.02, 0.02]
+            viewer.set_target(target)
+            deadline = time.monotonic() + 15
+            while time.monotonic() < deadline and np.linalg.norm(robot.fk(viewer.q)[:3, 3] - target[:3, 3]) > 1e-4:
+                time.sleep(0.05)
+            assert np.linalg.norm(robot.fk(viewer.q)[:3, 3] - target[:3, 3]) < 1e-4
+        finally:
+            viewer.close()
+    finally:
+        laws.unregister("halved")
+    with pytest.raises(SolverError, match="halved"):
+        LoopSettings(law="halved")

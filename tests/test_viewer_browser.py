@@ -179,7 +179,7 @@ def test_the_robot_is_drawn_follows_the_target_and_the_server_shuts_down(tmp_pat
         # Drive the target through the handle while the browser watches; the arm follows.
         target = robot.fk(robot.home)
         target[:3, 3] += [0.0, 0.15, -0.2]
-        viewer.configure(law="pseudo-inverse", gain=50.0)
+        viewer.configure(law="pinv", gain=50.0)
         viewer.set_target(target)
         _wait_for(lambda: np.linalg.norm(robot.fk(viewer.q)[:3, 3] - target[:3, 3]) < 1e-4)
         error = np.linalg.norm(robot.fk(viewer.q)[:3, 3] - target[:3, 3])

@@ -3,6 +3,7 @@
 Examples::
 
     kinverse view panda                      # drag the target, watch the loop follow
+    kinverse view baxter.urdf --frame left_gripper --frame right_gripper   # the whole robot, two targets
     kinverse view arm.urdf --tip-link tool0 --port 8080 --no-browser
     kinverse view --run kinverse-track       # replay a kinverse track folder
     kinverse view --run kinverse-paper       # the paper's two sets, plain and robust side by side
@@ -29,6 +30,8 @@ __all__ = ["register", "run"]
 _HELP = "the interactive viewer in the browser: drag a target, watch the loop follow; replays (viewer extra)"
 _EXAMPLES = ("examples:\n"
           "  kinverse view panda\n"
+          "  kinverse view baxter.urdf --frame left_gripper --frame right_gripper   # whole robot, two targets\n"
+          "  kinverse view robot.xml                   # an MJCF robot with its geoms, targets at its branch ends\n"
           "  kinverse view arm.urdf --tip-link tool0 --port 8080 --no-browser\n"
           "  kinverse view --run kinverse-track        # a kinverse track --out folder\n"
           "  kinverse view --run kinverse-paper        # the paper's sets, plain and robust side by side\n"
@@ -40,9 +43,13 @@ def register(sub: Any) -> None:
     """Add ``kinverse view`` to the CLI's subcommands."""
     p = add_command(sub, "view", _HELP, _EXAMPLES, run)
     p.add_argument("robot", nargs="?", metavar="ROBOT|FILE",
-                   help="a built-in robot or a URDF file (optional with --run of a built-in robot's run)")
-    p.add_argument("--base-link", help="URDF: the chain's base link (default: the root)")
-    p.add_argument("--tip-link", help="URDF: the tool link (default: the single leaf)")
+                   help="a built-in robot, or a URDF or MJCF file (the whole robot unless --tip-link; "
+                        "optional with --run of a built-in robot's run)")
+    p.add_argument("--frame", action="append", dest="frames", metavar="FRAME",
+                   help="a frame of the whole robot that gets a target gizmo (repeat for several; default: "
+                        "the ends of its branches)")
+    p.add_argument("--base-link", help="URDF/MJCF: view one serial chain from this link (default: the root)")
+    p.add_argument("--tip-link", help="URDF/MJCF: view one serial chain to this tool link")
     p.add_argument("--port", type=int, help="TCP port (default: a free one)")
     p.add_argument("--host", default="127.0.0.1",
                    help="address to listen on (default 127.0.0.1; any other lets other machines steer it)")
@@ -59,6 +66,8 @@ def run(args: argparse.Namespace) -> int:
         raise InputError("kinverse view needs a robot (a built-in name or a URDF file), or --run DIR")
     if args.run_dir is not None and (args.base_link or args.tip_link) and args.robot is None:
         raise InputError("--base-link and --tip-link apply to a URDF file given as ROBOT")
+    if args.frames and args.run_dir is not None:
+        raise InputError("--frame applies to the live viewer of a whole robot, not to --run replays")
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         session: Any
@@ -69,7 +78,7 @@ def run(args: argparse.Namespace) -> int:
             session = viewer.replay(args.run_dir, robot, port=args.port, block=False, host=args.host, reach=args.reach)
             what = f"the replay of {args.run_dir}"
         else:
-            session = viewer.serve(args.robot, port=args.port, block=False, host=args.host,
+            session = viewer.serve(args.robot, port=args.port, block=False, host=args.host, frames=args.frames,
                                    base_link=args.base_link, tip_link=args.tip_link, reach=args.reach)
             what = session.robot.name
     warned = [str(w.message) for w in caught]
@@ -77,8 +86,8 @@ def run(args: argparse.Namespace) -> int:
         print(f"warning: {message}", file=sys.stderr)
     if args.json:
         # One line, printed while the server runs: a script reads it to find the URL.
-        print(json.dumps({"url": session.url, "host": session.host, "port": session.port, "notes": session.notes}),
-              flush=True)
+        print(json.dumps({"url": session.url, "host": session.host, "port": session.port, "notes": session.notes,
+                          "frames": list(getattr(session, "frames", ()))}), flush=True)
     else:
         print(f"kinverse view: {what} at {session.url} (Ctrl-C to stop)", flush=True)
         for note in session.notes:

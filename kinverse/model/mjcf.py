@@ -37,7 +37,7 @@ from kinverse.model.description import Description, JointSpec
 from kinverse.model.joints import Mimic
 from kinverse.transforms import transform
 
-__all__ = ["MAX_MJCF_BYTES", "read_mjcf"]
+__all__ = ["MAX_MJCF_BYTES", "compile_mjcf", "read_mjcf"]
 
 #: Largest MJCF file (each included file too) accepted [bytes].
 MAX_MJCF_BYTES = 16 * 1024 * 1024
@@ -116,6 +116,15 @@ def _compile(mjcf: str | os.PathLike[str]) -> tuple[Any, str]:
     except ValueError as exc:  # MuJoCo's compiler errors
         raise MJCFError(f"MuJoCo refused the model: {str(exc).strip()}") from None
     return model, root.get("model") or "mjcf"
+
+
+def compile_mjcf(mjcf: str | os.PathLike[str]) -> Any:
+    """The ``mujoco.MjModel`` of an MJCF file or text, through the same checks as :func:`read_mjcf`.
+
+    Raises:
+        MJCFError, MissingDependencyError: as :func:`read_mjcf`.
+    """
+    return _compile(mjcf)[0]
 
 
 def _quat_matrix(w: float, x: float, y: float, z: float) -> np.ndarray:

@@ -16,37 +16,25 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from kinverse.clik.stability import gain_bound
+from kinverse.clik import laws
 from kinverse.exceptions import KinverseError
-from kinverse.kinematics import SingularityReport, singularity_report
-from kinverse.model.robot import Robot
-from kinverse.solve import solve
-from kinverse.viewer.follow import LAWS, Follower, Snapshot, controller_for, task_for
+from kinverse.viewer.follow import Follower, Snapshot
 from kinverse.viewer.overlay import ReachOverlay
+from kinverse.viewer.plant import REPORT_TOLERANCE, Plant
 
-__all__ = ["REPORT_TOLERANCE", "Panel", "report_joints", "slider_range"]
+__all__ = ["REPORT_TOLERANCE", "Panel", "slider_range"]
 
 FloatArray = NDArray[np.float64]
 
-#: Relative tolerance of the panel's singularity report: near-null and near-collinear columns.
-REPORT_TOLERANCE = 1e-2
 _PALETTE = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f",
             "#bcbd22", "#17becf")
 
 
-def slider_range(robot: Robot, i: int) -> tuple[float, float]:
-    """Slider limits of joint i: its limits, or ±pi [rad] / ±1 m when unlimited."""
+def slider_range(robot: Plant, i: int) -> tuple[float, float]:
+    """Slider limits of coordinate i: its limits, or ±pi [rad] / ±1 m when unlimited."""
     lo, hi = float(robot.lower[i]), float(robot.upper[i])
     wide = 1.0 if robot.prismatic[i] else math.pi
     return (lo if math.isfinite(lo) else -wide), (hi if math.isfinite(hi) else wide)
-
-
-def report_joints(report: SingularityReport) -> set[int]:
-    """The joints a singularity report names: null columns and both of each collinear pair."""
-    joints = set(report.null_columns)
-    for i, k in report.collinear_pairs:
-        joints.update((i, k))
-    return joints
 
 
 class Panel:
@@ -65,20 +53,22 @@ class Panel:
         from viser import uplot  # the caller has already required viser
 
         self._follower = follower
-        self._robot = robot = follower.robot
+        self._plant = plant = follower.plant
         self._seed = solve_seed
-        self.report: SingularityReport | None = None
+        self.report: list[str] = []
         self._last_key: tuple[object, ...] | None = None
         self._last_highlight: set[int] = set()
         gui = server.gui
         settings = follower.settings
-        gui.add_markdown(f"**kinverse** · {robot.name} ({robot.dof} joints)")
+        n, k = len(plant.joint_names), len(plant.frames)
+        frames = "" if k == 1 else f", {k} target frames: " + ", ".join(plant.frames)
+        gui.add_markdown(f"**kinverse** · {plant.name} ({n} coordinates{frames})")
         self.notes = gui.add_markdown("\n\n".join(f"_{line}_" for line in notes) if notes else "")
         if overlay is not None:
             toggle = gui.add_checkbox("reachability map", initial_value=True)
             toggle.on_update(lambda _: overlay.set_visible(bool(toggle.value)))
         with gui.add_folder("Closed loop"):
-            self.law = gui.add_dropdown("law", LAWS, initial_value=settings.law)
+            self.law = gui.add_dropdown("law", laws.names(), initial_value=settings.law)
             self.task = gui.add_dropdown("task", ("position", "pose"), initial_value=settings.task)
             self.gain = gui.add_slider("gain k [1/s]", min=0.5, max=500.0, step=0.5, initial_value=settings.gain)
             self.bound = gui.add_markdown("")
@@ -88,26 +78,29 @@ class Panel:
             self.running = gui.add_checkbox("follow the target", initial_value=settings.running)
             self.status = gui.add_markdown("")
         with gui.add_folder("Target"):
-            self.solve_button = gui.add_button("solve (positional IK to the target)")
-            self.to_tool = gui.add_button("target to the tool")
+            self.solve_button = gui.add_button("solve (IK to the target" + ("s)" if k > 1 else ")"))
+            self.to_tool = gui.add_button("targets to the frames" if k > 1 else "target to the tool")
             self.solve_text = gui.add_markdown("")
         with gui.add_folder("Joints", expand_by_default=False):
             self.sliders = []
-            for i, name in enumerate(robot.joint_names):
-                lo, hi = slider_range(robot, i)
+            for i, name in enumerate(plant.joint_names):
+                lo, hi = slider_range(plant, i)
                 step = (hi - lo) / 1000.0
                 self.sliders.append(gui.add_slider(name, min=lo, max=hi, step=step,
                                                    initial_value=float(np.clip(follower.q[i], lo, hi))))
         with gui.add_folder("Plots"):
-            empty = np.zeros(2)
+            named = [""] if k == 1 else [f" {f}" for f in plant.frames]
+            errors = [uplot.Series(label="t [s]")]
+            errors += [uplot.Series(label=f"position error{f} [m]", stroke=_PALETTE[(2 * i + 3) % 10], width=2)
+                       for i, f in enumerate(named)]
+            errors += [uplot.Series(label=f"orientation error{f} [rad]", stroke=_PALETTE[2 * i % 10], width=1)
+                       for i, f in enumerate(named)]
             self.error_plot = gui.add_uplot(
-                data=(empty, empty, empty),
-                series=(uplot.Series(label="t [s]"), uplot.Series(label="position error [m]", stroke="#d62728", width=2),
-                        uplot.Series(label="orientation error [rad]", stroke="#1f77b4", width=1)),
-                title="tracking error", scales={"x": uplot.Scale(time=False, auto=True)}, aspect=1.6)
+                data=tuple(np.zeros(2) for _ in errors), series=tuple(errors), title="tracking error",
+                scales={"x": uplot.Scale(time=False, auto=True)}, aspect=1.6)
             series = [uplot.Series(label="t [s]")]
             series += [uplot.Series(label=f"‖j{i + 1}‖", stroke=_PALETTE[i % len(_PALETTE)], width=1.5)
-                       for i in range(robot.dof)]
+                       for i in range(n)]
             series.append(uplot.Series(label="eps", stroke="#000000", width=2, dash=(6.0, 4.0)))
             self.norm_plot = gui.add_uplot(data=tuple(np.zeros(2) for _ in series), series=tuple(series),
                                            title="column norms ‖j_i‖ with eps", aspect=1.6,
@@ -151,21 +144,17 @@ class Panel:
             self._follower.set_q(self._follower.q, hold=True)
 
     def solve_to_target(self) -> bool:
-        """Run :func:`kinverse.solve` from the current q to the target; jump there when solved."""
+        """Run :func:`kinverse.solve` from the current q to the target(s); jump there when solved."""
         follower = self._follower
-        settings = follower.settings
         try:
-            result = solve(self._robot, follower.target, follower.q, task=task_for(settings, self._robot), seed=self._seed)
+            solved, q, text = self._plant.solve(follower.q, follower.targets_array, follower.settings, self._seed)
         except KinverseError as exc:
             self.solve_text.content = f"**solve refused:** {exc}"
             return False
-        if result.success:
-            follower.set_q(result.q, hold=False)
-            self.solve_text.content = (f"solved: position error {result.position_error:.2e} m "
-                                       f"({result.iterations} iterations)")
-        else:
-            self.solve_text.content = f"not solved ({result.reason}); the arm stays"
-        return bool(result.success)
+        if solved:
+            follower.set_q(q, hold=False)
+        self.solve_text.content = text
+        return solved
 
     # ------------------------------------------------------------------ display
     def refresh(self, snap: Snapshot) -> set[int]:
@@ -174,15 +163,13 @@ class Panel:
         Nothing is sent when nothing changed since the last call, so a loop at rest keeps
         the browsers quiet.
         """
-        key = (snap.steps, snap.settings, snap.status, snap.q.tobytes(), snap.target.tobytes())
+        key = (snap.steps, snap.settings, snap.status, snap.q.tobytes(), snap.targets.tobytes())
         if key == self._last_key:
             return self._last_highlight
         self._last_key = key
-        robot, settings = self._robot, snap.settings
-        task = task_for(settings, robot)
-        rows = task.rows
+        plant, settings = self._plant, snap.settings
         try:
-            c = gain_bound(robot, snap.q, settings.dt, controller_for(settings), task)
+            c = plant.bound(snap.q, settings)
             bound = (f"stable below k* = {c * settings.gain:.4g} 1/s here (c* = {c:.3g} × k, "
                      f"2 / (T λ_max))") if math.isfinite(c) else "no bound here (zero task Jacobian)"
             unstable = math.isfinite(c) and c <= 1.0
@@ -193,13 +180,13 @@ class Panel:
         t, pos, ori, norms = snap.history
         if t.size >= 2:
             shown_ori = ori if settings.task == "pose" else np.full_like(ori, np.nan)
-            self.error_plot.data = (t, pos, shown_ori)
+            self.error_plot.data = (t, *pos.T, *shown_ori.T)
             self.norm_plot.data = (t, *norms.T, np.full_like(t, settings.threshold))
-        self.report = singularity_report(robot, snap.q, rows=rows, tolerance=REPORT_TOLERANCE)
-        below = [i for i, v in enumerate(self.report.column_norms) if v < settings.threshold]
-        lines = self.report.describe(robot.joint_names).split("\n")
-        if below:
-            lines.append("‖j_i‖ below eps: " + ", ".join(robot.joint_names[i] for i in below))
+        try:
+            lines, highlight = plant.report(snap.q, settings)
+        except KinverseError as exc:
+            lines, highlight = [f"no report: {exc}"], set()
+        self.report = lines
         self.report_text.content = (f"**singularity report** (relative tolerance {REPORT_TOLERANCE:g}; "
                                     "highlighted joints in red)\n\n" + "\n\n".join(lines))
         # Settings changed through the handle show in the controls (their callbacks ignore this).
@@ -208,5 +195,5 @@ class Panel:
         self.running.value = settings.running
         for slider, value in zip(self.sliders, snap.q):
             slider.value = float(np.clip(value, slider.min, slider.max))
-        self._last_highlight = report_joints(self.report) | set(below)
-        return self._last_highlight
+        self._last_highlight = highlight
+        return highlight

@@ -5,8 +5,9 @@ of link poses per configuration. For a serial :class:`~kinverse.Robot` the poses
 :meth:`~kinverse.Robot.frames` (joint frames after their motion, which are the URDF child
 links' frames, and the tool); links the chain does not move (the base, links hung on fixed
 joints, or on joints off the chain such as fingers) ride on their nearest moving ancestor at
-a constant offset computed once from the URDF tree (off-chain joints at zero). A kinematic
-tree plugs in by giving the same arrays from its own forward kinematics.
+a constant offset computed once from the URDF tree (off-chain joints at zero). For a whole
+:class:`~kinverse.Model` (:func:`model_frames`, in :mod:`kinverse.viewer.tree_frames`) every
+link is one of the model's frames and rides on its own pose from :meth:`kinverse.Model.fk`.
 
 The skeleton (:attr:`LinkFrames.segments`) is what the primitive fallback draws: one
 capsule per link from its frame's origin to the origin of the next joint, in the link's
@@ -15,6 +16,7 @@ frame, so it moves rigidly with the link.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -22,12 +24,22 @@ from numpy.typing import ArrayLike, NDArray
 
 from kinverse.exceptions import ModelError
 from kinverse.model.robot import Robot
-from kinverse.transforms import invert
+from kinverse.transforms import invert, transform
 from kinverse.viewer.meshes import Description
 
-__all__ = ["LinkFrames", "link_frames"]
+__all__ = ["LinkFrames", "link_frames", "marker_pose"]
 
 FloatArray = NDArray[np.float64]
+
+
+def marker_pose(position: ArrayLike, direction: ArrayLike) -> FloatArray:
+    """A pose (4, 4) at ``position`` (3,) whose z axis is the unit ``direction`` (3,)."""
+    z = np.asarray(direction, dtype=float)
+    z = z / np.linalg.norm(z)
+    helper = np.array([1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    x = np.cross(helper, z)
+    x /= np.linalg.norm(x)
+    return transform(np.column_stack([x, np.cross(z, x), z]), np.asarray(position, dtype=float))
 
 
 @dataclass(frozen=True, eq=False)
@@ -35,32 +47,28 @@ class LinkFrames:
     """Links of a robot and how to pose them.
 
     Attributes:
-        robot: The robot.
-        names: Link names (L,); ``names[0]`` is the base.
-        anchor: Per link, the row of ``robot.frames(q)`` it rides on, -1 for the world (L,).
+        source: q (n,) -> the poses (R, 4, 4) links ride on (a chain's ``frames(q)``, a
+            model's ``fk(q)``).
+        names: Link names (L,).
+        anchor: Per link, the row of ``source(q)`` it rides on, -1 for the world (L,).
         offset: Per link, its pose in the anchor's frame (L, 4, 4).
-        joint_link: Per joint i, the index of the link it moves (n,).
+        markers: Per coordinate, (link index, pose (4, 4) of its marker in that link's frame,
+            z along the joint axis), or None where no drawn link carries it.
         segments: Skeleton capsules: (link index, start (3,), end (3,)) in the link's frame [m].
     """
 
-    robot: Robot
+    source: Callable[[FloatArray], FloatArray]
     names: tuple[str, ...]
     anchor: NDArray[np.int64]
     offset: FloatArray
-    joint_link: tuple[int, ...]
+    markers: tuple[tuple[int, FloatArray] | None, ...]
     segments: tuple[tuple[int, FloatArray, FloatArray], ...]
 
     def poses(self, q: ArrayLike) -> FloatArray:
         """World poses (L, 4, 4) of every link at configuration q (n,)."""
-        frames = self.robot.frames(np.array(q, dtype=float))  # a writable copy: one compiled signature
-        world = np.concatenate([frames, np.eye(4)[None]])  # row -1 is the world
+        rows = self.source(np.array(q, dtype=float))  # a writable copy: one compiled signature
+        world = np.concatenate([rows, np.eye(4)[None]])  # row -1 is the world
         return np.einsum("lij,ljk->lik", world[self.anchor], self.offset)
-
-    def joint_axes(self, q: ArrayLike) -> tuple[FloatArray, FloatArray]:
-        """Joint axis points (n, 3) and unit directions (n, 3) in the world frame at q."""
-        frames = self.robot.frames(np.array(q, dtype=float))[: self.robot.dof]
-        axes = np.array([j.axis for j in self.robot.joints])
-        return frames[:, :3, 3], np.einsum("nij,nj->ni", frames[:, :3, :3], axes)
 
 
 def _chain_skeleton(robot: Robot) -> list[tuple[int, FloatArray, FloatArray]]:
@@ -134,6 +142,6 @@ def link_frames(robot: Robot, description: Description | None = None) -> LinkFra
             names.append(link)
             anchor.append(placed[link][0])
             offset.append(placed[link][1])
-    joint_link = tuple(range(1, n + 1))
-    return LinkFrames(robot, tuple(names), np.array(anchor, dtype=np.int64), np.array(offset), joint_link,
+    markers = tuple((i + 1, marker_pose(np.zeros(3), j.axis)) for i, j in enumerate(robot.joints))
+    return LinkFrames(robot.frames, tuple(names), np.array(anchor, dtype=np.int64), np.array(offset), markers,
                       tuple(segments))

@@ -65,12 +65,16 @@ class Visual:
     Attributes:
         link: The link it belongs to.
         origin: Pose (4, 4) of the geometry in the link's frame.
-        kind: ``"mesh"``, ``"box"``, ``"cylinder"`` or ``"sphere"``.
-        size: Box edges (3,) [m]; cylinder (radius, length) [m]; sphere (radius,) [m];
-            mesh: the scale (3,).
+        kind: ``"mesh"`` (a file), ``"box"``, ``"cylinder"``, ``"sphere"``, and from MJCF
+            ``"capsule"``, ``"ellipsoid"`` and ``"triangles"`` (vertices and faces given).
+        size: Box edges (3,) [m]; cylinder and capsule (radius, length of the axis) [m];
+            sphere (radius,) [m]; ellipsoid radii (3,) [m]; mesh: the scale (3,).
         uri: The mesh URI as written (empty for primitives).
         path: The resolved mesh file, or None when it was not found.
         color: RGBA in [0, 1] from the visual's material, or None.
+        vertices: ``"triangles"``: vertices (V, 3) in the visual's frame [m].
+        faces: ``"triangles"``: vertex indices (F, 3).
+        tag: Where it came from (an MJCF geom's index), or -1.
     """
 
     link: str
@@ -80,6 +84,9 @@ class Visual:
     uri: str = ""
     path: str | None = None
     color: tuple[float, float, float, float] | None = None
+    vertices: FloatArray | None = None
+    faces: NDArray[np.int64] | None = None
+    tag: int = -1
 
 
 @dataclass(frozen=True, eq=False)

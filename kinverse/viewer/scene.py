@@ -18,10 +18,10 @@ from numpy.typing import ArrayLike, NDArray
 
 from kinverse.exceptions import URDFError, require
 from kinverse.transforms import matrix_to_quaternion
-from kinverse.viewer.frames import LinkFrames
+from kinverse.viewer.frames import LinkFrames, marker_pose
 from kinverse.viewer.meshes import Description, Visual, glb_bytes
 
-__all__ = ["CAPSULE_COLOR", "HIGHLIGHT_COLOR", "RobotScene", "rotation_to"]
+__all__ = ["CAPSULE_COLOR", "HIGHLIGHT_COLOR", "RobotScene"]
 
 FloatArray = NDArray[np.float64]
 
@@ -32,20 +32,11 @@ HIGHLIGHT_COLOR = (220, 20, 60)
 _MARKER_COLOR = (70, 90, 120)
 
 
-def rotation_to(direction: ArrayLike) -> FloatArray:
-    """A rotation (3, 3) whose z axis is the unit ``direction`` (3,)."""
-    z = np.asarray(direction, dtype=float)
-    z = z / np.linalg.norm(z)
-    helper = np.array([1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    x = np.cross(helper, z)
-    x /= np.linalg.norm(x)
-    return np.column_stack([x, np.cross(z, x), z])
-
-
 def _scale(frames: LinkFrames) -> float:
-    """A length [m] for capsule radii: a fraction of the skeleton's total length."""
-    total = sum(float(np.linalg.norm(end - start)) for _, start, end in frames.segments)
-    return float(np.clip(0.035 * max(total, 0.1), 0.004, 0.08))
+    """A length [m] for capsule radii: a fifth of the skeleton's median segment."""
+    lengths = [float(np.linalg.norm(end - start)) for _, start, end in frames.segments]
+    typical = float(np.median([v for v in lengths if v > 1e-6] or [0.1]))
+    return float(np.clip(0.2 * typical, 0.004, 0.08))
 
 
 class RobotScene:
@@ -75,56 +66,79 @@ class RobotScene:
         self._highlighted: frozenset[int] = frozenset()
         scene = server.scene
         self.links = [scene.add_frame(f"{root}/{k}", show_axes=False) for k in range(len(frames.names))]
+        #: The visuals drawn: (link index, the visual, its viser node).
+        self.visuals: list[tuple[int, Visual, Any]] = []
         drawn = set()
         if description is not None:
             for k, name in enumerate(frames.names):
                 for j, visual in enumerate(description.visuals.get(name, [])):
-                    if self._add_visual(f"{root}/{k}/v{j}", visual):
+                    handle = self._add_visual(f"{root}/{k}/v{j}", visual)
+                    if handle is not None:
                         drawn.add(k)
+                        self.visuals.append((k, visual, handle))
+        # Capsules for links whose visuals could not be drawn, or for every link without a
+        # description; a described link with no visual at all is an empty frame (not drawn).
+        bare = {k for k in range(len(frames.names)) if k not in drawn and
+                (description is None or description.visuals.get(frames.names[k]))}
         for k, start, end in frames.segments:
-            if k not in drawn:
+            if k in bare:
                 self._add_capsule(f"{root}/{k}/capsule", start, end)
         if description is not None:
-            fallback = sorted({frames.names[k] for k, _, _ in frames.segments if k not in drawn})
+            fallback = sorted({frames.names[k] for k in bare})
             if fallback:
                 self.notes.append("drawn as capsules (no mesh): " + ", ".join(fallback))
-        self.markers = []
+        self.markers: list[tuple[int, Any]] = []  # (coordinate, node)
         if markers:
             trimesh = require("trimesh", "viewer")
             cylinder = trimesh.creation.cylinder(radius=1.1 * self._radius, height=3.2 * self._radius,  # type: ignore[attr-defined]
                                                  sections=20)
-            for i, joint in enumerate(frames.robot.joints):
-                R = rotation_to(joint.axis)
-                self.markers.append(scene.add_mesh_simple(
-                    f"{root}/{frames.joint_link[i]}/joint", np.asarray(cylinder.vertices, np.float32),
+            for i, marker in enumerate(frames.markers):
+                if marker is None:
+                    continue
+                link, pose = marker
+                self.markers.append((i, scene.add_mesh_simple(
+                    f"{root}/{link}/joint{i}", np.asarray(cylinder.vertices, np.float32),
                     np.asarray(cylinder.faces, np.uint32), color=_MARKER_COLOR, opacity=0.6 if opacity is None
-                    else opacity, wxyz=matrix_to_quaternion(R), cast_shadow=False))
+                    else opacity, wxyz=matrix_to_quaternion(pose[:3, :3]), position=pose[:3, 3], cast_shadow=False)))
 
     # ------------------------------------------------------------------ building
-    def _add_visual(self, name: str, visual: Visual) -> bool:
+    def _add_visual(self, name: str, visual: Visual) -> Any:
+        """The visual's node, or None when it cannot be drawn (the reason joins the notes)."""
         scene = self._server.scene
         wxyz, position = matrix_to_quaternion(visual.origin[:3, :3]), visual.origin[:3, 3]
         rgb = (180, 180, 190) if visual.color is None else tuple(int(255 * c) for c in visual.color[:3])
+        opacity = None if visual.color is None or visual.color[3] >= 1 else float(visual.color[3])
         if visual.kind == "mesh":
             try:
                 data = glb_bytes(visual)
             except URDFError as exc:
                 if visual.path is not None:
                     self.notes.append(str(exc))
-                return False
-            scene.add_glb(name, data, wxyz=wxyz, position=position)
+                return None
             self.meshes_drawn += 1
-            return True
+            return scene.add_glb(name, data, wxyz=wxyz, position=position)
         if visual.kind == "box":
-            scene.add_box(name, color=rgb, dimensions=visual.size, wxyz=wxyz, position=position)
-        elif visual.kind == "sphere":
-            scene.add_icosphere(name, radius=visual.size[0], color=rgb, wxyz=wxyz, position=position)
+            return scene.add_box(name, color=rgb, dimensions=visual.size, wxyz=wxyz, position=position,
+                                 opacity=opacity)
+        if visual.kind == "sphere":
+            return scene.add_icosphere(name, radius=visual.size[0], color=rgb, wxyz=wxyz, position=position,
+                                       opacity=opacity)
+        if visual.kind == "triangles":
+            vertices, faces = visual.vertices, visual.faces
+            self.meshes_drawn += 1
         else:
             trimesh = require("trimesh", "viewer")
-            mesh = trimesh.creation.cylinder(radius=visual.size[0], height=visual.size[1], sections=24)  # type: ignore[attr-defined]
-            scene.add_mesh_simple(name, np.asarray(mesh.vertices, np.float32), np.asarray(mesh.faces, np.uint32),
-                                  color=rgb, wxyz=wxyz, position=position)
-        return True
+            creation: Any = trimesh.creation  # type: ignore[attr-defined]
+            if visual.kind == "capsule":
+                mesh = creation.capsule(height=visual.size[1], radius=visual.size[0], count=[16, 16])
+            elif visual.kind == "ellipsoid":
+                mesh = creation.icosphere(subdivisions=3, radius=1.0)
+                mesh.vertices = mesh.vertices * np.asarray(visual.size)
+            else:
+                mesh = creation.cylinder(radius=visual.size[0], height=visual.size[1], sections=24)
+            vertices, faces = mesh.vertices, mesh.faces
+        return scene.add_mesh_simple(name, np.asarray(vertices, np.float32), np.asarray(faces, np.uint32),
+                                     color=rgb, opacity=opacity, wxyz=wxyz, position=position)
 
     def _add_capsule(self, name: str, start: FloatArray, end: FloatArray) -> None:
         trimesh = require("trimesh", "viewer")
@@ -134,7 +148,7 @@ class RobotScene:
             R = np.eye(3)
         else:
             mesh = trimesh.creation.capsule(height=length, radius=self._radius, count=[16, 16])  # type: ignore[attr-defined]
-            R = rotation_to(end - start)
+            R = marker_pose(np.zeros(3), end - start)[:3, :3]
         self._server.scene.add_mesh_simple(
             name, np.asarray(mesh.vertices, np.float32), np.asarray(mesh.faces, np.uint32), color=self._color,
             opacity=self._opacity, wxyz=matrix_to_quaternion(R), position=0.5 * (start + end))
@@ -153,7 +167,7 @@ class RobotScene:
         chosen = frozenset(int(i) for i in joints)
         if chosen == self._highlighted:
             return
-        for i, marker in enumerate(self.markers):
+        for i, marker in self.markers:
             marker.color = HIGHLIGHT_COLOR if i in chosen else _MARKER_COLOR
         self._highlighted = chosen
 
