@@ -8,15 +8,22 @@ policies.
 from __future__ import annotations
 
 import dataclasses
-from typing import Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from kinverse._validate import positive_scalar, real_array
 from kinverse.clik import _loop_kernels as lk
+from kinverse.clik import frames_loop
 from kinverse.clik.laws.base import Compiled, Law, as_law
 from kinverse.clik.laws.null_space import Criterion, JointLimitAvoidance
+from kinverse.clik.policies import (
+    LIMIT_POLICIES,
+    VELOCITY_POLICIES,
+    LimitPolicy,
+    VelocityPolicy,
+    check_policies,
+)
 from kinverse.clik.tasks import Task
 from kinverse.exceptions import InputError, SolverError
 from kinverse.model.robot import Robot
@@ -24,18 +31,19 @@ from kinverse.model.robot import Robot
 __all__ = ["LIMIT_POLICIES", "VELOCITY_POLICIES", "ClosedLoop", "LimitPolicy", "VelocityPolicy"]
 
 FloatArray = NDArray[np.float64]
-LimitPolicy = Literal["clamp", "null_space", "ignore"]
-VelocityPolicy = Literal["scale", "clip"] | None
-LIMIT_POLICIES = ("clamp", "null_space", "ignore")
-VELOCITY_POLICIES = ("scale", "clip", None)
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class ClosedLoop:
     """One step of the closed loop, for a user's own real-time loop (same code as :func:`track`).
 
+    With a :class:`~kinverse.Model` for ``robot`` it is the multi-frame loop
+    (:class:`~kinverse.clik.frames_loop.FramesLoop`): ``task`` is then ``{frame: Task}`` or None,
+    it also takes ``free`` and ``locked``, and ``step(q, {frame: T_d}, twist_d)`` takes a target per
+    frame or a list of levels (task priority, ``docs/priority.md``).
+
     Args:
-        robot: The robot.
+        robot: The robot (or a Model, see above).
         controller: A control law (:class:`~kinverse.clik.laws.Law`).
         task: What the loop controls; the tool position by default.
         dt: Sampling time T > 0 [s].
@@ -71,14 +79,17 @@ class ClosedLoop:
     _task_gains: FloatArray | None = dataclasses.field(init=False, repr=False)
     _zero_twist: FloatArray = dataclasses.field(init=False, repr=False)
 
+    def __new__(cls, *args: object, **kwargs: object) -> ClosedLoop:
+        robot = args[0] if args else kwargs.get("robot")
+        if cls is ClosedLoop and type(robot) is not Robot and frames_loop.is_model(robot):
+            # Several frames: the loop of kinverse.clik.frames_loop, same arguments plus free/locked.
+            return frames_loop.FramesLoop(*args, **kwargs)  # type: ignore[arg-type, return-value]
+        return super().__new__(cls)
+
     def __post_init__(self) -> None:
         set_ = object.__setattr__
         set_(self, "dt", positive_scalar(self.dt, "sampling time dt [s]", error=SolverError))
-        if not isinstance(self.limits, str) or self.limits not in LIMIT_POLICIES:
-            raise SolverError(f"unknown limits policy {self.limits!r}; valid policies are {list(LIMIT_POLICIES)}")
-        if self.velocity_limits not in VELOCITY_POLICIES or isinstance(self.velocity_limits, bool):
-            raise SolverError(f"unknown velocity_limits policy {self.velocity_limits!r}; valid policies are "
-                              f"{list(VELOCITY_POLICIES)}")
+        check_policies(self.limits, self.velocity_limits)
         if not isinstance(self.task, Task):
             raise SolverError(f"task must be a kinverse Task, got {self.task!r}")
         self.task.check_robot(self.robot)
@@ -198,6 +209,8 @@ class ClosedLoop:
         if type(q) is not np.ndarray or q.dtype != np.float64 or not q.flags.c_contiguous:
             q = np.ascontiguousarray(real_array(q, "q", finite=False))
         if type(T_d) is not np.ndarray or T_d.dtype != np.float64 or not T_d.flags.c_contiguous:
+            if frames_loop.per_frame(T_d):
+                frames_loop.refuse_targets_for_robot(self.robot, "T_d")
             T_d = np.ascontiguousarray(real_array(T_d, "T_d", finite=False))
         n = self.robot.dof
         if q.shape != (n,) or T_d.shape != (4, 4):

@@ -37,12 +37,15 @@ a rate was at its limit are recorded as ``"velocity_scaled"``/``"velocity_clippe
 from __future__ import annotations
 
 import time
+from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING, overload
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from kinverse._validate import as_pose, positive_int, positive_scalar
 from kinverse.clik import _loop_kernels as lk
+from kinverse.clik import frames_loop
 from kinverse.clik.closed_loop import (
     LIMIT_POLICIES,
     VELOCITY_POLICIES,
@@ -50,12 +53,16 @@ from kinverse.clik.closed_loop import (
     LimitPolicy,
     VelocityPolicy,
 )
+from kinverse.clik.frames_result import FramesTrackResult
 from kinverse.clik.laws.base import Law
 from kinverse.clik.result import Event, TrackResult, read_only
 from kinverse.clik.tasks import Task
 from kinverse.clik.trajectories import Trajectory
 from kinverse.exceptions import InputError, SolverError
 from kinverse.model.robot import Robot
+
+if TYPE_CHECKING:
+    from kinverse.model.tree import Model
 
 __all__ = ["LIMIT_POLICIES", "VELOCITY_POLICIES", "ClosedLoop", "Event", "TrackResult", "converge", "track"]
 
@@ -163,9 +170,20 @@ def _steps(trajectory: Trajectory, dt: float | None) -> tuple[FloatArray, float]
     return np.full(N, dt), dt
 
 
+@overload
 def track(robot: Robot, trajectory: Trajectory, q0: ArrayLike, controller: Law, dt: float | None = None,
           task: Task | None = None, limits: LimitPolicy = "clamp", divergence: float = 1.0,
-          limit_gain: float = 100.0, velocity_limits: VelocityPolicy = None) -> TrackResult:
+          limit_gain: float = 100.0, velocity_limits: VelocityPolicy = None) -> TrackResult: ...
+@overload
+def track(robot: Model, trajectory: object, q0: ArrayLike, controller: Law, dt: float | None = None,
+          task: Mapping[str, Task] | None = None, limits: LimitPolicy = "clamp", divergence: float = 1.0,
+          limit_gain: float = 100.0, velocity_limits: VelocityPolicy = None, *, free: Sequence[str] | None = None,
+          locked: Mapping[str, float] | Sequence[str] | None = None) -> FramesTrackResult: ...
+def track(robot: Robot | Model, trajectory: object, q0: ArrayLike, controller: Law, dt: float | None = None,
+          task: Task | Mapping[str, Task] | None = None, limits: LimitPolicy = "clamp", divergence: float = 1.0,
+          limit_gain: float = 100.0, velocity_limits: VelocityPolicy = None, *,
+          free: Sequence[str] | None = None, locked: Mapping[str, float] | Sequence[str] | None = None
+          ) -> TrackResult | FramesTrackResult:
     """Track a desired trajectory with the discrete-time closed loop (on-line use of Fig. 2.1).
 
     Args:
@@ -189,11 +207,18 @@ def track(robot: Robot, trajectory: Trajectory, q0: ArrayLike, controller: Law, 
         InputError: for a bad q0 or trajectory.
         SolverError: for bad dt, limits, divergence, or a task the robot cannot have.
     """
+    if type(robot) is not Robot and frames_loop.is_model(robot):  # several frames: kinverse.clik.frames_loop
+        return frames_loop.track(robot, trajectory, q0, controller, dt, task, limits, divergence,  # type: ignore[arg-type]
+                                 limit_gain, velocity_limits, free=free, locked=locked)
     if not isinstance(trajectory, Trajectory):
+        if frames_loop.per_frame(trajectory):
+            frames_loop.refuse_targets_for_robot(robot, "trajectory")
         raise InputError(f"trajectory must be a kinverse.trajectories.Trajectory, got {type(trajectory).__name__}")
+    if free is not None or locked is not None:
+        frames_loop.refuse_subset_for_robot(robot)
     bound = positive_scalar(divergence, "divergence bound", error=SolverError)
     dts, mean_dt = _steps(trajectory, dt)
-    loop = ClosedLoop(robot, controller, Task.position() if task is None else task, float(dts[0]), limits,
+    loop = ClosedLoop(robot, controller, Task.position() if task is None else task, float(dts[0]), limits,  # type: ignore[arg-type]
                       limit_gain, velocity_limits)
     q = loop.check_start(q0)
     N = len(trajectory)
@@ -207,10 +232,23 @@ def track(robot: Robot, trajectory: Trajectory, q0: ArrayLike, controller: Law, 
 
 
 # ---------------------------------------------------------------------- converge
+@overload
 def converge(robot: Robot, target_pose: ArrayLike, q0: ArrayLike, controller: Law, dt: float = 1.0,
              task: Task | None = None, tolerance: float = 1e-6, max_iterations: int = 1000,
              time_budget: float | None = None, limits: LimitPolicy = "clamp", divergence: float = 10.0,
-             limit_gain: float = 100.0, velocity_limits: VelocityPolicy = None) -> TrackResult:
+             limit_gain: float = 100.0, velocity_limits: VelocityPolicy = None) -> TrackResult: ...
+@overload
+def converge(robot: Model, target_pose: object, q0: ArrayLike, controller: Law, dt: float = 1.0,
+             task: Mapping[str, Task] | None = None, tolerance: float = 1e-6, max_iterations: int = 1000,
+             time_budget: float | None = None, limits: LimitPolicy = "clamp", divergence: float = 10.0,
+             limit_gain: float = 100.0, velocity_limits: VelocityPolicy = None, *, free: Sequence[str] | None = None,
+             locked: Mapping[str, float] | Sequence[str] | None = None) -> FramesTrackResult: ...
+def converge(robot: Robot | Model, target_pose: object, q0: ArrayLike, controller: Law, dt: float = 1.0,
+             task: Task | Mapping[str, Task] | None = None, tolerance: float = 1e-6, max_iterations: int = 1000,
+             time_budget: float | None = None, limits: LimitPolicy = "clamp", divergence: float = 10.0,
+             limit_gain: float = 100.0, velocity_limits: VelocityPolicy = None, *,
+             free: Sequence[str] | None = None, locked: Mapping[str, float] | Sequence[str] | None = None
+             ) -> TrackResult | FramesTrackResult:
     """Drive q toward a constant target with the closed loop (off-line use of Fig. 2.1).
 
     The loop of :func:`track` with x̂ constant and ẋ̂ = 0, stopped when ‖e_k‖ <= tolerance.
@@ -241,13 +279,21 @@ def converge(robot: Robot, target_pose: ArrayLike, q0: ArrayLike, controller: La
         InputError: for a bad target or q0.
         SolverError: for bad dt, tolerance, budgets, limits or task.
     """
-    T_d = np.ascontiguousarray(as_pose(target_pose, "target_pose"))
+    if type(robot) is not Robot and frames_loop.is_model(robot):  # several frames: kinverse.clik.frames_loop
+        return frames_loop.converge(robot, target_pose, q0, controller, dt, task, tolerance,  # type: ignore[arg-type]
+                                    max_iterations, time_budget, limits, divergence, limit_gain, velocity_limits,
+                                    free=free, locked=locked)
+    if type(target_pose) is not np.ndarray and frames_loop.per_frame(target_pose):
+        frames_loop.refuse_targets_for_robot(robot, "target_pose")
+    if free is not None or locked is not None:
+        frames_loop.refuse_subset_for_robot(robot)
+    T_d = np.ascontiguousarray(as_pose(target_pose, "target_pose"))  # type: ignore[arg-type]
     tol = positive_scalar(tolerance, "tolerance", error=SolverError)
     ratio = positive_scalar(divergence, "divergence ratio", error=SolverError)
     iterations = positive_int(max_iterations, "max_iterations", error=SolverError)
     budget = None if time_budget is None else positive_scalar(time_budget, "time_budget [s]", error=SolverError)
     start_time = time.perf_counter()
-    loop = ClosedLoop(robot, controller, Task.position() if task is None else task, dt, limits, limit_gain,
+    loop = ClosedLoop(robot, controller, Task.position() if task is None else task, dt, limits, limit_gain,  # type: ignore[arg-type]
                       velocity_limits)
     q = loop.check_start(q0)
     e0 = loop.task.error(T_d, robot.fk(q))

@@ -1,0 +1,392 @@
+"""Several frames at once in the closed loop: :func:`kinverse.track`, :func:`kinverse.converge` and
+:class:`kinverse.ClosedLoop` on a :class:`~kinverse.Model` with a target per frame.
+
+The targets are ``{frame: target}`` (one level: the frames' tasks stacked, :mod:`kinverse.clik.multi`)
+or a list of such dicts or :class:`~kinverse.clik.hierarchy.Level` objects, highest priority
+first. At each sample k the loop computes::
+
+    e_1, J_1, xdot_1 = the first level's stacked task at q_k
+    q̇ = law(q_k, J_1, e_1, xdot_1)                    the caller's law and its null-space term
+    N_1 = I - J_1^+ J_1
+    q̇ += (J_i N_{i-1})^# (xdot_i + K_i e_i - J_i q̇)  for each level i below, N_i = N_{i-1} - ...
+
+then the joint-velocity policy, q_{k+1} = q_k + T q̇ and the joint-limit policy, as the serial
+loop (:mod:`kinverse.clik.loop`). Every correction of a lower level lies in the null space of the
+levels above it, so it never disturbs them (:mod:`kinverse.clik.hierarchy`, ``docs/priority.md``).
+Coordinates that move no target frame, or that the caller locks, keep their start values.
+
+The multi-frame step runs the law's Python step (:meth:`~kinverse.clik.laws.Law.joint_velocity`)
+on the stacked task; the compiled loop serves one serial chain.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from kinverse._validate import positive_int, positive_scalar, real_array
+from kinverse.clik.frames_result import FramesTrackResult
+from kinverse.clik.hierarchy import Level, Plan, as_levels, pinv_projector, plan_levels
+from kinverse.clik.laws.base import Law, as_law
+from kinverse.clik.laws.null_space import JointLimitAvoidance
+from kinverse.clik.multi import check_model, joint_subset
+from kinverse.clik.policies import check_policies
+from kinverse.clik.tasks import Task
+from kinverse.clik.trajectories import Trajectory
+from kinverse.exceptions import InputError, SolverError
+
+__all__ = ["FramesLoop", "converge", "is_model", "per_frame", "refuse_subset_for_robot", "refuse_targets_for_robot",
+           "track"]
+
+FloatArray = NDArray[np.float64]
+#: Relative cut-off of the projectors' singular values.
+_RCOND = 1e-10
+#: [rad] or [m] per step: below this, lower levels that are not met count as settled (converge).
+SETTLED = 1e-9
+Stop = Callable[[FloatArray, list[FloatArray], FloatArray], tuple[bool, bool]]
+
+
+def is_model(robot: object) -> bool:
+    """Whether ``robot`` is a whole-robot :class:`~kinverse.Model` (the entry points' dict branch)."""
+    return hasattr(robot, "frame_data") and hasattr(robot, "fk_jacobian") and hasattr(robot, "joint_names")
+
+
+def per_frame(value: object) -> bool:
+    """Whether ``value`` is given per frame: a dict, or a list of dicts or levels (not a nested-list pose)."""
+    if isinstance(value, Mapping):
+        return True
+    return isinstance(value, (list, tuple)) and bool(value) and (isinstance(value[0], (Mapping, Level)))
+
+
+def refuse_subset_for_robot(robot: object) -> None:
+    """The error for ``free``/``locked`` on a serial Robot.
+
+    Raises:
+        SolverError: always.
+    """
+    raise SolverError(f"free and locked choose the joints of a kinverse.Model that may move; {type(robot).__name__} "
+                      f"{getattr(robot, 'name', '')!r} moves all its joints (build a shorter chain to lock some)")
+
+
+def refuse_targets_for_robot(robot: object, what: str) -> None:
+    """The error for a dict or list of targets on a serial Robot (it has one tool).
+
+    Raises:
+        InputError: always.
+    """
+    raise InputError(f"{what} is a dict or list of targets per frame, but {type(robot).__name__} "
+                     f"{getattr(robot, 'name', '')!r} is one serial chain with one tool: pass one target, or "
+                     "use a kinverse.Model (Model.from_urdf, Model.from_mjcf) for several frames")
+
+
+class FramesLoop:
+    """:class:`kinverse.ClosedLoop` on a :class:`~kinverse.Model`: one step toward a target per frame.
+
+    ``ClosedLoop(model, law, ...)`` builds one. Its :meth:`step` takes the targets of this
+    instant: ``{frame: pose (4, 4) or position (3,)}`` or a list of levels (see the module).
+
+    Args:
+        model: The model.
+        controller: A control law (it runs the first level).
+        task: None, or ``{frame: Task}`` (the full pose for a pose target, the position for a
+            position target unless given).
+        dt: Sampling time T > 0 [s].
+        limits: ``"clamp"``, ``"null_space"`` or ``"ignore"`` (as the serial loop).
+        limit_gain: Gain of the joint-limit avoidance of ``"null_space"``.
+        velocity_limits: ``"scale"``, ``"clip"`` or None (the model's velocity limits).
+        free: Names of the coordinates that may move (default: all that move a target frame).
+        locked: Coordinates held: names, or ``{name: value}``.
+
+    Raises:
+        SolverError: as :class:`kinverse.ClosedLoop`, and for a task that is not a dict.
+    """
+
+    def __init__(self, model: Any, controller: Law, task: Mapping[str, Task] | None = None, dt: float = 1e-3,
+                 limits: str = "clamp", limit_gain: float = 100.0, velocity_limits: str | None = None, *,
+                 free: Sequence[str] | None = None,
+                 locked: Mapping[str, float] | Sequence[str] | None = None) -> None:
+        self.model = check_model(model)
+        self.controller = controller
+        if task is not None and not isinstance(task, Mapping):
+            raise SolverError(f"with a Model, task must be a dict {{frame name: Task}}, got {type(task).__name__}; "
+                              "a Task alone belongs to one serial chain (model.chain(frame))")
+        self.task = task
+        self.dt = positive_scalar(dt, "sampling time dt [s]", error=SolverError)
+        check_policies(limits, velocity_limits)
+        self.limits, self.velocity_limits = limits, velocity_limits
+        self.free, self.locked = free, locked
+        law = as_law(controller).bind(model, Task.pose())
+        if limits == "null_space":
+            term = JointLimitAvoidance(model, positive_scalar(limit_gain, "limit_gain", error=SolverError))
+            law = law.with_null_space(term)
+        self.law = law
+
+    def __repr__(self) -> str:
+        return (f"ClosedLoop(model={self.model.name!r}, controller={self.controller!r}, dt={self.dt}, "
+                f"limits={self.limits!r}, velocity_limits={self.velocity_limits!r})")
+
+    @property
+    def compiled(self) -> bool:
+        """False: the multi-frame step runs the law's Python step."""
+        return False
+
+    def plans(self, targets: object, what: str = "targets") -> tuple[list[Plan], FloatArray | None]:
+        """The checked levels of ``targets`` and the trajectories' times (or None)."""
+        if isinstance(targets, Trajectory):
+            raise InputError(f"{what} is one trajectory, but model {self.model.name!r} has many frames: pass "
+                             "{frame name: trajectory}")
+        if not isinstance(targets, (Mapping, Sequence)) or isinstance(targets, (str, bytes)):
+            raise InputError(f"{what} must be a dict {{frame name: target}} or a list of levels for model "
+                             f"{self.model.name!r}, got {type(targets).__name__}")
+        return plan_levels(self.model, as_levels(targets), self.task)
+
+    def start(self, plans: list[Plan], q0: ArrayLike, name: str = "q0") -> tuple[FloatArray, NDArray[np.bool_]]:
+        """q0 checked (inside the limits unless ``limits="ignore"``, locked values written in) and the free mask."""
+        model = self.model
+        subset = joint_subset(model, np.concatenate([p.goal.index for p in plans]), self.free, self.locked)
+        q = np.array(model.check_q(q0, name), dtype=float)
+        if q.shape != (model.dof,):
+            raise InputError(f"{name} must have shape ({model.dof},), got {q.shape}")
+        q = subset.apply(model, q)
+        if self.limits != "ignore":
+            out = np.flatnonzero((q < model.lower) | (q > model.upper))
+            if out.size:
+                raise InputError(f"{name} is outside the joint limits at joints {[model.joint_names[i] for i in out]} "
+                                 f"(values {q[out].tolist()}); pass limits='ignore' to run anyway")
+        free = np.zeros(model.dof, dtype=bool)
+        free[subset.free] = True
+        if self.velocity_limits is not None and not np.all(np.isfinite(model.velocity_limits[free])):
+            missing = [model.joint_names[i] for i in np.flatnonzero(free & ~np.isfinite(model.velocity_limits))]
+            raise SolverError(f"velocity_limits={self.velocity_limits!r} needs a velocity limit on every free joint; "
+                              f"model {model.name!r} has none for {missing}")
+        return q, free
+
+    def velocity(self, plans: list[Plan], k: int, q: FloatArray, free: NDArray[np.bool_]
+                 ) -> tuple[FloatArray, list[FloatArray], FloatArray]:
+        """(q̇ (n,) before the policies, each level's stacked error, the law's applied gains) at sample k."""
+        model, law = self.model, self.law
+        goal = plans[0].at(k)
+        e, J, xdot = goal.stacked(model, q, plans[0].twists[min(k, plans[0].twists.shape[0] - 1)])
+        J[:, ~free] = 0.0  # a locked joint does not move the task
+        qdot = real_array(law.joint_velocity(q, J, e, xdot), f"the joint velocity of {law!r}", error=SolverError,
+                          finite=False)
+        if qdot.shape != (model.dof,):
+            raise SolverError(f"{law!r}.joint_velocity must return ({model.dof},) values, got shape {qdot.shape}"[:300])
+        qdot = np.where(free, qdot, 0.0)
+        errors = [e]
+        if len(plans) > 1:
+            cols = np.flatnonzero(free)
+            N = np.eye(cols.size) - pinv_projector(J[:, cols], 0.0, _RCOND)[1]
+            qd = qdot[cols]
+            for plan in plans[1:]:
+                e_i, J_i, xdot_i = plan.at(k).stacked(model, q, plan.twists[min(k, plan.twists.shape[0] - 1)])
+                Jc = J_i[:, cols]
+                inverse, projector = pinv_projector(Jc @ N, plan.damping, _RCOND)
+                qd = qd + inverse @ (xdot_i + plan.gain * e_i - Jc @ qd)
+                N = N - projector
+                errors.append(e_i)
+            qdot[cols] = qd
+        return qdot, errors, np.asarray(law.applied_gains(J), dtype=float)
+
+    def advance(self, q: FloatArray, qdot: FloatArray, dt: float) -> tuple[FloatArray, FloatArray]:
+        """(q̇, q_next) after the velocity policy, the Euler step and the joint-limit policy."""
+        model = self.model
+        if self.velocity_limits is not None:
+            vmax = model.velocity_limits
+            if self.velocity_limits == "scale":
+                over = np.abs(qdot) > vmax
+                if np.any(over):
+                    qdot = qdot * float(np.min(vmax[over] / np.abs(qdot[over])))
+            else:
+                qdot = np.clip(qdot, -vmax, vmax)
+        q_next = q + dt * qdot
+        if self.limits != "ignore":
+            q_next = np.clip(q_next, model.lower, model.upper)
+            qdot = (q_next - q) / dt
+        return qdot, q_next
+
+    def step(self, q: ArrayLike, targets: object, twist_d: object = None) -> tuple[FloatArray, FloatArray]:
+        """One step: q̇_k toward this instant's targets, and q_{k+1} = q_k + T q̇_k (policies applied).
+
+        Args:
+            q: Current coordinates (n,) (locked coordinates are held at their values).
+            targets: ``{frame: pose (4, 4) or position (3,)}`` or a list of levels.
+            twist_d: Desired twists ``{frame: (6,) [m/s; rad/s]}`` (one level), or one such dict
+                (or None) per level; zero when None.
+
+        Returns:
+            ``(qdot, q_next)``, each (n,).
+
+        Raises:
+            InputError: for bad targets, q, or twists of unknown frames or shapes.
+        """
+        plans, times = self.plans(targets)
+        if times is not None:
+            raise InputError("step takes fixed targets for this instant (poses or positions), not trajectories")
+        given: Any = [twist_d] if isinstance(twist_d, Mapping) or twist_d is None else twist_d
+        if isinstance(given, (str, bytes)) or not isinstance(given, Sequence) or len(given) > len(plans):
+            raise InputError(f"twist_d must be {{frame: twist (6,)}} or one such dict per level ({len(plans)}), "
+                             f"got {type(twist_d).__name__}")
+        for i, level in enumerate(given):
+            if level is None:
+                continue
+            if not isinstance(level, Mapping):
+                raise InputError(f"twist_d[{i}] must be a dict {{frame: twist (6,)}}, got {type(level).__name__}")
+            frames = plans[i].goal.frames
+            for frame, twist in level.items():
+                if frame not in frames:
+                    raise InputError(f"twist_d names {frame!r}, which has no target in level {i} (frames {list(frames)})")
+                plans[i].twists[0, frames.index(frame)] = real_array(twist, f"twist_d[{frame!r}]", (6,))
+        q_now, free = self.start(plans, q, "q")
+        qdot, _, _ = self.velocity(plans, 0, q_now, free)
+        return self.advance(q_now, qdot, self.dt)
+
+    def run(self, plans: list[Plan], q0: ArrayLike, dts: FloatArray, rows: int, bound: float | Callable[[float], float],
+            stop: Stop | None, budget: float | None = None, start_time: float = 0.0) -> dict[str, Any]:
+        """Up to ``rows`` steps from q0: the multi-frame driver of track and converge.
+
+        ``bound`` is the divergence bound on the first level's ‖e‖ (or a function of ‖e_0‖);
+        ``stop(q, errors, qdot)`` returns (done, first level met) for converge.
+        """
+        model = self.model
+        q, free = self.start(plans, q0)
+        Q, QD, G = [], [], []
+        E: list[list[FloatArray]] = [[] for _ in plans]
+        status, diverged_at, met = "ran", None, False
+        for k in range(rows):
+            qdot, errors, gains = self.velocity(plans, k, q, free)
+            norm = float(np.sqrt(errors[0] @ errors[0]))
+            if k == 0 and callable(bound):
+                bound = bound(norm)
+            if not (norm <= bound) or not np.all(np.isfinite(qdot)):  # type: ignore[operator]
+                status, diverged_at = "diverged", k
+                break
+            qdot, q_next = self.advance(q, qdot, float(dts[min(k, dts.size - 1)]))
+            Q.append(q)
+            QD.append(qdot)
+            G.append(gains)
+            for i, e in enumerate(errors):
+                E[i].append(e)
+            if stop is not None:
+                done, met = stop(q, errors, qdot)
+                if done:
+                    status = "converged"
+                    break
+            if budget is not None and k + 1 < rows and time.perf_counter() - start_time > budget:
+                status = "time_budget"
+                break
+            q = q_next
+        K = len(Q)
+        return {"q": np.array(Q).reshape(K, model.dof), "qdot": np.array(QD).reshape(K, model.dof),
+                "gains": np.array(G).reshape(K, -1) if K else np.zeros((0, 0)),
+                "errors": [np.array(e).reshape(K, p.goal.m) for e, p in zip(E, plans)],
+                "status": status, "diverged_at": diverged_at, "met": met}
+
+    def result(self, plans: list[Plan], t: FloatArray, out: dict[str, Any], status: str, dt: float,
+               converged: bool | None) -> FramesTrackResult:
+        """The run's :class:`~kinverse.clik.frames_result.FramesTrackResult`."""
+        K = out["q"].shape[0]
+        Q, QD = out["q"], out["qdot"]
+        pos, ori, poses = [], [], []
+        for plan in plans:
+            p, o = np.empty((K, len(plan.goal))), np.empty((K, len(plan.goal)))
+            for k in range(K):
+                p[k], o[k] = plan.at(k).errors(self.model, Q[k])
+            pos.append(p)
+            ori.append(o)
+            poses.append(plan.poses[:K] if plan.poses.shape[0] > 1 else np.repeat(plan.poses, K, axis=0))
+        errors = out["errors"]
+        norms = np.sqrt(np.einsum("ij,ij->i", errors[0], errors[0]))
+        t = np.array(t[:K], dtype=float)
+        for a in [t, Q, QD, norms, out["gains"], *errors, *pos, *ori, *poses]:
+            a.setflags(write=False)
+        return FramesTrackResult(t, Q, QD, tuple(p.goal.frames for p in plans), tuple(pos), tuple(ori), converged,
+                                 status, out["diverged_at"], errors[0], norms, out["gains"], repr(self.controller),
+                                 dt, self.model, tuple(p.goal.tasks for p in plans), tuple(poses), tuple(errors),
+                                 self.law.singular_threshold, self.velocity_limits)
+
+
+def _steps(times: FloatArray, dt: float | None, what: str) -> tuple[FloatArray, float]:
+    """Per-sample steps (N,) [s] and the mean step, as the serial loop reads a trajectory's times."""
+    N = times.size
+    if dt is None:
+        if N < 2:
+            raise SolverError("a single-sample trajectory needs an explicit dt")
+        d = np.diff(times)
+        return np.append(d, d[-1]), float(d.mean())
+    dt = positive_scalar(dt, "sampling time dt [s]", error=SolverError)
+    if N > 1:
+        d = np.diff(times)
+        if not np.allclose(d, dt, rtol=1e-9, atol=0.0):
+            raise SolverError(f"dt = {dt} s differs from the step of {what} (from {d.min()} to {d.max()} s); the loop "
+                              "samples the trajectories at their own times: build them with this dt, or pass dt=None")
+    return np.full(N, dt), dt
+
+
+def track(model: Any, targets: object, q0: ArrayLike, controller: Law, dt: float | None = None,
+          task: Mapping[str, Task] | None = None, limits: str = "clamp", divergence: float = 1.0,
+          limit_gain: float = 100.0, velocity_limits: str | None = None, *, free: Sequence[str] | None = None,
+          locked: Mapping[str, float] | Sequence[str] | None = None) -> FramesTrackResult:
+    """:func:`kinverse.track` on a Model: a trajectory per frame (fixed targets may be mixed in).
+
+    Every trajectory must have the same times; ``divergence`` bounds the first level's ‖e‖.
+
+    Raises:
+        InputError: for bad targets (unknown frames with near matches, shapes), trajectories of
+            different lengths or times, no trajectory at all, or a bad q0.
+        SolverError: for bad dt, policies, tasks or gains.
+    """
+    loop = FramesLoop(model, controller, task, 1.0 if dt is None else dt, limits, limit_gain, velocity_limits,
+                      free=free, locked=locked)
+    plans, times = loop.plans(targets)
+    if times is None:
+        raise InputError("track follows trajectories: give at least one frame a kinverse Trajectory "
+                         "(converge drives fixed targets)")
+    dts, mean_dt = _steps(times, dt, "the trajectories")
+    bound = positive_scalar(divergence, "divergence bound", error=SolverError)
+    out = loop.run(plans, q0, dts, times.size, bound, None)
+    status = "diverged" if out["status"] == "diverged" else "completed"
+    return loop.result(plans, times, out, status, mean_dt, None)
+
+
+def converge(model: Any, targets: object, q0: ArrayLike, controller: Law, dt: float = 1.0,
+             task: Mapping[str, Task] | None = None, tolerance: float = 1e-6, max_iterations: int = 1000,
+             time_budget: float | None = None, limits: str = "clamp", divergence: float = 10.0,
+             limit_gain: float = 100.0, velocity_limits: str | None = None, *, free: Sequence[str] | None = None,
+             locked: Mapping[str, float] | Sequence[str] | None = None,
+             stop: Stop | None = None) -> FramesTrackResult:
+    """:func:`kinverse.converge` on a Model: fixed targets per frame.
+
+    The run stops when the first level's ‖e‖ <= tolerance and every lower level's is too, or
+    no joint moves more than 1e-9 per step (a lower level incompatible with those above settles
+    at its best in their null space); ``converged`` says whether the first level was met.
+    ``stop`` replaces that rule: ``stop(q, errors, qdot) -> (done, first level met)``.
+
+    Raises:
+        InputError: for bad targets (trajectories included) or q0.
+        SolverError: for bad dt, tolerance, budgets, policies or tasks.
+    """
+    tol = positive_scalar(tolerance, "tolerance", error=SolverError)
+    ratio = positive_scalar(divergence, "divergence ratio", error=SolverError)
+    iterations = positive_int(max_iterations, "max_iterations", error=SolverError)
+    budget = None if time_budget is None else positive_scalar(time_budget, "time_budget [s]", error=SolverError)
+    start_time = time.perf_counter()
+    loop = FramesLoop(model, controller, task, dt, limits, limit_gain, velocity_limits, free=free, locked=locked)
+    plans, times = loop.plans(targets)
+    if times is not None:
+        raise InputError("converge takes fixed targets (poses or positions); track follows trajectories")
+
+    def by_norm(q: FloatArray, errors: list[FloatArray], qdot: FloatArray) -> tuple[bool, bool]:
+        met = [float(np.sqrt(e @ e)) <= tol for e in errors]
+        return met[0] and (all(met) or float(np.abs(loop.dt * qdot).max()) < SETTLED), met[0]
+
+    out = loop.run(plans, q0, np.array([loop.dt]), iterations + 1, lambda e0: ratio * max(e0, tol),
+                   by_norm if stop is None else stop, budget, start_time)
+    status = "max_iterations" if out["status"] == "ran" else out["status"]
+    t = np.arange(out["q"].shape[0], dtype=float) * loop.dt
+    converged = status == "converged" or bool(out["met"])
+    return loop.result(plans, t, out, status, loop.dt, converged)
