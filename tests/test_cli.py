@@ -159,7 +159,7 @@ def test_unreadable_urdf_files(capsys, tmp_path):
     code, _, err = run(capsys, "fk", DATA / "dexter.urdf", "--tip-link", "nolink", 0, 0, 0, 0)
     assert code == 2 and "nolink" in err
     code, _, err = run(capsys, "fk", "dexter", "--tip-link", "tool", 0, 0, 0, 0)
-    assert_one_line_error(code, err, "apply to a URDF path")
+    assert_one_line_error(code, err, "apply to a URDF or MJCF path")
 
 
 # ---------------------------------------------------------------------------- jacobian

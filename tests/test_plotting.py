@@ -177,3 +177,68 @@ def test_animation_progress_bar_only_when_asked(run, tmp_path, capsys):
     assert capsys.readouterr().err == ""
     plotting.save_animation(robot, t, q, tmp_path / "b.gif", frames=3, dpi=30, show_progress=True)
     assert "rendering b.gif" in capsys.readouterr().err
+
+
+def _tree_models():
+    """A URDF tree (example-robot-data's Baxter) and an MJCF tree (gymnasium's pusher), as available."""
+    import importlib.metadata
+    import os
+
+    from kinverse import Model
+
+    models = []
+    try:
+        dist = importlib.metadata.distribution("example-robot-data")
+        path = next(str(dist.locate_file(f)) for f in dist.files or () if str(f).endswith("baxter_description/urdf/baxter.urdf"))
+        models.append(pytest.param(lambda: Model.from_urdf(path), ["left_gripper", "right_gripper"], id="baxter"))
+    except (importlib.metadata.PackageNotFoundError, StopIteration):
+        pass
+    try:
+        import gymnasium
+        import mujoco  # noqa: F401
+
+        pusher = os.path.join(os.path.dirname(gymnasium.__file__), "envs", "mujoco", "assets", "pusher.xml")
+        models.append(pytest.param(lambda: Model.from_mjcf(pusher), ["tips_arm", "object"], id="pusher-mjcf"))
+    except ImportError:
+        pass
+    return models
+
+
+@pytest.mark.parametrize("make, frames", _tree_models())
+def test_tree_plot_draws_every_segment_at_the_frames(make, frames, tmp_path, rng):
+    model = make()
+    q = rng.uniform(np.maximum(model.lower, -2.0), np.minimum(model.upper, 2.0))
+    ax = plotting.plot_model(model, q, frames, desired=model.fk(q[None], frames[0]), title="tree")
+    lines = {line.get_gid(): line for line in ax.get_lines() if line.get_gid()}
+    drawn = np.column_stack(lines["links"].get_data_3d())
+    ends = drawn.reshape(-1, 3, 3)
+    assert np.all(np.isnan(ends[:, 2]))  # NaN rows separate the segments
+    poses = model.fk(q)
+    # Every frame but the root is the child end of exactly one segment, starting at its parent frame.
+    children = [model.frames.index(name) for name in model.frames[1:]]
+    assert len(ends) == len(children)
+    for start, end in ends[:, :2]:
+        k = int(np.argmin(np.linalg.norm(poses[:, :3, 3] - end, axis=1)))
+        np.testing.assert_allclose(end, poses[k, :3, 3], atol=1e-12)
+        assert np.min(np.linalg.norm(poses[:, :3, 3] - start, axis=1)) < 1e-12
+    _, pairs = plotting.tree_segments(model, q)
+    np.testing.assert_allclose(ends[:, 0], poses[pairs[:, 0], :3, 3], atol=1e-12)
+    np.testing.assert_allclose(ends[:, 1], poses[pairs[:, 1], :3, 3], atol=1e-12)
+    assert sorted(pairs[:, 1].tolist()) == children
+    # Each segment joins a link to its parent as the file says (the joint whose child it is; through
+    # the unnamed links between the joints of one MJCF body).
+    by_child = model.description.by_child
+    for parent, child in pairs:
+        above = by_child[model.frames[child]].parent
+        while above not in model.frames:
+            above = by_child[above].parent
+        assert above == model.frames[parent]
+    for name in frames:
+        marker = np.array([v[0] for v in lines[f"frame:{name}"].get_data_3d()])
+        np.testing.assert_allclose(marker, model.fk(q, name)[:3, 3], atol=1e-12)
+    np.testing.assert_allclose(np.column_stack(lines["frames"].get_data_3d()), poses[:, :3, 3], atol=1e-12)
+    _assert_drawn(plotting.save_figure(ax.figure, tmp_path / "tree.png"))
+    with pytest.raises(KinverseError, match="did you mean"):
+        plotting.plot_model(model, q, [frames[0] + "x"])
+    with pytest.raises(InputError, match="one configuration"):
+        plotting.plot_model(model, np.tile(q, (2, 1)))

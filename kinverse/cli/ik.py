@@ -1,4 +1,4 @@
-"""``kinverse ik``: joint values that put the tool at a target."""
+"""``kinverse ik``: joint values that put the tool, or named frames of a whole tree, at targets."""
 
 from __future__ import annotations
 
@@ -10,20 +10,26 @@ import numpy as np
 
 from kinverse._validate import as_pose
 from kinverse.cli._common import (
+    SERIAL_FRAME,
     add_command,
     add_robot_arguments,
     check_rows,
     count,
     finite,
     joint_values,
-    load_robot,
+    load_subject,
+    model_joint_values,
     pose_fields,
     positive,
     print_json,
+    prismatic,
 )
 from kinverse.clik.tasks import Task
-from kinverse.exceptions import InputError
+from kinverse.exceptions import InputError, SolverError
+from kinverse.model.robot import Robot
+from kinverse.model.tree import Model
 from kinverse.solve import solve
+from kinverse.solve.multi import solve_frames
 from kinverse.transforms import quaternion_to_matrix, rpy_to_matrix
 
 __all__ = ["register", "run"]
@@ -35,8 +41,18 @@ def register(sub: Any) -> None:
                     "examples:\n  kinverse ik panda --xyz 0.4 0.1 0.5 --rpy 3.14159 0 0 --seed 1\n"
                     "  kinverse ik puma560 --xyz 0.45 -0.15 0.43              # position only\n"
                     "  kinverse ik dexter --xyz 0 0.5 0.6 --method transpose-robust --json\n"
-                    "  kinverse ik ur5 --matrix 1 0 0 0.3  0 -1 0 0.2  0 0 -1 0.3  0 0 0 1", run)
-    add_robot_arguments(p, with_q=False)
+                    "  kinverse ik ur5 --matrix 1 0 0 0.3  0 -1 0 0.2  0 0 -1 0.3  0 0 0 1\n"
+                    "  kinverse ik baxter.urdf --frame left_gripper --xyz 0.6 0.4 0.3     # one frame of a tree\n"
+                    "  kinverse ik baxter.urdf --frame left_gripper --frame right_gripper \\\n"
+                    "      --target left_gripper=0.6,0.4,0.3 --target right_gripper=0.6,-0.4,0.3,1,0,0,0\n\n"
+                    "--target FRAME=X,Y,Z[,R,P,Y | ,QW,QX,QY,QZ]: a target per --frame, a position [m], with rpy\n"
+                    "[rad] (or --deg) or a unit quaternion; one --frame may take --xyz/--rpy/--quat/--matrix instead.\n"
+                    "the frames of a file's tree are solved together (one configuration of every coordinate,\n"
+                    "method lm); q and --q0 are then every coordinate, in the order 'kinverse robots FILE' lists.",
+                    run)
+    add_robot_arguments(p, with_q=False, frames=True)
+    p.add_argument("--target", action="append", metavar="FRAME=X,Y,Z[,...]",
+                   help="the target of one --frame (repeatable; see below)")
     p.add_argument("--xyz", type=finite, nargs=3, metavar=("X", "Y", "Z"), help="target position [m]")
     orientation = p.add_mutually_exclusive_group()
     orientation.add_argument("--rpy", type=finite, nargs=3, metavar=("R", "P", "Y"),
@@ -63,12 +79,12 @@ def register(sub: Any) -> None:
                    help="reject solutions outside the limits (default) or project every step onto them")
 
 
-def _unit_quaternion(values: Sequence[float]) -> np.ndarray:
+def _unit_quaternion(values: Sequence[float], what: str = "--quat W X Y Z") -> np.ndarray:
     qv = np.array(values, dtype=float)
     norm = float(np.linalg.norm(qv))
     # Quaternions typed at a shell carry 3-4 decimals; accept those, reject the rest.
     if not abs(norm - 1.0) <= 1e-3:
-        raise InputError(f"--quat W X Y Z must have unit norm (within 1e-3), got norm {norm:.6g}")
+        raise InputError(f"{what} must have unit norm (within 1e-3), got norm {norm:.6g}")
     return qv / norm
 
 
@@ -90,6 +106,50 @@ def _target(args: argparse.Namespace) -> tuple[np.ndarray, bool]:
         T[:3, :3] = quaternion_to_matrix(_unit_quaternion(args.quat))
         return T, True
     return T, False
+
+
+def _frame_target(text: str, deg: bool) -> tuple[str, np.ndarray, bool]:
+    """``FRAME=X,Y,Z[,R,P,Y | ,QW,QX,QY,QZ]``: the frame, its target pose (4, 4), whether oriented."""
+    frame, equals, numbers = text.rpartition("=")
+    try:
+        values = [finite(v) for v in numbers.split(",")] if equals and frame else []
+    except argparse.ArgumentTypeError as exc:
+        raise InputError(f"--target {text!r}: {exc}") from None
+    if len(values) not in (3, 6, 7):
+        raise InputError(f"--target takes FRAME=X,Y,Z (a position [m]), FRAME=X,Y,Z,R,P,Y (with rpy) or "
+                         f"FRAME=X,Y,Z,QW,QX,QY,QZ (with a unit quaternion), got {text!r}")
+    T = np.eye(4)
+    T[:3, 3] = values[:3]
+    if len(values) == 6:
+        T[:3, :3] = rpy_to_matrix(*(np.radians(values[3:]) if deg else values[3:]))
+    elif len(values) == 7:
+        T[:3, :3] = quaternion_to_matrix(_unit_quaternion(values[3:], f"--target {frame}"))
+    return frame, T, len(values) > 3
+
+
+def _targets(args: argparse.Namespace, frames: list[str]) -> dict[str, tuple[np.ndarray, bool]]:
+    """Each --frame's target pose and whether it is oriented."""
+    shaped = any(getattr(args, k) is not None for k in ("xyz", "rpy", "quat", "matrix"))
+    if not args.target:
+        if len(frames) > 1:
+            raise InputError(f"several --frame ({', '.join(frames)}) need a --target FRAME=X,Y,Z[,...] each")
+        return {frames[0]: _target(args)}
+    if shaped:
+        raise InputError("give the targets either as --target FRAME=... (one per --frame) or as "
+                         "--xyz/--rpy/--quat/--matrix (one frame), not both")
+    out: dict[str, tuple[np.ndarray, bool]] = {}
+    for text in args.target:
+        frame, T, oriented = _frame_target(text, args.deg)
+        if frame not in frames:
+            raise InputError(f"--target names frame {frame!r}, which is not given with --frame "
+                             f"(--frame: {', '.join(frames) or 'none'})")
+        if frame in out:
+            raise InputError(f"--target names frame {frame!r} twice")
+        out[frame] = (T, oriented)
+    missing = [f for f in frames if f not in out]
+    if missing:
+        raise InputError(f"--frame {', '.join(missing)} has no --target FRAME=X,Y,Z[,...]")
+    return out
 
 
 def _task(args: argparse.Namespace, oriented: bool) -> tuple[Task, bool]:
@@ -122,8 +182,16 @@ def _options(args: argparse.Namespace, task: Task) -> dict[str, Any]:
 
 def run(args: argparse.Namespace) -> int:
     """Solve and print; 0 when solved, 1 when not."""
-    robot = load_robot(args)
-    T, oriented = _target(args)
+    subject, frames = load_subject(args)
+    if isinstance(subject, Model) and frames is not None:
+        return _run_frames(args, subject, frames)
+    robot: Robot = subject  # type: ignore[assignment]
+    if args.frame:
+        T, oriented = _targets(args, [SERIAL_FRAME])[SERIAL_FRAME]
+    else:
+        if args.target:
+            raise InputError(f"--target FRAME=... goes with --frame (a serial robot's frame is {SERIAL_FRAME!r})")
+        T, oriented = _target(args)
     task, position_only = _task(args, oriented)
     options = _options(args, task)
     q0 = None if args.q0 is None else joint_values(args.q0, robot, args.deg, "--q0")
@@ -162,6 +230,60 @@ def run(args: argparse.Namespace) -> int:
     if not position_only:
         line += f", orientation error {data['orientation_error']:.3e} rad"
     print(line)
+    print(f"{data['iterations']} iterations, {data['restarts']} restarts, {data['time'] * 1e3:.3f} ms, "
+          f"seed {args.seed}")
+    print("q as a line: " + " ".join(f"{v:.9g}" for v in q * scale))
+    return 0 if result.success else 1
+
+
+def _run_frames(args: argparse.Namespace, model: Model, frames: list[str]) -> int:
+    """Every --frame of a tree at its target at once (:func:`kinverse.solve.multi.solve_frames`)."""
+    if args.method != "lm" or args.joint_limits == "project":
+        raise SolverError(f"the frames of a tree are solved together with --method lm and --joint-limits reject; "
+                          f"--method {args.method} and --joint-limits project apply to a serial chain "
+                          "(--tip-link)")
+    targets = _targets(args, frames)
+    tasks, goals, position_only = {}, {}, {}
+    for frame, (T, oriented) in targets.items():
+        tasks[frame], position_only[frame] = _task(args, oriented)
+        goals[frame] = T[:3, 3] if position_only[frame] else T
+    options = _options(args, Task.pose())
+    for key in ("task", "method", "joint_limits"):
+        options.pop(key, None)
+    q0 = None if args.q0 is None else model_joint_values(args.q0, model, args.deg, "--q0")
+    result = solve_frames(model, goals, q0, tasks=tasks, **options)
+    q = np.asarray(result.q, dtype=float)
+    reached = model.fk(q, frames)
+    per_frame = {
+        frame: {"task": tasks[frame].name, "rows": list(tasks[frame].rows), "success": bool(result.frame_success[i]),
+                "position_error": float(result.position_errors[i]),
+                "orientation_error": None if position_only[frame] else float(result.orientation_errors[i]),
+                "target": {"xyz": targets[frame][0][:3, 3].tolist()} if position_only[frame]
+                else pose_fields(targets[frame][0]),
+                "reached": pose_fields(reached[i])}
+        for i, frame in enumerate(result.frames)}
+    data = {"robot": model.name, "success": bool(result.success), "reason": result.reason, "q": q.tolist(),
+            "joint_names": list(model.joint_names), "free": list(result.free), "frames": per_frame,
+            "iterations": int(result.iterations), "restarts": int(result.restarts), "time": float(result.time),
+            "method": "lm", "seed": args.seed}
+    if args.json:
+        print_json(data)
+        return 0 if result.success else 1
+    state = "solved" if result.success else "NOT solved"
+    print(f"{state} ({result.reason}) for {len(frames)} frame(s) of {model.name}, moving {len(result.free)} of "
+          f"{model.dof} coordinates")
+    for frame, row in per_frame.items():
+        line = f"  {frame}: {row['task']} target, position error {row['position_error']:.3e} m"
+        if row["orientation_error"] is not None:
+            line += f", orientation error {row['orientation_error']:.3e} rad"
+        print(line)
+    scale = np.where(prismatic(model), 1.0, 180.0 / np.pi) if args.deg else np.ones(model.dof)
+    unit = "deg" if args.deg else "rad"
+    moved = set(result.free)
+    width = max(len(name) for name in model.joint_names)
+    for name, value, s, p in zip(model.joint_names, q, scale, prismatic(model)):
+        if name in moved:
+            print(f"  {name:{width}s} {value * s:12.6f} {'m' if p else unit}")
     print(f"{data['iterations']} iterations, {data['restarts']} restarts, {data['time'] * 1e3:.3f} ms, "
           f"seed {args.seed}")
     print("q as a line: " + " ".join(f"{v:.9g}" for v in q * scale))

@@ -11,23 +11,12 @@ import numpy as np
 
 from kinverse import plotting
 from kinverse._outputs import OutputSet
-from kinverse.cli._common import (
-    add_command,
-    add_robot_arguments,
-    check_rows,
-    finite,
-    joint_values,
-    load_robot,
-    positive,
-    print_json,
-    to_json,
-)
+from kinverse.cli import _common as common
 from kinverse.clik.pathfile import read_path_file
 from kinverse.clik.tasks import Task
-from kinverse.exceptions import InputError, require
+from kinverse.exceptions import InputError
 from kinverse.model.robot import Robot
 from kinverse.solve import solve, solve_path
-from kinverse.solve.starts import solve_multistart
 from kinverse.transforms import quaternion_to_matrix
 
 __all__ = ["register", "run"]
@@ -35,7 +24,7 @@ __all__ = ["register", "run"]
 
 def register(sub: Any) -> None:
     """Add ``kinverse path`` to the CLI's subcommands."""
-    p = add_command(sub, "path", "a joint path through a timed tool path, without jumps (exit 1 when it breaks)",
+    p = common.add_command(sub, "path", "a joint path through a timed tool path, without jumps (exit 1 when it breaks)",
                     "examples:\n  kinverse path ur5 --path path.csv --q0 0 -1.2 1.4 -1.6 -1.5 0 --out run1\n"
                     "  kinverse path panda --path path.json --max-step 0.05 --out run2 --force\n"
                     "  kinverse path puma560 --path line.csv --no-plots --json\n\n"
@@ -45,19 +34,15 @@ def register(sub: Any) -> None:
                     "writes FOLDER/q.csv (t, q per joint, success, errors), path.json (the same and the breaks),\n"
                     "summary.json, and plots joints.png, error.png, comparison.png (the samples solved one by one\n"
                     "from random seeds, beside the path) unless --no-plots", run)
-    add_robot_arguments(p, with_q=False)
+    common.add_robot_arguments(p, with_q=False)
     p.add_argument("--path", required=True, metavar="FILE", help="timed tool path, .csv or .json")
-    p.add_argument("--q0", type=finite, nargs="+", metavar="Q",
-                   help="start configuration (default: a solution of the first sample, of 8 starts the "
-                        "farthest from the limits)")
     p.add_argument("--rows", type=int, nargs="+", metavar="ROW", help="solve these rows of [x y z rx ry rz] only")
-    p.add_argument("--max-step", type=positive, default=0.2,
+    p.add_argument("--max-step", type=common.positive, default=0.2,
                    help="largest joint step between samples [rad] or [m] (default 0.2; degrees with --deg)")
     p.add_argument("--stop", action="store_true", help="stop at the first break instead of continuing on "
                    "another branch")
-    p.add_argument("--out", default="kinverse-path", metavar="FOLDER", help="output folder (default ./kinverse-path)")
-    p.add_argument("--force", action="store_true", help="replace the files of an earlier run in FOLDER")
-    p.add_argument("--no-plots", action="store_true", help="write q.csv, path.json and summary.json only")
+    common.add_run_arguments(p, "kinverse-path", start="a solution of the first sample, of 8 starts the farthest "
+                             "from the limits", plots="q.csv, path.json and summary.json")
 
 
 def _files(args: argparse.Namespace) -> list[str]:
@@ -66,7 +51,7 @@ def _files(args: argparse.Namespace) -> list[str]:
 
 
 def _task(args: argparse.Namespace, has_orientation: bool) -> Task:
-    check_rows(args.rows)
+    common.check_rows(args.rows)
     if args.rows is not None:
         if not has_orientation and any(r >= 3 for r in args.rows):
             raise InputError("--rows 3, 4, 5 need orientations: the path file has no qw,qx,qy,qz columns")
@@ -93,25 +78,17 @@ def _break_fields(robot: Robot, b: Any) -> dict[str, Any]:
 
 def run(args: argparse.Namespace) -> int:
     """Solve the path and write its files; 0 when continuous, 1 when it breaks."""
-    robot = load_robot(args)
+    robot = common.load_robot(args)
     t, xyz, quaternions = read_path_file(args.path)
     poses = np.tile(np.eye(4), (len(t), 1, 1))
     poses[:, :3, 3] = xyz
     if quaternions is not None:
         poses[:, :3, :3] = [quaternion_to_matrix(qv) for qv in quaternions]
     task = _task(args, quaternions is not None)
-    if not args.no_plots:
-        require("matplotlib.figure", "plot")  # fail before the run, not after it
+    common.check_plots(args)
     step = np.where(robot.prismatic, args.max_step, np.radians(args.max_step)) if args.deg else args.max_step
-    if args.q0 is not None:
-        q0 = joint_values(args.q0, robot, args.deg, "--q0")
-    else:
-        first = poses[0] if task.has_orientation else poses[0, :3, 3]
-        start = solve_multistart(robot, first, starts=8, seed=0, time_budget=2.0, task=task)
-        if not start.success:
-            raise InputError(f"no configuration found for the path's first sample {np.round(xyz[0], 4).tolist()} "
-                             f"({start.reason}); is it reachable? give --q0")
-        q0 = np.array(start.q)
+    q0 = common.joint_values(args.q0, robot, args.deg, "--q0") if args.q0 is not None else \
+        common.start_configuration(robot, poses[0], task, "the path's first sample")
     outputs = OutputSet(args.out, _files(args), force=args.force)
     target = poses if task.has_orientation else poses[:, :3, 3]
     result = solve_path(robot, target, q0, t=t, task=task, max_step=step,
@@ -130,7 +107,7 @@ def run(args: argparse.Namespace) -> int:
         data = dict(summary, t=result.t.tolist(), q=result.q.tolist(), success=result.success.tolist(),
                     position_error=result.position_error.tolist(), orientation_error=result.orientation_error.tolist(),
                     joint_names=list(robot.joint_names))
-        outputs.write("path.json", lambda tmp: pathlib.Path(tmp).write_text(to_json(data) + "\n"))
+        outputs.write("path.json", lambda tmp: pathlib.Path(tmp).write_text(common.to_json(data) + "\n"))
         if not args.no_plots:
             rng = np.random.default_rng(0)
             lo, hi = np.maximum(robot.lower, -np.pi), np.minimum(robot.upper, np.pi)
@@ -141,10 +118,10 @@ def run(args: argparse.Namespace) -> int:
                     plotting.save_figure(f, tmp)
                 outputs.write(f"{key}.png", save)
         summary["files"] = [str(outputs.folder / name) for name in _files(args)]
-        outputs.write("summary.json", lambda tmp: pathlib.Path(tmp).write_text(to_json(summary) + "\n"))
+        outputs.write("summary.json", lambda tmp: pathlib.Path(tmp).write_text(common.to_json(summary) + "\n"))
     code = 0 if result.continuous else 1
     if args.json:
-        print_json(summary)
+        common.print_json(summary)
         return code
     verdict = "continuous" if result.continuous else f"{len(result.breaks)} break(s)"
     print(f"{robot.name}: {len(result)} samples, {summary['solved']} solved, {verdict}; largest joint step "

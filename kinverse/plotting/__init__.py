@@ -9,7 +9,7 @@ no GUI backend, nothing ever blocks (there is no ``show``). Every function takes
 No module here parses command lines: the CLI calls these functions.
 
 Modules: :mod:`~kinverse.plotting.track` (series, tracking error, joints, conditioning, the
-standard figures of a run), :mod:`~kinverse.plotting.arm` (the arm in 3-D, animations),
+standard figures of a run), :mod:`~kinverse.plotting.arm` (the arm or a whole tree in 3-D, animations),
 :mod:`~kinverse.plotting.paper` (the figures of ``kinverse paper``), :mod:`~kinverse.plotting.path`
 (joint paths of :func:`kinverse.solve_path`).
 
@@ -21,7 +21,7 @@ Typical use, on a run of :func:`kinverse.track`::
 """
 
 from kinverse.plotting._base import positions, save_figure
-from kinverse.plotting.arm import plot_arm, save_animation
+from kinverse.plotting.arm import plot_arm, plot_model, save_animation, tree_segments
 from kinverse.plotting.path import path_figures, plot_path_comparison, plot_path_errors
 from kinverse.plotting.track import (
     plot_conditioning,
@@ -36,6 +36,7 @@ __all__ = [
     "plot_arm",
     "plot_conditioning",
     "plot_joints",
+    "plot_model",
     "plot_path_comparison",
     "plot_path_errors",
     "plot_series",
@@ -44,4 +45,5 @@ __all__ = [
     "save_animation",
     "save_figure",
     "track_figures",
+    "tree_segments",
 ]

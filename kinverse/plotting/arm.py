@@ -1,4 +1,5 @@
-"""The arm itself: a 3-D stick figure at one configuration, and an animation of a run."""
+"""The arm itself: a 3-D stick figure at one configuration (a serial chain or a whole tree), and an
+animation of a run."""
 
 from __future__ import annotations
 
@@ -12,9 +13,10 @@ from numpy.typing import ArrayLike
 from kinverse._io import progress, write_atomic
 from kinverse.exceptions import InputError
 from kinverse.model.robot import Robot
+from kinverse.model.tree import Model
 from kinverse.plotting._base import matplotlib, new_axes, positions, series
 
-__all__ = ["plot_arm", "save_animation"]
+__all__ = ["plot_arm", "plot_model", "save_animation", "tree_segments"]
 
 
 def _equal_3d(ax: Any, points: np.ndarray) -> None:
@@ -82,6 +84,98 @@ def plot_arm(
     ax.legend(loc="upper left", fontsize="small")
     return ax
 
+
+def tree_segments(model: Model, q: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+    """The world poses of a model's frames and the segments that join them.
+
+    A segment joins each frame to its child frames (through frames the model does not name, such
+    as a floating base's, to the nearest named ancestor).
+
+    Args:
+        model: The model.
+        q: Coordinates (n,).
+
+    Returns:
+        ``(poses, pairs)``: the poses (k, 4, 4) of ``model.frames`` and the segments (s, 2) as
+        (parent, child) indices into them.
+    """
+    poses = model.fk(q)
+    position = {int(k): i for i, k in enumerate(model.public)}
+    pairs = []
+    for i, k in enumerate(model.public):
+        parent = int(model.links[int(k), 0])
+        while parent >= 0 and parent not in position:
+            parent = int(model.links[parent, 0])
+        if parent >= 0:
+            pairs.append((position[parent], i))
+    return poses, np.array(pairs, dtype=np.intp).reshape(-1, 2)
+
+
+def plot_model(
+    model: Model,
+    q: ArrayLike,
+    frames: str | list[str] | tuple[str, ...] | None = None,
+    ax: Any = None,
+    *,
+    desired: ArrayLike | list[ArrayLike] | None = None,
+    actual: ArrayLike | list[ArrayLike] | None = None,
+    title: str | None = None,
+) -> Any:
+    """A 3-D stick figure of a whole tree at ``q``: every frame-to-child segment, frames marked.
+
+    The segments are one line (gid ``"links"``, segments separated by NaN rows), the frame origins
+    dots (gid ``"frames"``), and each selected frame a labelled triangle (gid ``"frame:NAME"``).
+
+    Args:
+        model: The model.
+        q: Coordinates (n,).
+        frames: Frames to highlight (a name or a list of names).
+        ax: A 3-D Axes to draw into; a new figure's when ``None``.
+        desired: Desired paths of the selected frames, one per frame (or one for the first),
+            poses (N, 4, 4) or positions (N, 3) [m] (dashed).
+        actual: Actual paths, the same forms (solid).
+        title: Axes title; the model's name by default.
+
+    Returns:
+        The matplotlib 3-D Axes drawn into.
+
+    Raises:
+        InputError: for a bad ``q`` or paths; ModelError for an unknown frame (near matches listed).
+    """
+    q_arr = model.check_q(q)
+    if q_arr.ndim != 1:
+        raise InputError(f"plot_model draws one configuration ({model.dof},), got shape {q_arr.shape}")
+    chosen = [] if frames is None else [frames] if isinstance(frames, str) else list(frames)
+    index = [int(i) for i in np.searchsorted(np.asarray(model.public), model.frame_indices(chosen))] \
+        if chosen else []
+    ax = new_axes(ax, projection="3d", figsize=(6.0, 6.0))
+    poses, pairs = tree_segments(model, q_arr)
+    origins = poses[:, :3, 3]
+    lines = np.full((3 * len(pairs), 3), np.nan)
+    lines[0::3], lines[1::3] = origins[pairs[:, 0]], origins[pairs[:, 1]]
+    ax.plot(lines[:, 0], lines[:, 1], lines[:, 2], "-", color="0.25", linewidth=2, label="links", gid="links")
+    ax.plot(origins[:, 0], origins[:, 1], origins[:, 2], "o", color="0.25", markersize=2.5, linestyle="none",
+            gid="frames")
+    for name, i in zip(chosen, index):
+        ax.plot(*origins[i], marker="^", color="tab:red", markersize=8, linestyle="none", gid=f"frame:{name}")
+        ax.text(*origins[i], f" {name}", color="tab:red", fontsize="small")
+    everything = [origins]
+    for paths, style, color, label in ((desired, "--", "tab:blue", "desired path"),
+                                       (actual, "-", "tab:orange", "actual path")):
+        if paths is None:
+            continue
+        for k, path in enumerate(paths if isinstance(paths, list) else [paths]):
+            xyz = positions(path, label)
+            ax.plot(xyz[:, 0], xyz[:, 1], xyz[:, 2], style, color=color, linewidth=1.3,
+                    label=label if k == 0 else None)
+            everything.append(xyz)
+    _equal_3d(ax, np.vstack(everything))
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_zlabel("z [m]")
+    ax.set_title(model.name if title is None else title)
+    ax.legend(loc="upper left", fontsize="small")
+    return ax
 
 
 def save_animation(

@@ -1,0 +1,185 @@
+"""What ``kinverse track`` builds from its arguments (law, trajectory, task), and its run on
+several frames of a whole tree: the first ``--frame`` follows the path while the others hold
+their poses at q0, in one level of :func:`kinverse.clik.priority.track_frames` (the
+pseudo-inverse, or damped least squares with ``--controller dls``)."""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import pathlib
+from typing import Any
+
+import numpy as np
+
+from kinverse import plotting
+from kinverse._outputs import OutputSet
+from kinverse.cli import _common as common
+from kinverse.clik import laws, trajectories
+from kinverse.clik.pathfile import path_poses, resample
+from kinverse.clik.priority import FramesTrackResult, Level, track_frames
+from kinverse.clik.tasks import Task
+from kinverse.exceptions import InputError, SolverError
+from kinverse.model.tree import Model
+from kinverse.solve.multi import solve_frames
+
+__all__ = ["FRAMES_FILES", "controller", "run_frames", "task_of", "trajectory_of"]
+
+Path = tuple[np.ndarray, np.ndarray, np.ndarray | None]
+
+#: The files of a run on several frames (with plots).
+FRAMES_FILES = ("q.csv", "summary.json", "error.png", "arm.png")
+
+
+def controller(args: argparse.Namespace) -> Any:
+    """The law of ``--controller`` (transpose-robust by default) with ``--gain``, ``--threshold``, ``--damping``."""
+    options = {"threshold": args.threshold, "damping": args.damping}
+    entry = laws.get(args.controller or "transpose-robust")
+    for name, value in options.items():
+        if value is not None and name not in entry.options:
+            takers = [n for n in laws.names() if name in laws.get(n).options]
+            raise InputError(f"--{name} applies to --controller {' or '.join(takers)}")
+    return entry.make(args.gain, **options)
+
+
+def trajectory_of(args: argparse.Namespace, rotation: np.ndarray, path: Path | None) -> Any:
+    """The desired trajectory; ``rotation`` (3, 3) is held where the path gives no orientation."""
+    if path is not None:
+        t, xyz, quaternions = path
+        poses = path_poses(xyz, quaternions, rotation)  # every sample at once
+        try:
+            return trajectories.sampled(*resample(t, poses, args.dt))
+        except InputError as exc:
+            raise InputError(f"path file {str(args.path)!r} with --dt {args.dt:g} s: {exc}") from None
+    if args.line is not None:
+        return trajectories.line(args.line[:3], args.line[3:], duration=args.duration, dt=args.dt,
+                                 orientation=rotation)
+    centre, radius = args.circle[:3], args.circle[3]
+    if radius <= 0:
+        raise InputError(f"--circle radius must be positive, got {radius}")
+    normal = args.normal if args.normal is not None else (0.0, 0.0, 1.0)
+    return trajectories.circle(centre, radius, normal, duration=args.duration, dt=args.dt,
+                               orientation=rotation)
+
+
+def task_of(args: argparse.Namespace) -> Task:
+    """``--rows``, else ``--task`` position or pose."""
+    common.check_rows(args.rows)
+    if args.rows is not None:
+        return Task.select(args.rows)
+    return Task.position() if args.task == "position" else Task.pose()
+
+
+def _check(args: argparse.Namespace) -> float:
+    """The options a run on several frames takes; the damping of its law."""
+    if args.controller not in (None, "pinv", "dls"):
+        raise SolverError(f"several frames are tracked by the task-priority loop with --controller pinv or dls; "
+                          f"--controller {args.controller} drives one frame (give one --frame)")
+    if args.limits != "clamp":
+        raise SolverError("several frames are tracked with the joint limits clamped (--limits clamp)")
+    if args.gif:
+        raise InputError("--gif animates one chain; with several --frame, arm.png draws the whole tree")
+    if args.threshold is not None:
+        raise InputError("--threshold applies to --controller transpose or transpose-robust")
+    if args.controller == "dls":
+        law: Any = laws.get("dls").make(args.gain, damping=args.damping)
+        return float(law.damping)
+    if args.damping is not None:
+        raise InputError("--damping applies to --controller dls")
+    return 0.0
+
+
+def _start(model: Model, frame: str, pose: np.ndarray, task: Task) -> np.ndarray:
+    """A configuration with ``frame`` at the path's first pose (the others wherever that puts them)."""
+    target = pose if task.has_orientation else pose[:3, 3]
+    result = solve_frames(model, {frame: target}, tasks={frame: task}, max_restarts=50, time_budget=2.0)
+    if not result.success:
+        raise InputError(f"no start configuration found for the path's first point "
+                         f"{np.round(pose[:3, 3], 4).tolist()} of {frame!r} ({result.reason}, position error "
+                         f"{result.position_error:.3g} m); is it reachable? give --q0")
+    return np.array(result.q)
+
+
+def _errors(result: FramesTrackResult, task: Task) -> np.ndarray:
+    """Each frame's error norm (N, k): position [m], with the orientation rows [rad] when tracked."""
+    position, orientation = result.position_errors[0], result.orientation_errors[0]
+    return np.hypot(position, orientation) if task.has_orientation else np.asarray(position)
+
+
+def _write_q_csv(path: str, model: Model, result: FramesTrackResult, desired: np.ndarray,
+                 error: np.ndarray) -> None:
+    frames = result.frames[0]
+    actual = model.fk(result.q, list(frames))[..., :3, 3]
+    header = (["t"] + [f"q_{n}" for n in model.joint_names] + [f"qdot_{n}" for n in model.joint_names]
+              + [f"{axis}_desired_{f}" for f in frames for axis in "xyz"]
+              + [f"{axis}_{f}" for f in frames for axis in "xyz"] + [f"error_{f}" for f in frames])
+    n = len(result.t)
+    table = np.column_stack([result.t, result.q, result.qdot, desired.reshape(n, -1), actual.reshape(n, -1), error])
+    with open(path, "w", newline="") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(header)
+        writer.writerows([[f"{v:.10g}" for v in row] for row in table])
+
+
+def _figures(model: Model, result: FramesTrackResult, desired: np.ndarray, error: np.ndarray,
+             tolerance: float) -> dict[str, Any]:
+    frames = list(result.frames[0])
+    ax: Any = None
+    for k, frame in enumerate(frames):
+        ax = plotting.plot_tracking_error(result.t, error[:, k], ax, label=frame,
+                                          tolerance=tolerance if k == 0 else None)
+    ax.set_title(f"{model.name}: tracking error of each frame")
+    actual = model.fk(result.q, frames)[..., :3, 3]
+    arm = plotting.plot_model(model, result.q[-1], frames, desired=[desired[:, 0]],
+                              actual=[actual[:, k] for k in range(len(frames))],
+                              title=f"{model.name} at t = {float(result.t[-1]):.3g} s")
+    return {"error": ax.figure, "arm": arm.figure}
+
+
+def run_frames(args: argparse.Namespace, model: Model, frames: list[str], path: Path | None) -> int:
+    """Track the first frame along the path, holding the others; 0 within tolerance, 1 outside it."""
+    damping = _check(args)
+    q0_given = None if args.q0 is None else common.model_joint_values(args.q0, model, args.deg, "--q0")
+    common.check_plots(args)
+    task = task_of(args)
+    start = q0_given if q0_given is not None else np.asarray(model.home)
+    trajectory = trajectory_of(args, model.fk(start, frames[0])[:3, :3], path)
+    q0 = q0_given if q0_given is not None else _start(model, frames[0], trajectory.poses[0], task)
+    held = {f: (T if task.has_orientation else T[:3, 3]) for f, T in zip(frames[1:], model.fk(q0, frames[1:]))}
+    names = list(FRAMES_FILES[:2] if args.no_plots else FRAMES_FILES)
+    outputs = OutputSet(args.out, names, force=args.force)
+    level = Level({frames[0]: trajectory, **held}, gain=args.gain, tasks={f: task for f in frames})
+    result = track_frames(model, [level], q0, dt=args.dt, damping=damping)
+    error = _errors(result, task)
+    desired = np.repeat(model.fk(q0, frames)[np.newaxis, :, :3, 3], len(result.t), axis=0)
+    desired[:, 0] = np.asarray(trajectory.poses)[: len(result.t), :3, 3]
+    final = error[-1]
+    success = bool(np.all(np.isfinite(error)) and np.all(final <= args.tolerance))
+    summary = {
+        "robot": model.name, "frames": frames, "controller": args.controller or "pinv", "gain": args.gain,
+        "damping": damping, "dt": args.dt, "task": task.name, "rows": list(task.rows), "steps": len(result.t),
+        "final_error": float(final.max()), "max_error": float(error.max()),
+        "rms_error": float(np.sqrt(np.mean(error**2))), "tolerance": args.tolerance, "success": success,
+        "frame_errors": {f: {"final": float(final[k]), "max": float(error[:, k].max())} for k, f in enumerate(frames)},
+        "joint_names": list(model.joint_names), "q0": q0.tolist(), "q_final": np.asarray(result.q[-1]).tolist(),
+        "files": [str(outputs.folder / name) for name in names],
+    }
+    with outputs:
+        outputs.write("q.csv", lambda tmp: _write_q_csv(tmp, model, result, desired, error))
+        if not args.no_plots:
+            for key, fig in _figures(model, result, desired, error, args.tolerance).items():
+                def save(tmp: str, f: Any = fig) -> None:
+                    plotting.save_figure(f, tmp)
+                outputs.write(f"{key}.png", save)
+        outputs.write("summary.json", lambda tmp: pathlib.Path(tmp).write_text(common.to_json(summary) + "\n"))
+    if args.json:
+        common.print_json(summary)
+        return 0 if success else 1
+    verdict = "within tolerance" if success else "outside tolerance"
+    print(f"{model.name}: {frames[0]} tracked, {', '.join(frames[1:])} held, with the task-priority "
+          f"{'dls' if damping else 'pinv'} (gain {args.gain:g}, dt {args.dt:g} s): {verdict}")
+    for k, f in enumerate(frames):
+        print(f"  {f}: error final {final[k]:.3e}, max {error[:, k].max():.3e} (tolerance {args.tolerance:g})")
+    print(f"  wrote {len(summary['files'])} files to {outputs.folder}/: "
+          + ", ".join(pathlib.Path(f).name for f in summary["files"]))
+    return 0 if success else 1
