@@ -460,6 +460,7 @@ def test_tree_frames_are_checked_and_chosen() -> None:
 
 
 _MESH_MJCF = """<mujoco model="shapes">
+  <compiler angle="radian"/>
   <asset><mesh name="wedge" file="wedge.stl" scale="1 2 1"/></asset>
   <worldbody>
     <geom type="plane" size="1 1 0.1"/>
@@ -570,3 +571,23 @@ def test_every_registered_law_is_offered_and_runs_in_the_viewer() -> None:
         laws.unregister("halved")
     with pytest.raises(SolverError, match="halved"):
         LoopSettings(law="halved")
+
+
+@pytest.mark.parametrize("task", ["position", "pose"])
+def test_the_tree_loop_steps_the_library_multi_frame_task(task: str) -> None:
+    """The viewer's stacked rows are kinverse.clik.multi's (FrameTargets.stacked) at random q."""
+    from kinverse.clik.multi import frame_targets
+    from kinverse.viewer.plant import FramesPlant
+
+    model = kinverse.Model.from_urdf(_example_robot("baxter_description/urdf/baxter.urdf"))
+    frames = ("left_gripper", "right_gripper", "head")
+    plant = FramesPlant(model, frames)
+    rng = np.random.default_rng(8)
+    targets = plant.poses(rng.uniform(model.lower, model.upper))
+    made = kinverse.Task.position() if task == "position" else kinverse.Task.pose()
+    goal = frame_targets(model, {f: T if task == "pose" else T[:3, 3] for f, T in zip(frames, targets)},
+                         {f: made for f in frames})
+    for q in rng.uniform(model.lower, model.upper, (3, model.dof)):
+        e, J = plant.stacked(q, targets, task)
+        e_ref, J_ref, _ = goal.stacked(model, q)
+        assert np.allclose(e, e_ref, atol=1e-12) and np.allclose(J, J_ref, atol=1e-12)

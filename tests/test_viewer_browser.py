@@ -210,6 +210,70 @@ def test_the_robot_is_drawn_follows_the_target_and_the_server_shuts_down(tmp_pat
     assert not left, f"threads left running: {left}"
 
 
+_ORANGE = " ".join(f"{c / 255:.3f}" for c in CAPSULE_COLOR) + " 1"
+_TWO_ARMS = """<mujoco model="twoarms">
+  <compiler angle="radian"/>
+  <worldbody>
+    <body name="torso" pos="0 0 0.3">
+      <geom type="box" size="0.05 0.12 0.12" rgba="{c}"/>
+      <body name="{s}_upper" pos="0 {y} 0.1">
+        <joint name="{s}1" type="hinge" axis="0 0 1" range="-2 2"/>
+        <joint name="{s}2" type="hinge" axis="0 1 0" range="-2 2"/>
+        <geom type="capsule" fromto="0 0 0 0.25 0 0" size="0.03" rgba="{c}"/>
+        <body name="{s}_fore" pos="0.25 0 0">
+          <joint name="{s}3" type="hinge" axis="0 1 0" range="-2.5 2.5"/>
+          <geom type="capsule" fromto="0 0 0 0.2 0 0" size="0.025" rgba="{c}"/>
+          <body name="{s}_hand" pos="0.2 0 0"><geom type="sphere" size="0.035" rgba="{c}"/></body>
+        </body>
+      </body>
+    </body>
+  </worldbody>
+</mujoco>"""
+
+
+def _two_arms(folder: pathlib.Path) -> pathlib.Path:
+    """A small MJCF tree: a torso with two three-joint arms, every geom in the capsules' orange."""
+    arm = _TWO_ARMS[_TWO_ARMS.index('      <body name="{s}_upper"'):_TWO_ARMS.index("    </body>\n  </worldbody>")]
+    text = _TWO_ARMS.replace(arm, arm.format(s="left", y=0.16, c=_ORANGE) + arm.format(s="right", y=-0.16, c=_ORANGE))
+    path = folder / "twoarms.xml"
+    path.write_text(text.replace("{c}", _ORANGE))
+    return path
+
+
+@pytest.mark.skipif(CHROMIUM is None, reason=SKIP)
+def test_a_whole_mjcf_tree_is_drawn_and_both_hands_follow(tmp_path: pathlib.Path) -> None:
+    """A tree in the browser: its MJCF geoms drawn, a gizmo per hand, both hands driven at once."""
+    pytest.importorskip("viser", reason="the viewer extra (viser) is not installed")
+    pytest.importorskip("PIL", reason="pillow (with matplotlib, in the test extra) reads the screenshots")
+    pytest.importorskip("mujoco", reason="MJCF needs the mujoco package (the mjcf extra)")
+    viewer = serve(_two_arms(tmp_path), block=False)
+    model = viewer.robot
+    browser = Browser()
+    try:
+        assert viewer.frames == ("left_hand", "right_hand")
+        browser.open(viewer.url, "2 target frames: left_hand, right_hand")
+        assert "geoms from the MJCF model" in browser.text()
+        start = browser.settled(tmp_path / "tree-start.png")
+        drawn = robot_pixels(start)
+        assert drawn > 2000, f"only {drawn} robot-coloured pixels: the geoms were not drawn"
+        goal_q = model.home + np.array([0.6, -0.5, 0.9, -0.6, 0.5, -0.9])
+        goals = {f: model.fk(goal_q, f) for f in viewer.frames}
+        viewer.configure(law="pinv", gain=50.0)
+        for frame, T in goals.items():
+            viewer.set_target(T, frame)
+
+        def worst() -> float:
+            return max(float(np.linalg.norm(model.fk(viewer.q, f)[:3, 3] - T[:3, 3])) for f, T in goals.items())
+        _wait_for(lambda: worst() < 1e-4)
+        assert worst() < 1e-4, f"the hands did not follow their targets (error {worst():.3g} m)"
+        moved = browser.settled(tmp_path / "tree-moved.png")
+        changed = np.abs(moved.astype(int) - start.astype(int)).sum(axis=2) > 60
+        assert changed.sum() > 1000, "the drawing did not move with the arms"
+    finally:
+        browser.close()
+        viewer.close()
+
+
 def readme_screenshot(path: pathlib.Path) -> None:
     """The README's picture: Panda with its meshes, the robust loop having followed a drag."""
     from PIL import Image

@@ -61,7 +61,7 @@ class Panel:
         gui = server.gui
         settings = follower.settings
         n, k = len(plant.joint_names), len(plant.frames)
-        frames = "" if k == 1 else f", {k} target frames: " + ", ".join(plant.frames)
+        frames = "" if k == 1 else f", {k} target frames: " + ", ".join(f"`{f}`" for f in plant.frames)
         gui.add_markdown(f"**kinverse** · {plant.name} ({n} coordinates{frames})")
         self.notes = gui.add_markdown("\n\n".join(f"_{line}_" for line in notes) if notes else "")
         if overlay is not None:

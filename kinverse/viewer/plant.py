@@ -28,11 +28,11 @@ from numpy.typing import ArrayLike, NDArray
 from kinverse._validate import positive_scalar
 from kinverse.clik import laws
 from kinverse.clik.closed_loop import ClosedLoop
-from kinverse.clik.multi import FrameTargets, frame_targets
 from kinverse.clik.stability import gain_bound
 from kinverse.clik.tasks import Task
 from kinverse.exceptions import InputError, KinverseError, SolverError
 from kinverse.kinematics import column_norms, singularity_report
+from kinverse.model._kernels import pose_error
 from kinverse.model.robot import Robot
 from kinverse.model.tree import Model
 from kinverse.solve import solve
@@ -229,7 +229,7 @@ class FramesPlant:
                  for k in range(len(model.links)) if model.links[k, 1] >= 0}
         self.prismatic = np.array([kinds.get(i) == 2.0 for i in range(model.dof)], dtype=bool)
         self.home = np.array(model.home, dtype=float)
-        self._goal: tuple[bytes, str, FrameTargets] | None = None
+        self._frame_list = list(self.frames)
 
     def check_q(self, q: ArrayLike, name: str = "q") -> FloatArray:
         """q (n,) as floats, or an InputError naming it ``name``."""
@@ -242,23 +242,30 @@ class FramesPlant:
         """The frames' poses (k, 4, 4) at q."""
         return self.model.fk(q, list(self.frames))
 
-    def goal(self, targets: FloatArray, task: str) -> FrameTargets:
-        """The checked multi-frame targets (cached while the targets stay)."""
-        key = targets.tobytes()
-        if self._goal is None or self._goal[0] != key or self._goal[1] != task:
-            made = Task.position() if task == "position" else Task.pose()
-            goal = frame_targets(self.model, dict(zip(self.frames, targets)), {f: made for f in self.frames})
-            self._goal = (key, task, goal)
-        return self._goal[2]
+    def stacked(self, q: FloatArray, targets: FloatArray, task: str) -> tuple[FloatArray, FloatArray]:
+        """The stacked error e (m,) and Jacobian J (m, n) of every frame's task at q.
+
+        The same rows as :meth:`kinverse.clik.multi.FrameTargets.stacked` with unit weights
+        (position: p_d - p; pose: and log(R_d R^T)), from one compiled pass over the tree and
+        the compiled pose error, without re-checking the arrays at every step (the targets
+        were checked when they were set).
+        """
+        T, Jf = self.model.fk_jacobian(q, self._frame_list)
+        full = np.empty((len(self.frames), 6))
+        for i in range(len(self.frames)):
+            pose_error(targets[i], T[i], full[i])
+        rows = 3 if task == "position" else 6
+        return full[:, :rows].reshape(-1), Jf[:, :rows].reshape(-1, self.model.dof)
 
     def stepper(self, settings: LoopSettings) -> Stepper:
-        """One period of the stacked task under the registered law."""
+        """One period of the stacked task under the registered law: q <- clamp(q + T q̇)."""
         law = law_for(settings)
-        model, dt, task = self.model, settings.dt, settings.task
+        dt, task = settings.dt, settings.task
         lower, upper = self.lower, self.upper
+        xdot = np.zeros(len(self.frames) * (3 if task == "position" else 6))
 
         def step(q: FloatArray, targets: FloatArray) -> FloatArray:
-            e, J, xdot = self.goal(targets, task).stacked(model, q)
+            e, J = self.stacked(q, targets, task)
             qdot = np.asarray(law.joint_velocity(q, J, e, xdot), dtype=float)
             return np.clip(q + dt * qdot, lower, upper)
         return step
@@ -272,7 +279,7 @@ class FramesPlant:
         return errors[:, 0], errors[:, 1], np.linalg.norm(J[:, :rows].reshape(-1, self.model.dof), axis=0)
 
     def _stacked(self, q: FloatArray, settings: LoopSettings) -> FloatArray:
-        return self.goal(self.poses(q), settings.task).stacked(self.model, q)[1]
+        return self.stacked(q, self.poses(q), settings.task)[1]
 
     def bound(self, q: FloatArray, settings: LoopSettings) -> float:
         """c* = 2 / (T λ_max(M)) of the law on the stacked task at q; inf for a zero Jacobian."""
