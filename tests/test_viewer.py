@@ -591,3 +591,30 @@ def test_the_tree_loop_steps_the_library_multi_frame_task(task: str) -> None:
         e, J = plant.stacked(q, targets, task)
         e_ref, J_ref, _ = goal.stacked(model, q)
         assert np.allclose(e, e_ref, atol=1e-12) and np.allclose(J, J_ref, atol=1e-12)
+
+
+def test_the_tree_loop_moves_as_the_library_closed_loop_on_a_model() -> None:
+    """Every registered law: the viewer's fast multi-frame step follows kinverse.ClosedLoop on the
+    Model (the library's multi-frame loop, about ten times dearer per step) step for step."""
+    from kinverse.clik import laws
+    from kinverse.viewer.plant import FramesPlant, law_for
+
+    model = kinverse.Model.from_urdf(_example_robot("baxter_description/urdf/baxter.urdf"))
+    frames = ("left_gripper", "right_gripper")
+    plant = FramesPlant(model, frames)
+    rng = np.random.default_rng(9)
+    targets = plant.poses(rng.uniform(model.lower, model.upper))
+    for law in laws.names():
+        for task in ("position", "pose"):
+            settings = LoopSettings(law=law, gain=30.0, task=task)  # type: ignore[arg-type]
+            step = plant.stepper(settings)
+            made = kinverse.Task.position() if task == "position" else kinverse.Task.pose()
+            loop = kinverse.ClosedLoop(model, law_for(settings), {f: made for f in frames},
+                                       dt=settings.dt)
+            goal = {f: T if task == "pose" else T[:3, 3] for f, T in zip(frames, targets)}
+            q_viewer = q_library = np.array(model.home, dtype=float)
+            for _ in range(60):
+                q_viewer = step(q_viewer, targets)
+                q_library = loop.step(q_library, goal)[1]
+            assert np.abs(q_viewer - model.home).max() > 1e-3, (law, task)  # it moved
+            assert np.allclose(q_viewer, q_library, atol=1e-10), (law, task)
