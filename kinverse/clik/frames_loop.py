@@ -249,7 +249,8 @@ class FramesLoop:
             stop: Stop | None, budget: float | None = None, start_time: float = 0.0) -> dict[str, Any]:
         """Up to ``rows`` steps from q0: the multi-frame driver of track and converge.
 
-        ``bound`` is the divergence bound on the first level's ‖e‖ (or a function of ‖e_0‖);
+        ``bound`` is the divergence bound on the first level's ‖e‖, or a function of the initial
+        ‖e‖ of all levels stacked that gives the bound on that norm;
         ``stop(q, errors, qdot)`` returns (done, first level met) for converge.
         """
         model = self.model
@@ -257,9 +258,12 @@ class FramesLoop:
         Q, QD, G = [], [], []
         E: list[list[FloatArray]] = [[] for _ in plans]
         status, diverged_at, met = "ran", None, False
+        relative = callable(bound)
         for k in range(rows):
             qdot, errors, gains = self.velocity(plans, k, q, free)
-            norm = float(np.sqrt(errors[0] @ errors[0]))
+            # A relative bound (converge) reads every level: a met first level grows a little while the
+            # levels below move in its null space (second order), which is no divergence.
+            norm = float(np.sqrt(sum(e @ e for e in (errors if relative else errors[:1]))))
             if k == 0 and callable(bound):
                 bound = bound(norm)
             if not (norm <= bound) or not np.all(np.isfinite(qdot)):  # type: ignore[operator]
@@ -364,7 +368,9 @@ def converge(model: Any, targets: object, q0: ArrayLike, controller: Law, dt: fl
     The run stops when the first level's ‖e‖ <= tolerance and every lower level's is too, or
     no joint moves more than 1e-9 per step (a lower level incompatible with those above settles
     at its best in their null space); ``converged`` says whether the first level was met.
-    ``stop`` replaces that rule: ``stop(q, errors, qdot) -> (done, first level met)``.
+    ``stop`` replaces that rule: ``stop(q, errors, qdot) -> (done, first level met)``. The run
+    has diverged when the norm of every level's error stacked exceeds ``divergence`` times
+    max(its first value, tolerance), or a value is not finite.
 
     Raises:
         InputError: for bad targets (trajectories included) or q0.
