@@ -242,15 +242,19 @@ def test_track_one_frame_runs_on_its_chain(capsys, tmp_path):
     assert (out / "arm.png").stat().st_size > 0
 
 
-def test_track_several_frames_holds_the_others(capsys, tmp_path, rng):
+# The transpose law has no feed-forward: it lags a moving target by a few millimetres.
+@pytest.mark.parametrize("law, tolerance", [("transpose-robust", 1e-2), ("pinv", 1e-3)])
+def test_track_several_frames_holds_the_others(capsys, tmp_path, law, tolerance):
     s = Subject("urdf")
     q0 = s.model.home
     start = s.fk(q0, "left_gripper")[:3, 3]
     end = start + [0.0, 0.05, 0.02]
     out = tmp_path / "two"
     code, data = run_json(capsys, "track", s.arg, "--frame", "left_gripper", "--frame", "right_gripper",
-                          "--line", *start, *end, "--duration", 0.5, "--dt", 0.005, "--q0", *q_text(q0), "--out", out)
+                          "--line", *start, *end, "--duration", 0.5, "--dt", 0.005, "--q0", *q_text(q0), "--out", out,
+                          "--controller", law, "--tolerance", tolerance)
     assert code == 0 and data["success"] and data["frames"] == ["left_gripper", "right_gripper"]
+    assert data["controller"] == law and data["status"] == "completed"
     header, table = _rows(out / "q.csv")
     n = s.model.dof
     q = table[:, 1:1 + n]
@@ -261,7 +265,7 @@ def test_track_several_frames_holds_the_others(capsys, tmp_path, rng):
         desired = table[:, header.index(f"x_desired_{frame}"):header.index(f"x_desired_{frame}") + 3]
         error = np.linalg.norm(desired - poses[:, k, :3, 3], axis=1)
         np.testing.assert_allclose(table[:, header.index(f"error_{frame}")], error, atol=1e-9)
-    np.testing.assert_allclose(poses[-1, 0, :3, 3], end, atol=1e-3)
+    assert np.linalg.norm(poses[-1, 0, :3, 3] - end) <= tolerance
     np.testing.assert_allclose(poses[:, 1, :3, 3], np.tile(s.fk(q0, "right_gripper")[:3, 3], (len(q), 1)), atol=1e-6)
     assert sorted(p.name for p in out.iterdir()) == ["arm.png", "error.png", "manifest.json", "q.csv", "summary.json"]
 
@@ -304,10 +308,11 @@ def test_target_on_a_serial_robot_needs_its_frame(capsys):
 
 
 @pytest.mark.parametrize("argv, fragment", [
-    (["--controller", "transpose-robust"], "--controller pinv or dls"),
-    (["--limits", "ignore"], "--limits clamp"),
     (["--gif"], "--gif"),
     (["--damping", "0.1"], "--damping applies to --controller dls"),
+    (["--controller", "pinv", "--threshold", "0.1"], "--threshold applies to --controller"),
+    (["--controller", "dls", "--limits", "null_space"], "null-space term"),
+    (["--q0", "0"], "17 values"),
 ])
 def test_bad_track_frames_input(capsys, tmp_path, argv, fragment):
     line = one_line_error(capsys, "track", _baxter(), "--frame", "left_gripper", "--frame", "right_gripper",

@@ -1,7 +1,7 @@
 """What ``kinverse track`` builds from its arguments (law, trajectory, task), and its run on
 several frames of a whole tree: the first ``--frame`` follows the path while the others hold
-their poses at q0, in one level of :func:`kinverse.clik.priority.track_frames` (the
-pseudo-inverse, or damped least squares with ``--controller dls``)."""
+their poses at q0, one stacked task driven by the chosen law (:func:`kinverse.track` on a
+:class:`~kinverse.Model` with a target per frame)."""
 
 from __future__ import annotations
 
@@ -16,10 +16,11 @@ from kinverse import plotting
 from kinverse._outputs import OutputSet
 from kinverse.cli import _common as common
 from kinverse.clik import laws, trajectories
+from kinverse.clik.frames_result import FramesTrackResult
+from kinverse.clik.loop import track
 from kinverse.clik.pathfile import path_poses, resample
-from kinverse.clik.priority import FramesTrackResult, Level, track_frames
 from kinverse.clik.tasks import Task
-from kinverse.exceptions import InputError, SolverError
+from kinverse.exceptions import InputError
 from kinverse.model.tree import Model
 from kinverse.solve.multi import solve_frames
 
@@ -68,25 +69,6 @@ def task_of(args: argparse.Namespace) -> Task:
     if args.rows is not None:
         return Task.select(args.rows)
     return Task.position() if args.task == "position" else Task.pose()
-
-
-def _check(args: argparse.Namespace) -> float:
-    """The options a run on several frames takes; the damping of its law."""
-    if args.controller not in (None, "pinv", "dls"):
-        raise SolverError(f"several frames are tracked by the task-priority loop with --controller pinv or dls; "
-                          f"--controller {args.controller} drives one frame (give one --frame)")
-    if args.limits != "clamp":
-        raise SolverError("several frames are tracked with the joint limits clamped (--limits clamp)")
-    if args.gif:
-        raise InputError("--gif animates one chain; with several --frame, arm.png draws the whole tree")
-    if args.threshold is not None:
-        raise InputError("--threshold applies to --controller transpose or transpose-robust")
-    if args.controller == "dls":
-        law: Any = laws.get("dls").make(args.gain, damping=args.damping)
-        return float(law.damping)
-    if args.damping is not None:
-        raise InputError("--damping applies to --controller dls")
-    return 0.0
 
 
 def _start(model: Model, frame: str, pose: np.ndarray, task: Task) -> np.ndarray:
@@ -138,7 +120,9 @@ def _figures(model: Model, result: FramesTrackResult, desired: np.ndarray, error
 
 def run_frames(args: argparse.Namespace, model: Model, frames: list[str], path: Path | None) -> int:
     """Track the first frame along the path, holding the others; 0 within tolerance, 1 outside it."""
-    damping = _check(args)
+    if args.gif:
+        raise InputError("--gif animates one chain; with several --frame, arm.png draws the whole tree")
+    law = controller(args)
     q0_given = None if args.q0 is None else common.model_joint_values(args.q0, model, args.deg, "--q0")
     common.check_plots(args)
     task = task_of(args)
@@ -146,22 +130,29 @@ def run_frames(args: argparse.Namespace, model: Model, frames: list[str], path: 
     trajectory = trajectory_of(args, model.fk(start, frames[0])[:3, :3], path)
     q0 = q0_given if q0_given is not None else _start(model, frames[0], trajectory.poses[0], task)
     held = {f: (T if task.has_orientation else T[:3, 3]) for f, T in zip(frames[1:], model.fk(q0, frames[1:]))}
+    result = track(model, {frames[0]: trajectory, **held}, q0, law, dt=args.dt, task={f: task for f in frames},
+                   limits=args.limits)
+    if result.steps == 0:
+        raise InputError("the run diverged at its first step: check --q0 and the path")
+    # The folder after the run (seconds here): the loop checks its law and policies as it starts.
     names = list(FRAMES_FILES[:2] if args.no_plots else FRAMES_FILES)
     outputs = OutputSet(args.out, names, force=args.force)
-    level = Level({frames[0]: trajectory, **held}, gain=args.gain, tasks={f: task for f in frames})
-    result = track_frames(model, [level], q0, dt=args.dt, damping=damping)
     error = _errors(result, task)
-    desired = np.repeat(model.fk(q0, frames)[np.newaxis, :, :3, 3], len(result.t), axis=0)
-    desired[:, 0] = np.asarray(trajectory.poses)[: len(result.t), :3, 3]
+    desired = np.asarray(result.desired_poses[0])[..., :3, 3]
     final = error[-1]
-    success = bool(np.all(np.isfinite(error)) and np.all(final <= args.tolerance))
+    diverged = result.diverged_at is not None
+    success = bool(not diverged and np.all(final <= args.tolerance))
+    events = [{"step": e.step, "kind": e.kind, "joint": None if e.joint < 0 else model.joint_names[e.joint]}
+              for e in result.events]
     summary = {
-        "robot": model.name, "frames": frames, "controller": args.controller or "pinv", "gain": args.gain,
-        "damping": damping, "dt": args.dt, "task": task.name, "rows": list(task.rows), "steps": len(result.t),
+        "robot": model.name, "frames": frames, "controller": args.controller or "transpose-robust",
+        "gain": args.gain, "dt": args.dt, "task": task.name, "rows": list(task.rows), "steps": result.steps,
+        "status": result.status, "diverged_at": result.diverged_at,
         "final_error": float(final.max()), "max_error": float(error.max()),
         "rms_error": float(np.sqrt(np.mean(error**2))), "tolerance": args.tolerance, "success": success,
         "frame_errors": {f: {"final": float(final[k]), "max": float(error[:, k].max())} for k, f in enumerate(frames)},
         "joint_names": list(model.joint_names), "q0": q0.tolist(), "q_final": np.asarray(result.q[-1]).tolist(),
+        "events": events,
         "files": [str(outputs.folder / name) for name in names],
     }
     with outputs:
@@ -175,11 +166,17 @@ def run_frames(args: argparse.Namespace, model: Model, frames: list[str], path: 
     if args.json:
         common.print_json(summary)
         return 0 if success else 1
-    verdict = "within tolerance" if success else "outside tolerance"
-    print(f"{model.name}: {frames[0]} tracked, {', '.join(frames[1:])} held, with the task-priority "
-          f"{'dls' if damping else 'pinv'} (gain {args.gain:g}, dt {args.dt:g} s): {verdict}")
+    verdict = "diverged" if diverged else ("within tolerance" if success else "outside tolerance")
+    print(f"{model.name}: {frames[0]} tracked, {', '.join(frames[1:])} held, with {summary['controller']} "
+          f"(gain {args.gain:g}, dt {args.dt:g} s): {verdict}")
+    print(f"  {result.steps} steps, status {result.status}"
+          + (f", diverged at step {result.diverged_at}" if diverged else ""))
     for k, f in enumerate(frames):
         print(f"  {f}: error final {final[k]:.3e}, max {error[:, k].max():.3e} (tolerance {args.tolerance:g})")
+    for event in events[:10]:
+        print(f"  event: step {event['step']}: {event['kind']}" + (f" {event['joint']}" if event["joint"] else ""))
+    if len(events) > 10:
+        print(f"  ... {len(events) - 10} more events in summary.json")
     print(f"  wrote {len(summary['files'])} files to {outputs.folder}/: "
           + ", ".join(pathlib.Path(f).name for f in summary["files"]))
     return 0 if success else 1

@@ -2,8 +2,8 @@
 
 With ``--frame`` on a URDF or MJCF file, one frame is tracked on the chain from the root to it
 (:meth:`kinverse.Model.chain`, with every law; ``--q0`` is every coordinate of the tree), and
-several frames by the task-priority loop of :mod:`kinverse.cli._track_frames` (the first frame
-follows the path, the others hold their poses at q0).
+several frames as one stacked task under the same laws (:mod:`kinverse.cli._track_frames`: the
+first frame follows the path, the others hold their poses at q0).
 """
 
 from __future__ import annotations
@@ -47,8 +47,8 @@ def register(sub: Any) -> None:
                     "error.png, joints.png, conditioning.png, arm.png (and run.gif with --gif);\n"
                     "the files of one run are written together: the folder holds the old run or the new one.\n"
                     "--frame (a URDF/MJCF file): one frame runs on the chain from the root to it, with any law;\n"
-                    "several frames: the first follows the path, the others hold their poses at q0, by the\n"
-                    f"task-priority loop (--controller pinv or dls), writing {', '.join(FRAMES_FILES)}.\n"
+                    "several frames: the first follows the path, the others hold their poses at q0, one stacked\n"
+                    f"task under the same laws, writing {', '.join(FRAMES_FILES)}.\n"
                     "--q0 and q.csv are then every coordinate of the tree.",
                     run)
     common.add_robot_arguments(p, with_q=False, frames=True)
@@ -61,7 +61,7 @@ def register(sub: Any) -> None:
     p.add_argument("--normal", type=common.finite, nargs=3, metavar=("NX", "NY", "NZ"),
                    help="normal of the circle's plane (default 0 0 1)")
     p.add_argument("--controller", choices=laws.names(),
-                   help="closed-loop law (default transpose-robust, the paper's; pinv for several frames)")
+                   help="closed-loop law (default transpose-robust, the paper's)")
     p.add_argument("--gain", type=common.positive, default=50.0, help="gain k [1/s] (default 50)")
     p.add_argument("--threshold", type=common.positive, help="transpose-robust: column-norm threshold epsilon [m]")
     p.add_argument("--damping", type=common.positive, help="dls: damping factor")
