@@ -112,3 +112,36 @@ def test_reach_colours_run_through_the_stops() -> None:
     assert np.array_equal(colors(np.array([0.0, 0.5, 1.0])), VIRIDIS[[0, 2, 4]].astype(np.uint8))
     mid = colors(np.array([0.125]))[0].astype(float)
     assert np.allclose(mid, 0.5 * (VIRIDIS[0] + VIRIDIS[1]), atol=0.5)
+
+
+def test_a_run_of_several_frames_replays_on_the_whole_robot(tmp_path: pathlib.Path) -> None:
+    """kinverse track FILE --frame A --frame B: replayed on the whole Baxter (its file given);
+    FK of the replayed coordinates against the frames' positions the run recorded."""
+    import sysconfig
+
+    urdf = (pathlib.Path(sysconfig.get_paths()["purelib"]) / "cmeel.prefix/share/example-robot-data/robots"
+            / "baxter_description/urdf/baxter.urdf")
+    if not urdf.is_file():
+        pytest.skip("example-robot-data is not installed")
+    folder = tmp_path / "two"
+    code = main(["track", str(urdf), "--frame", "left_gripper", "--frame", "right_gripper", "--circle", "0.7", "0.3",
+                 "0.3", "0.05", "--duration", "0.3", "--out", str(folder), "--no-plots"])
+    assert code in (0, 1) and (folder / "q.csv").is_file()
+    with pytest.raises(InputError, match="URDF or MJCF file"):
+        replay(folder, block=False)
+    session = replay(folder, urdf, block=False)
+    try:
+        track = session.tracks[0]
+        model = track.robot
+        assert isinstance(model, kinverse.Model) and track.q.shape == (track.t.size, model.dof)
+        header = (folder / "q.csv").read_text().splitlines()[0].split(",")
+        table = np.loadtxt(folder / "q.csv", delimiter=",", skiprows=1)
+        for frame in ("left_gripper", "right_gripper"):
+            actual = table[:, [header.index(f"{axis}_{frame}") for axis in "xyz"]]
+            assert np.allclose(model.fk(track.q, frame)[:, :3, 3], actual, atol=1e-8), frame
+        errors = table[:, [header.index(f"error_{f}") for f in ("left_gripper", "right_gripper")]]
+        assert np.allclose(track.error, errors.max(axis=1))
+        assert session.scenes[0].frames.names == model.frames and session.scenes[0].meshes_drawn > 10
+        session.set_time(0.5 * track.t[-1])
+    finally:
+        session.close()

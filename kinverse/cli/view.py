@@ -34,6 +34,7 @@ _EXAMPLES = ("examples:\n"
           "  kinverse view robot.xml                   # an MJCF robot with its geoms, targets at its branch ends\n"
           "  kinverse view arm.urdf --tip-link tool0 --port 8080 --no-browser\n"
           "  kinverse view --run kinverse-track        # a kinverse track --out folder\n"
+          "  kinverse view baxter.urdf --run two       # a kinverse track run of several --frame\n"
           "  kinverse view --run kinverse-paper        # the paper's sets, plain and robust side by side\n"
           "  kinverse view ur5 --reach ur5-map.zarr    # a reachability map (kinverse reach --store)\n"
           "needs: pip install 'kinverse[viewer]'; Ctrl-C stops the server.")

@@ -95,8 +95,7 @@ class Follower:
     def __init__(self, robot: Robot | Model | Plant, q0: ArrayLike, target: ArrayLike | None = None,
                  settings: LoopSettings | None = None, frames: tuple[str, ...] | None = None) -> None:
         self.plant = plant = plant_of(robot, frames)
-        self.robot = robot if not isinstance(plant, (ChainPlant, FramesPlant)) else \
-            plant.robot if isinstance(plant, ChainPlant) else plant.model
+        self.robot = plant.robot
         self.frames = plant.frames
         self._lock = threading.Lock()
         self._settings = LoopSettings() if settings is None else settings

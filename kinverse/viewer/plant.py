@@ -112,6 +112,7 @@ class Plant(Protocol):
     """The robot as the loop and the panel see it (see the module docstring).
 
     Attributes:
+        robot: The serial chain or the whole model.
         name: The robot's name.
         frames: The frames that follow targets (k,); a chain's one is its tool.
         joint_names: The coordinates (n,).
@@ -121,6 +122,7 @@ class Plant(Protocol):
         home: A start configuration (n,).
     """
 
+    robot: Robot | Model
     name: str
     frames: tuple[str, ...]
     joint_names: tuple[str, ...]
@@ -144,7 +146,8 @@ class ChainPlant:
     """A serial :class:`~kinverse.Robot`: its tool follows one target through :class:`~kinverse.ClosedLoop`."""
 
     def __init__(self, robot: Robot) -> None:
-        self.robot = robot
+        self.robot: Robot | Model = robot
+        self.chain = robot  # the same, typed as a Robot
         self.name = robot.name
         self.frames: tuple[str, ...] = (robot.tip_link or "tool",)
         self.joint_names = tuple(robot.joint_names)
@@ -154,41 +157,41 @@ class ChainPlant:
 
     def check_q(self, q: ArrayLike, name: str = "q") -> FloatArray:
         """q (n,) as floats, or an InputError naming it ``name``."""
-        arr = self.robot.check_q(q, name)
-        if arr.shape != (self.robot.dof,):
-            raise InputError(f"{name} must have shape ({self.robot.dof},), got {arr.shape}")
+        arr = self.chain.check_q(q, name)
+        if arr.shape != (self.chain.dof,):
+            raise InputError(f"{name} must have shape ({self.chain.dof},), got {arr.shape}")
         return np.array(arr, dtype=float)
 
     def poses(self, q: FloatArray) -> FloatArray:
         """The tool pose (1, 4, 4) at q."""
-        return self.robot.fk(q)[None]
+        return self.chain.fk(q)[None]
 
     def stepper(self, settings: LoopSettings) -> Stepper:
         """The compiled closed loop of the settings."""
-        loop = ClosedLoop(self.robot, law_for(settings), task_for(settings, self.robot), dt=settings.dt)
+        loop = ClosedLoop(self.chain, law_for(settings), task_for(settings, self.chain), dt=settings.dt)
         return lambda q, targets: loop.step(q, targets[0])[1]
 
     def measure(self, q: FloatArray, targets: FloatArray, settings: LoopSettings
                 ) -> tuple[FloatArray, FloatArray, FloatArray]:
         """Position [m] and orientation [rad] errors (1,) and the task rows' column norms (n,)."""
-        T, J = self.robot.fk_jacobian(q)
+        T, J = self.chain.fk_jacobian(q)
         position, orientation = _errors(targets[0], T)
         return (np.array([position]), np.array([orientation]),
-                column_norms(J, rows=task_for(settings, self.robot).rows))
+                column_norms(J, rows=task_for(settings, self.chain).rows))
 
     def bound(self, q: FloatArray, settings: LoopSettings) -> float:
         """c* = 2 / (T λ_max(M)) at q (:func:`kinverse.stability.gain_bound`)."""
-        return gain_bound(self.robot, q, settings.dt, law_for(settings), task_for(settings, self.robot))
+        return gain_bound(self.chain, q, settings.dt, law_for(settings), task_for(settings, self.chain))
 
     def report(self, q: FloatArray, settings: LoopSettings) -> tuple[list[str], set[int]]:
         """The singularity report's lines and the joints it names."""
-        report = singularity_report(self.robot, q, rows=task_for(settings, self.robot).rows,
+        report = singularity_report(self.chain, q, rows=task_for(settings, self.chain).rows,
                                     tolerance=REPORT_TOLERANCE)
         joints = set(report.null_columns)
         for i, k in report.collinear_pairs:
             joints.update((i, k))
         below = [i for i, v in enumerate(report.column_norms) if v < settings.threshold]
-        lines = report.describe(self.robot.joint_names).split("\n")
+        lines = report.describe(self.chain.joint_names).split("\n")
         if below:
             lines.append("‖j_i‖ below eps: " + ", ".join(self.joint_names[i] for i in below))
         return lines, joints | set(below)
@@ -196,7 +199,7 @@ class ChainPlant:
     def solve(self, q: FloatArray, targets: FloatArray, settings: LoopSettings, seed: int
               ) -> tuple[bool, FloatArray, str]:
         """:func:`kinverse.solve` from q to the target: (solved, q, what happened)."""
-        result = solve(self.robot, targets[0], q, task=task_for(settings, self.robot), seed=seed)
+        result = solve(self.chain, targets[0], q, task=task_for(settings, self.chain), seed=seed)
         if result.success:
             return True, result.q, (f"solved: position error {result.position_error:.2e} m "
                                     f"({result.iterations} iterations)")
@@ -221,6 +224,7 @@ class FramesPlant:
             raise InputError(f"frames are repeated: {list(frames)}")
         model.frame_indices(list(frames))  # an unknown name lists the nearest ones
         self.model = model
+        self.robot: Robot | Model = model
         self.name = model.name
         self.frames = tuple(frames)
         self.joint_names = tuple(model.joint_names)

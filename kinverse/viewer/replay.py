@@ -3,7 +3,9 @@
 - A ``kinverse track --out DIR`` folder holds ``q.csv`` (t, the joint values, their rates,
   desired and actual tool positions, the error norm) and ``summary.json`` (the robot's
   name, the controller, ...). The replay shows the arm along the run with the desired path
-  and the tool's trace.
+  and the tool's trace. A run of several frames of a whole robot (``kinverse track FILE
+  --frame A --frame B``) is replayed on the whole robot (its file given too), with the first
+  frame's path drawn and the largest of the frames' errors plotted.
 - A ``kinverse paper`` folder holds the settings in ``summary.json`` but no joint
   trajectories (figures and tables only); the replay runs the paper's two sets again with
   those settings (a fraction of a second) and shows each set's plain and robust arms
@@ -32,10 +34,11 @@ from kinverse import paper
 from kinverse.exceptions import InputError
 from kinverse.model import robots
 from kinverse.model.robot import Robot
-from kinverse.viewer.frames import link_frames
+from kinverse.model.tree import Model
+from kinverse.viewer.frames import LinkFrames, link_frames
 from kinverse.viewer.overlay import ReachOverlay
 from kinverse.viewer.scene import CAPSULE_COLOR, RobotScene
-from kinverse.viewer.server import load_robot, reach_of
+from kinverse.viewer.server import load_model, load_robot, reach_of
 from kinverse.viewer.session import Session, add_stage, open_server, stop_quietly
 
 __all__ = ["MAX_RUN_BYTES", "Replay", "Track", "read_paper_folder", "read_track_folder", "replay"]
@@ -54,7 +57,7 @@ class Track:
 
     Attributes:
         label: What the panel calls it.
-        robot: The robot.
+        robot: The robot (a whole Model for a run of several frames).
         t: Times (N,) [s].
         q: Joint values (N, n).
         desired: Desired tool positions (N, 3) [m].
@@ -64,7 +67,7 @@ class Track:
     """
 
     label: str
-    robot: Robot
+    robot: Robot | Model
     t: FloatArray
     q: FloatArray
     desired: FloatArray
@@ -100,18 +103,32 @@ def _summary(folder: pathlib.Path) -> dict[str, Any]:
     return data
 
 
-def read_track_folder(folder: str | os.PathLike[str], robot: Robot | None = None) -> Track:
+def run_frames(folder: str | os.PathLike[str]) -> list[str] | None:
+    """The frames of a ``kinverse track --frame`` run of a whole robot, or None for a chain's run."""
+    frames = _summary(pathlib.Path(folder)).get("frames")
+    if frames is None:
+        return None
+    if not isinstance(frames, list) or not frames or not all(isinstance(f, str) for f in frames):
+        raise InputError(f"{pathlib.Path(folder) / 'summary.json'}: 'frames' is not a list of frame names")
+    return frames
+
+
+def read_track_folder(folder: str | os.PathLike[str], robot: Robot | Model | None = None) -> Track:
     """The run a ``kinverse track --out`` folder holds.
 
     Args:
         folder: The folder.
-        robot: The robot it ran; by default the built-in robot ``summary.json`` names.
+        robot: The robot it ran; by default the built-in robot ``summary.json`` names. A run
+            of several frames needs the whole :class:`~kinverse.Model`.
 
     Raises:
         InputError: for a missing or malformed file, or joints that do not match the robot.
     """
     folder = pathlib.Path(folder)
     summary = _summary(folder)
+    frames = run_frames(folder)
+    if frames is not None and not isinstance(robot, Model):
+        raise InputError(f"{folder} is a run of frames {frames} of a whole robot; give its URDF or MJCF file too")
     if robot is None:
         name = summary.get("robot")
         if not isinstance(name, str) or name not in robots.names():
@@ -122,7 +139,9 @@ def read_track_folder(folder: str | os.PathLike[str], robot: Robot | None = None
         raise InputError(f"{folder / 'q.csv'} has no samples")
     header = rows[0]
     columns = {name: i for i, name in enumerate(header)}
-    wanted = ["t", *(f"q_{n}" for n in robot.joint_names), "x_desired", "y_desired", "z_desired", "error_norm"]
+    tail = ["x_desired", "y_desired", "z_desired", "error_norm"] if frames is None else \
+        [f"{axis}_desired_{frames[0]}" for axis in "xyz"] + [f"error_{f}" for f in frames]
+    wanted = ["t", *(f"q_{n}" for n in robot.joint_names), *tail]
     missing = [w for w in wanted if w not in columns]
     if missing:
         raise InputError(f"{folder / 'q.csv'} lacks columns {missing[:6]} for robot {robot.name!r} "
@@ -135,7 +154,7 @@ def read_track_folder(folder: str | os.PathLike[str], robot: Robot | None = None
         raise InputError(f"{folder / 'q.csv'} has non-finite values or times that go back")
     n = robot.dof
     label = f"{robot.name}, {summary.get('controller', 'run')} (gain {summary.get('gain', '?')})"
-    return Track(label, robot, table[:, 0], table[:, 1:1 + n], table[:, 1 + n:4 + n], table[:, 4 + n])
+    return Track(label, robot, table[:, 0], table[:, 1:1 + n], table[:, 1 + n:4 + n], table[:, 4 + n:].max(axis=1))
 
 
 def read_paper_folder(folder: str | os.PathLike[str]) -> list[Track]:
@@ -264,14 +283,16 @@ class Replay(Session):
         self.readout.content = f"t = {self._time:.2f} s · error: {errors}"
 
 
-def replay(folder: str | os.PathLike[str], robot: Robot | str | os.PathLike[str] | None = None,
+def replay(folder: str | os.PathLike[str], robot: Robot | Model | str | os.PathLike[str] | None = None,
            port: int | None = None, block: bool = True, host: str = "127.0.0.1",
            reach: str | os.PathLike[str] | None = None) -> Replay:
     """Serve the replay of a ``kinverse track`` or ``kinverse paper`` output folder.
 
     Args:
         folder: The folder.
-        robot: For a track run of a robot that is not built in: the Robot or its URDF.
+        robot: For a track run of a robot that is not built in: the Robot or its URDF; for
+            a run of several frames (``kinverse track FILE --frame ...``): the URDF or MJCF
+            file, or the :class:`~kinverse.Model`.
         port: TCP port; a free one when None.
         block: Serve until Ctrl-C (then close) before returning.
         host: Address to bind; loopback by default (others warn).
@@ -285,14 +306,24 @@ def replay(folder: str | os.PathLike[str], robot: Robot | str | os.PathLike[str]
         raise InputError(f"--run {folder}: no such folder")
     description = None
     notes: list[str] = []
-    if (folder / "q.csv").exists():
+    links: LinkFrames | None = None
+    frames = run_frames(folder) if (folder / "q.csv").exists() else None
+    if frames is not None:
+        if robot is None or isinstance(robot, Robot):
+            raise InputError(f"{folder} is a run of frames {frames} of a whole robot; give its URDF or MJCF file too")
+        model, links, description, _, more = load_model(robot, tuple(frames))
+        notes += more
+        tracks = [read_track_folder(folder, model)]
+        notes.insert(0, f"kinverse track run {folder}: {frames[0]} along its path, {', '.join(frames[1:]) or 'no frame'} "
+                     "held; the error plotted is the largest of the frames'")
+    elif (folder / "q.csv").exists():
         built = None
         if robot is not None:
-            built, description, note = load_robot(robot)
+            built, description, note = load_robot(robot)  # type: ignore[arg-type]
             notes.append(note)
         tracks = [read_track_folder(folder, built)]
         if robot is None:
-            built, description, note = load_robot(tracks[0].robot)
+            built, description, note = load_robot(tracks[0].robot)  # type: ignore[arg-type]
             notes.append(note)
         notes.insert(0, f"kinverse track run {folder}")
     elif (folder / "summary.json").exists():
@@ -307,7 +338,8 @@ def replay(folder: str | os.PathLike[str], robot: Robot | str | os.PathLike[str]
         for i, tr in enumerate(tracks):
             root = f"/arm{i}"
             server.scene.add_frame(root, show_axes=False, position=tr.offset)
-            scenes.append(RobotScene(server, link_frames(tr.robot, description), description, root=f"{root}/robot",
+            drawn = links if links is not None else link_frames(tr.robot, description)  # type: ignore[arg-type]
+            scenes.append(RobotScene(server, drawn, description, root=f"{root}/robot",
                                      color=CAPSULE_COLOR if tr.ghost or len(tracks) == 1 else ROBUST_COLOR,
                                      opacity=_GHOST if tr.ghost else None, markers=not tr.ghost))
             server.scene.add_line_segments(f"{root}/desired", _polyline(tr.desired), (40, 160, 60), thickness=0.004)
