@@ -46,7 +46,7 @@ from kinverse.solve._restarts import (
     clock_ns,
     draw_configuration,
 )
-from kinverse.solve._steps import task_error, wrap_into_limits
+from kinverse.solve._steps import cholesky_solve, task_error, wrap_into_limits
 
 P_TOL_POSITION, P_TOL_ORIENTATION, P_MAX_ITERATIONS, P_MAX_RESTARTS, P_ATTEMPT_ITERATIONS = 0, 1, 2, 3, 4
 P_TIME_BUDGET, P_DAMPING_BIAS, P_DAMPING_SCALE = 5, 6, 7
@@ -66,7 +66,10 @@ _ABANDON_E = 1e-4
 
 @njit(**OPTIONS)
 def _lm_step(J, e, damping, A, g, dq):
-    """dq (f,) = (J^T J + damping I)^-1 J^T e by Cholesky, J (r, f); False if not positive definite."""
+    """dq (f,) = (J^T J + damping I)^-1 J^T e by Cholesky, J (r, f); False if not positive definite.
+
+    The normal equations over r stacked rows, then the single-frame solver's Cholesky solve.
+    """
     f = J.shape[1]
     rows = J.shape[0]
     for i in range(f):
@@ -80,30 +83,7 @@ def _lm_step(J, e, damping, A, g, dq):
                 s += J[r, i] * J[r, j]
             A[i, j] = s
         A[i, i] += damping
-    for j in range(f):
-        s = A[j, j]
-        for k in range(j):
-            s -= A[j, k] * A[j, k]
-        if not (s > 0.0):
-            return False
-        d = math.sqrt(s)
-        A[j, j] = d
-        for i in range(j + 1, f):
-            t = A[i, j]
-            for k in range(j):
-                t -= A[i, k] * A[j, k]
-            A[i, j] = t / d
-    for i in range(f):
-        t = g[i]
-        for k in range(i):
-            t -= A[i, k] * dq[k]
-        dq[i] = t / A[i, i]
-    for i in range(f - 1, -1, -1):
-        t = dq[i]
-        for k in range(i + 1, f):
-            t -= A[k, i] * dq[k]
-        dq[i] = t / A[i, i]
-    return True
+    return cholesky_solve(A, g, dq)
 
 
 @njit(**OPTIONS)

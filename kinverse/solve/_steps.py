@@ -125,8 +125,11 @@ def _normal_equations(J, e, damping, A, g):
 
 
 @njit(**_OPTIONS)
-def _cholesky_solve(A, g, dq):
-    """dq = A^-1 g from the lower triangle of A (n, n), factored in place; False if not positive definite."""
+def cholesky_solve(A, g, dq):
+    """dq = A^-1 g from the lower triangle of A (n, n), factored in place; False if not positive definite.
+
+    Shared by the single-frame and the multi-frame LM steps.
+    """
     n = A.shape[0]
     for j in range(n):
         s = A[j, j]
@@ -158,7 +161,7 @@ def _cholesky_solve(A, g, dq):
 def lm_step(J, e, damping, A, g, dq):
     """dq = (J^T J + damping I)^-1 J^T e by Cholesky; False if A is not positive definite."""
     _normal_equations(J, e, damping, A, g)
-    return _cholesky_solve(A, g, dq)
+    return cholesky_solve(A, g, dq)
 
 
 @njit(**_OPTIONS)
@@ -189,7 +192,7 @@ def bounded_step(J, e, damping, A, g, dq, q, limits):
             for i in range(j + 1, n):
                 A[i, j] = 0.0
             A[j, j] = 1.0
-    if not _cholesky_solve(A, g, dq):
+    if not cholesky_solve(A, g, dq):
         return False, held
     for j in range(n):
         v = q[j] + dq[j]
