@@ -7,14 +7,14 @@ from __future__ import annotations
 
 import csv
 import importlib.metadata
-import json
 import os
 import sys
 
 import numpy as np
 import pytest
+from test_cli import run, run_json
 
-from kinverse import Model, cli, robots
+from kinverse import Model, robots
 
 PUSHER_TAIL = os.path.join("envs", "mujoco", "assets", "pusher.xml")
 
@@ -67,18 +67,6 @@ class Subject:
 @pytest.fixture(scope="module", params=["serial", "urdf", "mjcf"])
 def subject(request):
     return Subject(request.param)
-
-
-def run(capsys, *argv):
-    code = cli.main([str(a) for a in argv])
-    out, err = capsys.readouterr()
-    return code, out, err
-
-
-def run_json(capsys, *argv):
-    code, out, err = run(capsys, *argv, "--json")
-    assert code in (0, 1), err
-    return code, json.loads(out)
 
 
 def one_line_error(capsys, *argv):
@@ -243,8 +231,8 @@ def test_track_one_frame_runs_on_its_chain(capsys, tmp_path):
 
 
 # The transpose law has no feed-forward: it lags a moving target by a few millimetres.
-@pytest.mark.parametrize("law, tolerance", [("transpose-robust", 1e-2), ("pinv", 1e-3)])
-def test_track_several_frames_holds_the_others(capsys, tmp_path, law, tolerance):
+@pytest.mark.parametrize("law, tolerance, gif", [("transpose-robust", 1e-2, []), ("pinv", 1e-3, ["--gif"])])
+def test_track_several_frames_holds_the_others(capsys, tmp_path, law, tolerance, gif):
     s = Subject("urdf")
     q0 = s.model.home
     start = s.fk(q0, "left_gripper")[:3, 3]
@@ -252,7 +240,7 @@ def test_track_several_frames_holds_the_others(capsys, tmp_path, law, tolerance)
     out = tmp_path / "two"
     code, data = run_json(capsys, "track", s.arg, "--frame", "left_gripper", "--frame", "right_gripper",
                           "--line", *start, *end, "--duration", 0.5, "--dt", 0.005, "--q0", *q_text(q0), "--out", out,
-                          "--controller", law, "--tolerance", tolerance)
+                          "--controller", law, "--tolerance", tolerance, *gif)
     assert code == 0 and data["success"] and data["frames"] == ["left_gripper", "right_gripper"]
     assert data["controller"] == law and data["status"] == "completed"
     header, table = _rows(out / "q.csv")
@@ -267,7 +255,8 @@ def test_track_several_frames_holds_the_others(capsys, tmp_path, law, tolerance)
         np.testing.assert_allclose(table[:, header.index(f"error_{frame}")], error, atol=1e-9)
     assert np.linalg.norm(poses[-1, 0, :3, 3] - end) <= tolerance
     np.testing.assert_allclose(poses[:, 1, :3, 3], np.tile(s.fk(q0, "right_gripper")[:3, 3], (len(q), 1)), atol=1e-6)
-    assert sorted(p.name for p in out.iterdir()) == ["arm.png", "error.png", "manifest.json", "q.csv", "summary.json"]
+    files = ["arm.png", "error.png", "manifest.json", "q.csv", "summary.json"] + (["run.gif"] if gif else [])
+    assert sorted(p.name for p in out.iterdir()) == sorted(files)
 
 
 # ---------------------------------------------------------------------------- bad input
@@ -308,7 +297,7 @@ def test_target_on_a_serial_robot_needs_its_frame(capsys):
 
 
 @pytest.mark.parametrize("argv, fragment", [
-    (["--gif"], "--gif"),
+    (["--gif", "--no-plots"], "--gif"),
     (["--damping", "0.1"], "--damping applies to --controller dls"),
     (["--controller", "pinv", "--threshold", "0.1"], "--threshold applies to --controller"),
     (["--controller", "dls", "--limits", "null_space"], "null-space term"),

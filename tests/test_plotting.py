@@ -242,3 +242,20 @@ def test_tree_plot_draws_every_segment_at_the_frames(make, frames, tmp_path, rng
         plotting.plot_model(model, q, [frames[0] + "x"])
     with pytest.raises(InputError, match="one configuration"):
         plotting.plot_model(model, np.tile(q, (2, 1)))
+
+
+@pytest.mark.parametrize("make, frames", _tree_models()[:1])
+def test_tree_animation_writes_a_gif(make, frames, tmp_path):
+    model = make()
+    t = np.linspace(0.0, 1.0, 20)
+    q = model.home + 0.3 * np.sin(t)[:, None]
+    q = np.clip(q, model.lower, model.upper)
+    fig = plotting.save_animation(model, t, q, tmp_path / "tree.gif", frame=frames[0], frames=4)
+    ax = fig.axes[0]
+    links = next(line for line in ax.get_lines() if line.get_label() == "arm")
+    drawn = np.column_stack(links.get_data_3d()).reshape(-1, 3, 3)
+    poses, pairs = plotting.tree_segments(model, q[-1])
+    np.testing.assert_allclose(drawn[:, 1], poses[pairs[:, 1], :3, 3], atol=1e-12)  # the last frame drawn
+    assert (tmp_path / "tree.gif").read_bytes()[:6] in (b"GIF89a", b"GIF87a")
+    with pytest.raises(InputError, match="frame=NAME"):
+        plotting.save_animation(model, t, q, tmp_path / "x.gif")

@@ -120,8 +120,6 @@ def _figures(model: Model, result: FramesTrackResult, desired: np.ndarray, error
 
 def run_frames(args: argparse.Namespace, model: Model, frames: list[str], path: Path | None) -> int:
     """Track the first frame along the path, holding the others; 0 within tolerance, 1 outside it."""
-    if args.gif:
-        raise InputError("--gif animates one chain; with several --frame, arm.png draws the whole tree")
     law = controller(args)
     q0_given = None if args.q0 is None else common.model_joint_values(args.q0, model, args.deg, "--q0")
     common.check_plots(args)
@@ -135,7 +133,7 @@ def run_frames(args: argparse.Namespace, model: Model, frames: list[str], path: 
     if result.steps == 0:
         raise InputError("the run diverged at its first step: check --q0 and the path")
     # The folder after the run (seconds here): the loop checks its law and policies as it starts.
-    names = list(FRAMES_FILES[:2] if args.no_plots else FRAMES_FILES)
+    names = list(FRAMES_FILES[:2] if args.no_plots else FRAMES_FILES) + (["run.gif"] if args.gif else [])
     outputs = OutputSet(args.out, names, force=args.force)
     error = _errors(result, task)
     desired = np.asarray(result.desired_poses[0])[..., :3, 3]
@@ -162,6 +160,9 @@ def run_frames(args: argparse.Namespace, model: Model, frames: list[str], path: 
                 def save(tmp: str, f: Any = fig) -> None:
                     plotting.save_figure(f, tmp)
                 outputs.write(f"{key}.png", save)
+            if args.gif:
+                outputs.write("run.gif", lambda tmp: plotting.save_animation(
+                    model, result.t, result.q, tmp, desired=desired[:, 0], frame=frames[0], show_progress=None))
         outputs.write("summary.json", lambda tmp: pathlib.Path(tmp).write_text(common.to_json(summary) + "\n"))
     if args.json:
         common.print_json(summary)

@@ -221,19 +221,26 @@ def run(args: argparse.Namespace) -> int:
     state = "solved" if result.success else "NOT solved"
     print(f"{state} ({result.reason}) with {result.method} for a {data['task']} target on {robot.name}"
           f" (rows {list(task.rows)})")
-    scale = np.where(robot.prismatic, 1.0, 180.0 / np.pi) if args.deg else np.ones(robot.dof)
+    _print_joints(args, data, robot.joint_names, np.asarray(robot.prismatic), q, set(robot.joint_names), [
+        f"position error {data['position_error']:.3e} m" + (
+            "" if position_only else f", orientation error {data['orientation_error']:.3e} rad")])
+    return 0 if result.success else 1
+
+
+def _print_joints(args: argparse.Namespace, data: dict[str, Any], names: Sequence[str], prismatic_: np.ndarray,
+                  q: np.ndarray, shown: set[str], errors: list[str]) -> None:
+    """The joint values (those in ``shown``), the error lines, the solver's counts and q on one line."""
+    scale = np.where(prismatic_, 1.0, 180.0 / np.pi) if args.deg else np.ones(len(names))
     unit = "deg" if args.deg else "rad"
-    width = max(len(name) for name in robot.joint_names)
-    for name, value, kind, s in zip(robot.joint_names, q, robot.joint_kinds, scale):
-        print(f"  {name:{width}s} {value * s:12.6f} {'m' if kind == 'prismatic' else unit}")
-    line = f"position error {data['position_error']:.3e} m"
-    if not position_only:
-        line += f", orientation error {data['orientation_error']:.3e} rad"
-    print(line)
+    width = max(len(name) for name in names)
+    for name, value, s, p in zip(names, q, scale, prismatic_):
+        if name in shown:
+            print(f"  {name:{width}s} {value * s:12.6f} {'m' if p else unit}")
+    for line in errors:
+        print(line)
     print(f"{data['iterations']} iterations, {data['restarts']} restarts, {data['time'] * 1e3:.3f} ms, "
           f"seed {args.seed}")
     print("q as a line: " + " ".join(f"{v:.9g}" for v in q * scale))
-    return 0 if result.success else 1
 
 
 def _run_frames(args: argparse.Namespace, model: Model, frames: list[str]) -> int:
@@ -272,19 +279,11 @@ def _run_frames(args: argparse.Namespace, model: Model, frames: list[str]) -> in
     state = "solved" if result.success else "NOT solved"
     print(f"{state} ({result.reason}) for {len(frames)} frame(s) of {model.name}, moving {len(result.free)} of "
           f"{model.dof} coordinates")
+    lines = []
     for frame, row in per_frame.items():
         line = f"  {frame}: {row['task']} target, position error {row['position_error']:.3e} m"
         if row["orientation_error"] is not None:
             line += f", orientation error {row['orientation_error']:.3e} rad"
-        print(line)
-    scale = np.where(prismatic(model), 1.0, 180.0 / np.pi) if args.deg else np.ones(model.dof)
-    unit = "deg" if args.deg else "rad"
-    moved = set(result.free)
-    width = max(len(name) for name in model.joint_names)
-    for name, value, s, p in zip(model.joint_names, q, scale, prismatic(model)):
-        if name in moved:
-            print(f"  {name:{width}s} {value * s:12.6f} {'m' if p else unit}")
-    print(f"{data['iterations']} iterations, {data['restarts']} restarts, {data['time'] * 1e3:.3f} ms, "
-          f"seed {args.seed}")
-    print("q as a line: " + " ".join(f"{v:.9g}" for v in q * scale))
+        lines.append(line)
+    _print_joints(args, data, model.joint_names, prismatic(model), q, set(result.free), lines)
     return 0 if result.success else 1

@@ -4,13 +4,12 @@ joints and mimic couplings of a URDF or MJCF file."""
 from __future__ import annotations
 
 import argparse
-import os
 from typing import Any
 
 import numpy as np
 
-from kinverse.cli._common import add_command, finite_or_none, pose_fields, print_json
-from kinverse.model import Model, robots
+from kinverse.cli._common import add_command, finite_or_none, is_file, pose_fields, print_json, read_model
+from kinverse.model import robots
 
 __all__ = ["register", "run"]
 
@@ -48,7 +47,7 @@ def run(args: argparse.Namespace) -> int:
         print("\nkinverse robots NAME shows a robot's joints, limits and home pose "
               "(R revolute, P prismatic)")
         return 0
-    if args.name.lower().endswith((".urdf", ".xml")) or os.sep in args.name:
+    if is_file(args.name):
         return _file(args.name, args.json)
     robot = robots.load(args.name)
     info = robots.info(args.name)
@@ -78,7 +77,7 @@ def run(args: argparse.Namespace) -> int:
 
 def _file(path: str, as_json: bool) -> int:
     """The whole tree of a URDF or MJCF file: coordinates, mimic couplings, locked joints, frames."""
-    model = Model.from_mjcf(path) if path.lower().endswith(".xml") else Model.from_urdf(path)
+    model = read_model(path)
     joints = [{"name": name, "lower": finite_or_none(lo), "upper": finite_or_none(hi),
                "velocity": finite_or_none(v)}
               for name, lo, hi, v in zip(model.joint_names, model.lower, model.upper, model.velocity_limits)]

@@ -48,7 +48,7 @@ def register(sub: Any) -> None:
                     "the files of one run are written together: the folder holds the old run or the new one.\n"
                     "--frame (a URDF/MJCF file): one frame runs on the chain from the root to it, with any law;\n"
                     "several frames: the first follows the path, the others hold their poses at q0, one stacked\n"
-                    f"task under the same laws, writing {', '.join(FRAMES_FILES)}.\n"
+                    f"task under the same laws, writing {', '.join(FRAMES_FILES)} (and run.gif with --gif).\n"
                     "--q0 and q.csv are then every coordinate of the tree.",
                     run)
     common.add_robot_arguments(p, with_q=False, frames=True)

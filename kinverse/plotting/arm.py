@@ -29,6 +29,17 @@ def _equal_3d(ax: Any, points: np.ndarray) -> None:
     ax.set_box_aspect((1.0, 1.0, 1.0))
 
 
+def _finish(ax: Any, points: np.ndarray, title: str | None) -> None:
+    """Equal axes around ``points`` (k, 3), axis labels [m], the title and the legend."""
+    _equal_3d(ax, points)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_zlabel("z [m]")
+    if title is not None:
+        ax.set_title(title)
+    ax.legend(loc="upper left", fontsize="small")
+
+
 def _arm_points(robot: Robot, q: np.ndarray) -> np.ndarray:
     frames = robot.frames(q)
     return np.vstack([robot.base[:3, 3], frames[:, :3, 3]])
@@ -76,12 +87,7 @@ def plot_arm(
         a = positions(actual, "actual")
         ax.plot(a[:, 0], a[:, 1], a[:, 2], "-", color="tab:orange", linewidth=1.2, label="actual path")
         everything.append(a)
-    _equal_3d(ax, np.vstack(everything))
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
-    ax.set_zlabel("z [m]")
-    ax.set_title(robot.name if title is None else title)
-    ax.legend(loc="upper left", fontsize="small")
+    _finish(ax, np.vstack(everything), robot.name if title is None else title)
     return ax
 
 
@@ -109,6 +115,15 @@ def tree_segments(model: Model, q: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         if parent >= 0:
             pairs.append((position[parent], i))
     return poses, np.array(pairs, dtype=np.intp).reshape(-1, 2)
+
+
+def _tree_lines(model: Model, q: np.ndarray, with_origins: bool = False) -> Any:
+    """The segments of :func:`tree_segments` as one polyline (3 s, 3): parent, child, NaN row."""
+    poses, pairs = tree_segments(model, q)
+    origins = poses[:, :3, 3]
+    lines = np.full((3 * len(pairs), 3), np.nan)
+    lines[0::3], lines[1::3] = origins[pairs[:, 0]], origins[pairs[:, 1]]
+    return (lines, origins) if with_origins else lines
 
 
 def plot_model(
@@ -149,10 +164,7 @@ def plot_model(
     index = [int(i) for i in np.searchsorted(np.asarray(model.public), model.frame_indices(chosen))] \
         if chosen else []
     ax = new_axes(ax, projection="3d", figsize=(6.0, 6.0))
-    poses, pairs = tree_segments(model, q_arr)
-    origins = poses[:, :3, 3]
-    lines = np.full((3 * len(pairs), 3), np.nan)
-    lines[0::3], lines[1::3] = origins[pairs[:, 0]], origins[pairs[:, 1]]
+    lines, origins = _tree_lines(model, q_arr, with_origins=True)
     ax.plot(lines[:, 0], lines[:, 1], lines[:, 2], "-", color="0.25", linewidth=2, label="links", gid="links")
     ax.plot(origins[:, 0], origins[:, 1], origins[:, 2], "o", color="0.25", markersize=2.5, linestyle="none",
             gid="frames")
@@ -169,17 +181,12 @@ def plot_model(
             ax.plot(xyz[:, 0], xyz[:, 1], xyz[:, 2], style, color=color, linewidth=1.3,
                     label=label if k == 0 else None)
             everything.append(xyz)
-    _equal_3d(ax, np.vstack(everything))
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
-    ax.set_zlabel("z [m]")
-    ax.set_title(model.name if title is None else title)
-    ax.legend(loc="upper left", fontsize="small")
+    _finish(ax, np.vstack(everything), model.name if title is None else title)
     return ax
 
 
 def save_animation(
-    robot: Robot,
+    robot: Robot | Model,
     t: ArrayLike,
     q: ArrayLike,
     path: str | os.PathLike[str],
@@ -191,11 +198,12 @@ def save_animation(
     dpi: int = 72,
     fig: Any = None,
     show_progress: bool | None = False,
+    frame: str | None = None,
 ) -> Any:
-    """Animate a run as a GIF: the arm moving along its path, the desired path dashed.
+    """Animate a run as a GIF: the arm (or the whole tree) moving along its path, the desired path dashed.
 
     Args:
-        robot: The robot.
+        robot: The robot, or a :class:`~kinverse.Model` (drawn as :func:`plot_model` does).
         t: Times (N,) [s].
         q: Joint positions (N, n).
         path: The GIF to write (through a temporary file, renamed when complete).
@@ -207,6 +215,7 @@ def save_animation(
         fig: Figure to draw into (cleared); a new one when ``None``.
         show_progress: Draw a progress bar on stderr while rendering; ``None`` draws it
             only when stderr is a terminal.
+        frame: For a Model, the frame whose path is traced (required there).
 
     Returns:
         The matplotlib Figure of the last frame.
@@ -219,10 +228,16 @@ def save_animation(
         raise InputError(f"q must have {robot.dof} columns for robot {robot.name!r}, got {q_arr.shape[1]}")
     if int(frames) < 2 or int(fps) < 1:
         raise InputError(f"an animation needs frames >= 2 and fps >= 1, got frames={frames}, fps={fps}")
-    tool = robot.fk(q_arr)[:, :3, 3] if actual is None else positions(actual, "actual")
     d = None if desired is None else positions(desired, "desired")
     indices = np.unique(np.linspace(0, len(t_arr) - 1, int(frames)).round().astype(int))
-    arms = np.stack([_arm_points(robot, q_arr[i]) for i in indices])
+    if isinstance(robot, Model):
+        if frame is None:
+            raise InputError("save_animation of a Model needs frame=NAME, the frame whose path is traced")
+        tool = robot.fk(q_arr, frame)[:, :3, 3] if actual is None else positions(actual, "actual")
+        arms = np.stack([_tree_lines(robot, q_arr[i]) for i in indices])
+    else:
+        tool = robot.fk(q_arr)[:, :3, 3] if actual is None else positions(actual, "actual")
+        arms = np.stack([_arm_points(robot, q_arr[i]) for i in indices])
     if fig is None:
         fig = mpl.figure.Figure(figsize=(5.0, 5.0))
     else:
@@ -232,11 +247,8 @@ def save_animation(
         ax.plot(d[:, 0], d[:, 1], d[:, 2], "--", color="tab:blue", linewidth=1.2, label="desired path")
     (trace,) = ax.plot([], [], [], "-", color="tab:orange", linewidth=1.2, label="actual path")
     (arm,) = ax.plot([], [], [], "-o", color="0.25", linewidth=3, markersize=4, label="arm")
-    _equal_3d(ax, np.vstack([arms.reshape(-1, 3), tool] + ([] if d is None else [d])))
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
-    ax.set_zlabel("z [m]")
-    ax.legend(loc="upper left", fontsize="small")
+    points = arms.reshape(-1, 3)
+    _finish(ax, np.vstack([points[np.isfinite(points[:, 0])], tool] + ([] if d is None else [d])), None)
     final = pathlib.Path(path)
 
     def write(temporary: str) -> None:
