@@ -496,13 +496,14 @@ def _gym(name: str) -> pathlib.Path:
     return pathlib.Path(gymnasium.__file__).parent / "envs" / "mujoco" / "assets" / name
 
 
-@pytest.mark.parametrize("which", ["shapes", "pusher.xml", "ant.xml"])
+@pytest.mark.parametrize("which", ["shapes", "shapes-chain", "pusher.xml", "ant.xml"])
 def test_mjcf_geoms_are_placed_where_mujoco_puts_them(tmp_path: pathlib.Path, which: str) -> None:
     """Every geom MuJoCo's viewer shows is drawn, at MuJoCo's geom_xpos / geom_xmat after
-    mj_kinematics (the ant on its floating base too), meshes with MuJoCo's own vertices."""
+    mj_kinematics (the ant on its floating base too, one chain of a model too), meshes with
+    MuJoCo's own vertices."""
     mujoco = pytest.importorskip("mujoco", reason="MJCF needs the mujoco package (the mjcf extra)")
-    path = _mesh_model(tmp_path) if which == "shapes" else _gym(which)
-    viewer = serve(path, block=False)
+    path = _mesh_model(tmp_path) if which.startswith("shapes") else _gym(which)
+    viewer = serve(path, block=False, **({"tip_link": "hand"} if which == "shapes-chain" else {}))
     model = viewer.robot
     try:
         mm = mujoco.MjModel.from_xml_path(str(path))
@@ -522,7 +523,8 @@ def test_mjcf_geoms_are_placed_where_mujoco_puts_them(tmp_path: pathlib.Path, wh
                 mujoco.mju_mat2Quat(quat, T[:3, :3].reshape(-1))
                 qpos[mm.jnt_qposadr[j]:mm.jnt_qposadr[j] + 7] = np.concatenate([T[:3, 3], quat])
             else:
-                qpos[mm.jnt_qposadr[j]] = q[model.joint_names.index(mujoco.mj_id2name(mm, mujoco.mjtObj.mjOBJ_JOINT, j))]
+                qpos[mm.jnt_qposadr[j]] = q[list(model.joint_names).index(
+                    mujoco.mj_id2name(mm, mujoco.mjtObj.mjOBJ_JOINT, j))]
         data.qpos[:] = qpos
         mujoco.mj_kinematics(mm, data)
         links = viewer.scene.links
@@ -535,8 +537,9 @@ def test_mjcf_geoms_are_placed_where_mujoco_puts_them(tmp_path: pathlib.Path, wh
                 mesh = int(mm.geom_dataid[g])
                 va, vn = mm.mesh_vertadr[mesh], mm.mesh_vertnum[mesh]
                 assert np.allclose(np.asarray(handle.vertices), mm.mesh_vert[va:va + vn], atol=1e-6)
-        if which == "shapes":
+        if which.startswith("shapes"):
             assert viewer.scene.meshes_drawn == 1 and viewer.frames == ("hand",)
+            assert isinstance(model, kinverse.Robot) == (which == "shapes-chain")
             assert any("plane" in n for n in viewer.notes)
     finally:
         viewer.close()

@@ -27,6 +27,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from kinverse.exceptions import require
+from kinverse.model.description import Description as KinematicTree
 from kinverse.model.mjcf import compile_mjcf
 from kinverse.transforms import quaternion_to_matrix, transform
 from kinverse.viewer.meshes import Description, Visual
@@ -74,12 +75,16 @@ def _visual(m: Any, g: int, body: str) -> Visual | None:
     return None
 
 
-def mjcf_description(mjcf: str | os.PathLike[str], model: Any | None = None) -> tuple[Description, Any]:
+def mjcf_description(mjcf: str | os.PathLike[str], model: Any | None = None,
+                     tree: KinematicTree | None = None) -> tuple[Description, Any]:
     """The geoms of an MJCF model per body, and the compiled ``mujoco.MjModel``.
 
     Args:
         mjcf: The MJCF file or text (as :meth:`kinverse.Model.from_mjcf`).
         model: An ``MjModel`` compiled from it already, or None to compile it here.
+        tree: kinverse's description of the same model (:func:`~kinverse.model.mjcf.read_mjcf`)
+            to fill the link tree (every link, hidden frames between a body's joints too, and
+            each one's parent and joint origin), as a chain's scene needs it; None leaves it empty.
 
     Raises:
         MJCFError, MissingDependencyError: as :func:`kinverse.model.mjcf.read_mjcf`.
@@ -98,6 +103,11 @@ def mjcf_description(mjcf: str | os.PathLike[str], model: Any | None = None) -> 
             skipped[what] = skipped.get(what, 0) + 1
             continue
         visuals[body].append(visual)
+    parents: dict[str, tuple[str, FloatArray, str]] = {}
+    if tree is not None:
+        for link in tree.links:
+            visuals.setdefault(link, [])
+        parents = {j.child: (j.parent, j.origin, j.kind) for j in tree.joints}
     notes = [f"{count} {what} geom{'s' if count > 1 else ''} not drawn" for what, count in skipped.items()]
     source = os.fspath(mjcf) if not (isinstance(mjcf, str) and mjcf.lstrip().startswith("<")) else "<text>"
-    return Description(source, visuals, {}, notes), m
+    return Description(source, visuals, parents, notes), m

@@ -25,6 +25,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from kinverse.exceptions import InputError, ModelError
 from kinverse.model import robots
+from kinverse.model.mjcf import read_mjcf
 from kinverse.model.robot import Robot
 from kinverse.model.tree import Model
 from kinverse.transforms import matrix_to_quaternion, quaternion_to_matrix
@@ -76,8 +77,8 @@ def load_robot(robot: Robot | str | os.PathLike[str], base_link: str | None = No
                          "nor a URDF file")
     if _is_mjcf(text):
         built = Robot.from_mjcf(text, base_link=base_link, tip_link=tip_link)
-        return built, None, (f"{built.name}: one chain of an MJCF model, drawn as capsules (without "
-                             "--tip-link/--base-link the whole robot is drawn with its geoms)")
+        description, _ = mjcf_description(text, tree=read_mjcf(text))
+        return built, description, f"{built.name}: one chain of an MJCF model, with its geoms"
     built = Robot.from_urdf(text, base_link=base_link, tip_link=tip_link)
     description = read_description(text)
     return built, description, f"meshes from {description.source}"
