@@ -621,3 +621,21 @@ def test_the_tree_loop_moves_as_the_library_closed_loop_on_a_model() -> None:
                 q_library = loop.step(q_library, goal)[1]
             assert np.abs(q_viewer - model.home).max() > 1e-3, (law, task)  # it moved
             assert np.allclose(q_viewer, q_library, atol=1e-10), (law, task)
+
+
+def test_the_solve_button_solves_every_frame_of_a_tree() -> None:
+    """"solve" on a whole robot: kinverse.solve of every frame at once; the robot jumps there (FK)."""
+    path = _example_robot("baxter_description/urdf/baxter.urdf")
+    viewer = serve(path, frames=["left_gripper", "right_gripper"], block=False)
+    model = viewer.robot
+    try:
+        viewer.configure(running=False)
+        reachable = np.random.default_rng(4).uniform(model.lower, model.upper)
+        for frame in viewer.frames:
+            viewer.set_target(model.fk(reachable, frame), frame)
+        assert viewer.solve(), viewer.panel.solve_text.content
+        for frame in viewer.frames:
+            assert np.linalg.norm(model.fk(viewer.q, frame)[:3, 3] - viewer.targets[frame][:3, 3]) < 1e-5, frame
+        assert "solved" in viewer.panel.solve_text.content
+    finally:
+        viewer.close()
