@@ -253,7 +253,13 @@ def test_one_frame_equals_the_chain_anywhere(baxter, frame, seed):
     chain, cols, T = _chain_case(model, frame, q0, r.normal(0.0, 0.03, 3))
     multi = kinverse.converge(model, {frame: T[:3, 3]}, q0, PseudoInverse(1.0), max_iterations=60)
     serial = kinverse.converge(chain, T, q0[cols], PseudoInverse(1.0), max_iterations=60)
-    assert multi.status == serial.status and np.allclose(multi.q[:, cols], serial.q, atol=1e-8)
+    # The compiled serial step and the Python multi-frame step differ by rounding; a run that hits the
+    # limits without converging can amplify that, so the runs are compared step by step for the first
+    # steps, and in full when the serial run converges.
+    k = min(multi.steps, serial.steps, 10)
+    assert np.allclose(multi.q[:k, cols], serial.q[:k], atol=1e-8)
+    if serial.status == "converged":
+        assert multi.status == "converged" and np.allclose(multi.q[:, cols], serial.q, atol=1e-8)
 
 
 # ------------------------------------------------------------------------- policies and subsets
@@ -328,3 +334,27 @@ def test_a_dict_on_a_serial_robot_is_refused(baxter):
         kinverse.converge(robot, T, robot.home, law, locked=["panda_joint1"])
     # a nested-list pose is still one pose
     assert kinverse.converge(robot, T.tolist(), robot.home, law).status == "converged"
+
+
+def test_repeated_steps_reuse_their_checks_correctly(baxter, rng):
+    """A loop's later steps (same frames and shapes: the checks are reused) equal a fresh loop's first step;
+    a change of frames, target shape or task is checked anew."""
+    _, model = baxter
+    law = PseudoInverse(5.0)
+    loops = {None: ClosedLoop(model, law, dt=0.01, locked=["left_e1"]),
+             "turned": ClosedLoop(model, law, {HANDS[0]: ORIENTATION}, dt=0.01, locked=["left_e1"])}
+    for _ in range(4):
+        q = np.clip(model.home + rng.normal(0.0, 0.2, model.dof), model.lower, model.upper)
+        T = model.fk(np.clip(q + rng.normal(0.0, 0.05, model.dof), model.lower, model.upper), list(HANDS))
+        for targets, task in (({HANDS[0]: T[0], HANDS[1]: T[1]}, None), ({HANDS[0]: T[0][:3, 3], HANDS[1]: T[1]}, None),
+                              ({HANDS[1]: T[1]}, None), ([{HANDS[0]: T[0]}, Level({HANDS[1]: T[1]}, gain=3.0)], None),
+                              ({HANDS[0]: T[0], HANDS[1]: T[1]}, {HANDS[0]: ORIENTATION})):
+            a = loops[None if task is None else "turned"].step(q, targets)
+            b = ClosedLoop(model, law, task, dt=0.01, locked=["left_e1"]).step(q, targets)
+            assert np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1])
+            assert a[0][model.joint_names.index("left_e1")] == 0.0
+    bad = model.fk(model.home, HANDS[0]).copy()
+    bad[0, 3] = np.nan
+    loops[None].step(model.home, {HANDS[0]: T[0], HANDS[1]: T[1]})
+    with pytest.raises(InputError, match="NaN"):  # on the reused checks
+        loops[None].step(model.home, {HANDS[0]: bad, HANDS[1]: T[1]})

@@ -29,11 +29,19 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from kinverse._validate import positive_int, positive_scalar, real_array
-from kinverse.clik.frames_result import FramesTrackResult
-from kinverse.clik.hierarchy import Level, Plan, as_levels, pinv_projector, plan_levels
+from kinverse.clik.frames_result import FramesTrackResult, record
+from kinverse.clik.hierarchy import Plan, as_levels, pinv_projector, plan_levels
 from kinverse.clik.laws.base import Law, as_law
 from kinverse.clik.laws.null_space import JointLimitAvoidance
-from kinverse.clik.multi import check_model, joint_subset
+from kinverse.clik.multi import (
+    JointSubset,
+    check_model,
+    is_model,
+    joint_subset,
+    per_frame,
+    refuse_subset_for_robot,
+    refuse_targets_for_robot,
+)
 from kinverse.clik.policies import check_policies
 from kinverse.clik.tasks import Task
 from kinverse.clik.trajectories import Trajectory
@@ -48,39 +56,6 @@ _RCOND = 1e-10
 #: [rad] or [m] per step: below this, lower levels that are not met count as settled (converge).
 SETTLED = 1e-9
 Stop = Callable[[FloatArray, list[FloatArray], FloatArray], tuple[bool, bool]]
-
-
-def is_model(robot: object) -> bool:
-    """Whether ``robot`` is a whole-robot :class:`~kinverse.Model` (the entry points' dict branch)."""
-    return hasattr(robot, "frame_data") and hasattr(robot, "fk_jacobian") and hasattr(robot, "joint_names")
-
-
-def per_frame(value: object) -> bool:
-    """Whether ``value`` is given per frame: a dict, or a list of dicts or levels (not a nested-list pose)."""
-    if isinstance(value, Mapping):
-        return True
-    return isinstance(value, (list, tuple)) and bool(value) and (isinstance(value[0], (Mapping, Level)))
-
-
-def refuse_subset_for_robot(robot: object) -> None:
-    """The error for ``free``/``locked`` on a serial Robot.
-
-    Raises:
-        SolverError: always.
-    """
-    raise SolverError(f"free and locked choose the joints of a kinverse.Model that may move; {type(robot).__name__} "
-                      f"{getattr(robot, 'name', '')!r} moves all its joints (build a shorter chain to lock some)")
-
-
-def refuse_targets_for_robot(robot: object, what: str) -> None:
-    """The error for a dict or list of targets on a serial Robot (it has one tool).
-
-    Raises:
-        InputError: always.
-    """
-    raise InputError(f"{what} is a dict or list of targets per frame, but {type(robot).__name__} "
-                     f"{getattr(robot, 'name', '')!r} is one serial chain with one tool: pass one target, or "
-                     "use a kinverse.Model (Model.from_urdf, Model.from_mjcf) for several frames")
 
 
 class FramesLoop:
@@ -124,6 +99,7 @@ class FramesLoop:
             term = JointLimitAvoidance(model, positive_scalar(limit_gain, "limit_gain", error=SolverError))
             law = law.with_null_space(term)
         self.law = law
+        self._last: tuple[object, object, list[Plan], JointSubset] | None = None
 
     def __repr__(self) -> str:
         return (f"ClosedLoop(model={self.model.name!r}, controller={self.controller!r}, dt={self.dt}, "
@@ -144,10 +120,12 @@ class FramesLoop:
                              f"{self.model.name!r}, got {type(targets).__name__}")
         return plan_levels(self.model, as_levels(targets), self.task)
 
-    def start(self, plans: list[Plan], q0: ArrayLike, name: str = "q0") -> tuple[FloatArray, NDArray[np.bool_]]:
+    def start(self, plans: list[Plan], q0: ArrayLike, name: str = "q0", subset: JointSubset | None = None
+              ) -> tuple[FloatArray, NDArray[np.bool_]]:
         """q0 checked (inside the limits unless ``limits="ignore"``, locked values written in) and the free mask."""
         model = self.model
-        subset = joint_subset(model, np.concatenate([p.goal.index for p in plans]), self.free, self.locked)
+        if subset is None:
+            subset = joint_subset(model, np.concatenate([p.goal.index for p in plans]), self.free, self.locked)
         q = np.array(model.check_q(q0, name), dtype=float)
         if q.shape != (model.dof,):
             raise InputError(f"{name} must have shape ({model.dof},), got {q.shape}")
@@ -169,11 +147,11 @@ class FramesLoop:
                  ) -> tuple[FloatArray, list[FloatArray], FloatArray]:
         """(q̇ (n,) before the policies, each level's stacked error, the law's applied gains) at sample k."""
         model, law = self.model, self.law
-        goal = plans[0].at(k)
-        e, J, xdot = goal.stacked(model, q, plans[0].twists[min(k, plans[0].twists.shape[0] - 1)])
+        e, J, xdot = plans[0].stacked(model, q, k)
         J[:, ~free] = 0.0  # a locked joint does not move the task
-        qdot = real_array(law.joint_velocity(q, J, e, xdot), f"the joint velocity of {law!r}", error=SolverError,
-                          finite=False)
+        qdot = law.joint_velocity(q, J, e, xdot)
+        if type(qdot) is not np.ndarray or qdot.dtype != np.float64:
+            qdot = real_array(qdot, f"the joint velocity of {law!r}", error=SolverError, finite=False)
         if qdot.shape != (model.dof,):
             raise SolverError(f"{law!r}.joint_velocity must return ({model.dof},) values, got shape {qdot.shape}"[:300])
         qdot = np.where(free, qdot, 0.0)
@@ -183,7 +161,7 @@ class FramesLoop:
             N = np.eye(cols.size) - pinv_projector(J[:, cols], 0.0, _RCOND)[1]
             qd = qdot[cols]
             for plan in plans[1:]:
-                e_i, J_i, xdot_i = plan.at(k).stacked(model, q, plan.twists[min(k, plan.twists.shape[0] - 1)])
+                e_i, J_i, xdot_i = plan.stacked(model, q, k)
                 Jc = J_i[:, cols]
                 inverse, projector = pinv_projector(Jc @ N, plan.damping, _RCOND)
                 qd = qd + inverse @ (xdot_i + plan.gain * e_i - Jc @ qd)
@@ -223,10 +201,11 @@ class FramesLoop:
 
         Raises:
             InputError: for bad targets, q, or twists of unknown frames or shapes.
+
+        The targets are checked fully on the first step and whenever their frames, shapes,
+        tasks, gains or dampings change; otherwise only their shapes and finiteness (speed).
         """
-        plans, times = self.plans(targets)
-        if times is not None:
-            raise InputError("step takes fixed targets for this instant (poses or positions), not trajectories")
+        plans, subset = self._step_plans(targets)
         given: Any = [twist_d] if isinstance(twist_d, Mapping) or twist_d is None else twist_d
         if isinstance(given, (str, bytes)) or not isinstance(given, Sequence) or len(given) > len(plans):
             raise InputError(f"twist_d must be {{frame: twist (6,)}} or one such dict per level ({len(plans)}), "
@@ -241,9 +220,43 @@ class FramesLoop:
                 if frame not in frames:
                     raise InputError(f"twist_d names {frame!r}, which has no target in level {i} (frames {list(frames)})")
                 plans[i].twists[0, frames.index(frame)] = real_array(twist, f"twist_d[{frame!r}]", (6,))
-        q_now, free = self.start(plans, q, "q")
+        q_now, free = self.start(plans, q, "q", subset)
         qdot, _, _ = self.velocity(plans, 0, q_now, free)
         return self.advance(q_now, qdot, self.dt)
+
+    def _step_plans(self, targets: object) -> tuple[list[Plan], JointSubset]:
+        """The checked levels of a step and their joint subset.
+
+        A step with the frames, target shapes, tasks, gains and dampings of the previous one
+        reuses its checks and only writes the new targets in, checked for shape and finite
+        values (as the serial step checks T_d: no rigidity test, for speed).
+        """
+        levels = as_levels(targets) if not isinstance(targets, (Trajectory, str, bytes)) else None
+        key = None if levels is None else tuple(
+            (tuple(lv.targets), tuple(np.shape(v) if not isinstance(v, Trajectory) else None
+                                      for v in lv.targets.values()), lv.gain, lv.damping,
+             None if lv.tasks is None else tuple((f, id(t)) for f, t in lv.tasks.items())) for lv in levels)
+        last = self._last
+        if key is not None and last is not None and last[0] == key:
+            plans = last[2]
+            for plan, level in zip(plans, levels or ()):
+                for t, frame in enumerate(plan.goal.frames):
+                    value = np.asarray(level.targets[frame], dtype=float)
+                    if value.shape == (4, 4):
+                        plan.poses[0, t] = value
+                    else:
+                        plan.poses[0, t, :3, 3] = value
+                plan.twists[0] = 0.0
+                if not np.all(np.isfinite(plan.poses)):
+                    raise InputError("step got NaN or infinite values in the targets")
+            return plans, last[3]
+        plans, times = self.plans(targets)
+        if times is not None:
+            raise InputError("step takes fixed targets for this instant (poses or positions), not trajectories")
+        subset = joint_subset(self.model, np.concatenate([p.goal.index for p in plans]), self.free, self.locked)
+        # The levels are kept so that the ids of their tasks in the key stay theirs.
+        self._last = (key, levels, plans, subset)
+        return plans, subset
 
     def run(self, plans: list[Plan], q0: ArrayLike, dts: FloatArray, rows: int, bound: float | Callable[[float], float],
             stop: Stop | None, budget: float | None = None, start_time: float = 0.0) -> dict[str, Any]:
@@ -293,25 +306,8 @@ class FramesLoop:
     def result(self, plans: list[Plan], t: FloatArray, out: dict[str, Any], status: str, dt: float,
                converged: bool | None) -> FramesTrackResult:
         """The run's :class:`~kinverse.clik.frames_result.FramesTrackResult`."""
-        K = out["q"].shape[0]
-        Q, QD = out["q"], out["qdot"]
-        pos, ori, poses = [], [], []
-        for plan in plans:
-            p, o = np.empty((K, len(plan.goal))), np.empty((K, len(plan.goal)))
-            for k in range(K):
-                p[k], o[k] = plan.at(k).errors(self.model, Q[k])
-            pos.append(p)
-            ori.append(o)
-            poses.append(plan.poses[:K] if plan.poses.shape[0] > 1 else np.repeat(plan.poses, K, axis=0))
-        errors = out["errors"]
-        norms = np.sqrt(np.einsum("ij,ij->i", errors[0], errors[0]))
-        t = np.array(t[:K], dtype=float)
-        for a in [t, Q, QD, norms, out["gains"], *errors, *pos, *ori, *poses]:
-            a.setflags(write=False)
-        return FramesTrackResult(t, Q, QD, tuple(p.goal.frames for p in plans), tuple(pos), tuple(ori), converged,
-                                 status, out["diverged_at"], errors[0], norms, out["gains"], repr(self.controller),
-                                 dt, self.model, tuple(p.goal.tasks for p in plans), tuple(poses), tuple(errors),
-                                 self.law.singular_threshold, self.velocity_limits)
+        return record(self.model, plans, t, out, status, dt, converged, repr(self.controller),
+                      self.law.singular_threshold, self.velocity_limits)
 
 
 def _steps(times: FloatArray, dt: float | None, what: str) -> tuple[FloatArray, float]:

@@ -11,11 +11,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from kinverse.clik.hierarchy import Plan
 from kinverse.clik.result import Event, TrackResult, read_only
 from kinverse.clik.tasks import Task
 from kinverse.exceptions import InputError
 
-__all__ = ["FramesTrackResult"]
+__all__ = ["FramesTrackResult", "record"]
 
 FloatArray = NDArray[np.float64]
 
@@ -165,3 +166,25 @@ class _Records(dict):  # type: ignore[type-arg]
                              run.velocity_limits)
         self[key] = record
         return record
+
+
+def record(model: Any, plans: list[Plan], t: FloatArray, out: dict[str, Any], status: str, dt: float,
+           converged: bool | None, controller: str, singular_threshold: float,
+           velocity_limits: str | None) -> FramesTrackResult:
+    """The :class:`FramesTrackResult` of a run of :meth:`kinverse.clik.frames_loop.FramesLoop.run` (``out``)."""
+    Q, QD = out["q"], out["qdot"]
+    K = Q.shape[0]
+    pos, ori, poses = [], [], []
+    for plan in plans:
+        poses.append(plan.poses[:K] if plan.poses.shape[0] > 1 else np.repeat(plan.poses, K, axis=0))
+        p, o = plan.goal.errors(model, Q, poses[-1]) if K else (np.zeros((0, len(plan.goal))),) * 2
+        pos.append(np.ascontiguousarray(p))
+        ori.append(np.ascontiguousarray(o))
+    errors = out["errors"]
+    norms = np.sqrt(np.einsum("ij,ij->i", errors[0], errors[0]))
+    t = np.array(t[:K], dtype=float)
+    read_only(t, Q, QD, norms, out["gains"], *errors, *pos, *ori, *poses)
+    return FramesTrackResult(t, Q, QD, tuple(p.goal.frames for p in plans), tuple(pos), tuple(ori), converged,
+                             status, out["diverged_at"], errors[0], norms, out["gains"], controller, dt, model,
+                             tuple(p.goal.tasks for p in plans), tuple(poses), tuple(errors), singular_threshold,
+                             velocity_limits)

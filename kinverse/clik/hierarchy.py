@@ -171,10 +171,10 @@ class Plan:
     gain: float
     damping: float
 
-    def at(self, k: int) -> FrameTargets:
-        """The level's targets at sample k (the last for k past the end)."""
+    def stacked(self, model: Any, q: FloatArray, k: int) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """The level's stacked ``(e, J, xdot)`` at q toward its targets of sample k (the last past the end)."""
         k = min(k, self.poses.shape[0] - 1)
-        return FrameTargets(self.goal.frames, self.poses[k], self.goal.tasks, self.goal.index)
+        return self.goal.stacked(model, q, self.twists[k], self.poses[k])
 
 
 def _times(levels: list[Level]) -> tuple[FloatArray | None, str]:

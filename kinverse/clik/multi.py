@@ -33,8 +33,10 @@ from numpy.typing import ArrayLike, NDArray
 from kinverse._validate import as_pose, real_array, real_scalar
 from kinverse.clik.tasks import Task
 from kinverse.exceptions import InputError, SolverError
+from kinverse.transforms import so3_log_batch
 
-__all__ = ["FrameTargets", "JointSubset", "frame_targets", "joint_subset", "moving_coordinates", "word_bad_pose"]
+__all__ = ["FrameTargets", "JointSubset", "check_model", "frame_targets", "is_model", "joint_subset",
+           "moving_coordinates", "per_frame", "refuse_subset_for_robot", "refuse_targets_for_robot", "word_bad_pose"]
 
 FloatArray = NDArray[np.float64]
 
@@ -55,10 +57,46 @@ def _default_task(is_pose: bool) -> Task:
     return Task.pose() if is_pose else Task.position()
 
 
+_NEEDED = ("frames", "joint_names", "lower", "upper", "frame_data", "links", "fk_jacobian")
+
+
+def is_model(model: object) -> bool:
+    """Whether ``model`` is a whole-robot :class:`~kinverse.Model` (the entry points' dict branch)."""
+    return all(hasattr(model, a) for a in _NEEDED)
+
+
+def per_frame(value: object) -> bool:
+    """Whether ``value`` is given per frame: a dict, or a list of dicts or levels (not a nested-list pose)."""
+    if isinstance(value, Mapping):
+        return True
+    return isinstance(value, (list, tuple)) and bool(value) and (isinstance(value[0], Mapping)
+                                                                  or hasattr(value[0], "targets"))
+
+
+def refuse_subset_for_robot(robot: object) -> None:
+    """The error for ``free``/``locked`` on a serial Robot.
+
+    Raises:
+        SolverError: always.
+    """
+    raise SolverError(f"free and locked choose the joints of a kinverse.Model that may move; {type(robot).__name__} "
+                      f"{getattr(robot, 'name', '')!r} moves all its joints (build a shorter chain to lock some)")
+
+
+def refuse_targets_for_robot(robot: object, what: str) -> None:
+    """The error for a dict or list of targets on a serial Robot (it has one tool).
+
+    Raises:
+        InputError: always.
+    """
+    raise InputError(f"{what} is a dict or list of targets per frame, but {type(robot).__name__} "
+                     f"{getattr(robot, 'name', '')!r} is one serial chain with one tool: pass one target, or "
+                     "use a kinverse.Model (Model.from_urdf, Model.from_mjcf) for several frames")
+
+
 def check_model(model: object) -> Any:
     """``model`` if it is a whole-robot model (a :class:`~kinverse.Model`), else an InputError."""
-    needed = ("frames", "joint_names", "lower", "upper", "frame_data", "links", "fk_jacobian")
-    if not all(hasattr(model, a) for a in needed):
+    if not is_model(model):
         raise InputError(f"targets as a dict (one per frame) need a kinverse.Model (Model.from_urdf or "
                          f"Model.from_mjcf), got a {type(model).__name__}; a Robot has one tool: pass it one (4, 4) "
                          "target")
@@ -101,7 +139,7 @@ class FrameTargets:
         """Rows of the stacked task."""
         return sum(t.m for t in self.tasks)
 
-    def stacked(self, model: Any, q: ArrayLike, twists: FloatArray | None = None
+    def stacked(self, model: Any, q: ArrayLike, twists: FloatArray | None = None, poses: FloatArray | None = None
                 ) -> tuple[FloatArray, FloatArray, FloatArray]:
         """The stacked task error, task Jacobian and desired task velocity at q.
 
@@ -109,36 +147,46 @@ class FrameTargets:
             model: The model the targets were checked against.
             q: Coordinates (n,).
             twists: Desired twists (k, 6) of the frames [m/s; rad/s], or None for zero.
+            poses: Targets (k, 4, 4) of this instant in place of :attr:`poses` (a trajectory's
+                sample, already checked), or None.
 
         Returns:
             ``(e, J, xdot)`` of shapes (m,), (m, n), (m,), such that de/dt = xdot - J q_dot
             to first order.
         """
+        goal = self.poses if poses is None else poses
         T, Jf = model.fk_jacobian(q, list(self.frames))
-        parts = [task.linearize(self.poses[i], T[i], Jf[i], None if twists is None else twists[i])
+        parts = [task.linearize(goal[i], T[i], Jf[i], None if twists is None else twists[i])
                  for i, task in enumerate(self.tasks)]
         return (np.concatenate([p[0] for p in parts]), np.vstack([p[1] for p in parts]),
                 np.concatenate([p[2] for p in parts]))
 
-    def errors(self, model: Any, q: ArrayLike) -> tuple[FloatArray, FloatArray]:
-        """Per-frame (position error [m], orientation error [rad]) (k,) each, unweighted, at q.
+    def errors(self, model: Any, q: ArrayLike, poses: FloatArray | None = None) -> tuple[FloatArray, FloatArray]:
+        """Per-frame (position error [m], orientation error [rad]), unweighted, at q (n,) or along q (N, n).
 
         The position error is the norm of the task's position rows of p_d - p; the
         orientation error the norm of its rows of log(R_d R^T), or the axis angle for an
-        axis task; 0 where the task has no such rows.
+        axis task; 0 where the task has no such rows. Shapes (k,) each for q (n,), (N, k) for
+        q (N, n); ``poses`` are targets (k, 4, 4) or (N, k, 4, 4) in place of :attr:`poses`.
         """
+        goal = self.poses if poses is None else poses
         T = model.fk(q, list(self.frames))
-        pos = np.zeros(len(self))
-        ori = np.zeros(len(self))
+        lead = T.shape[:-3]
+        D = np.broadcast_to(goal, T.shape)
+        pos = np.zeros(lead + (len(self),))
+        ori = np.zeros(lead + (len(self),))
         for i, task in enumerate(self.tasks):
             rows = np.array(task.rows)
-            e = task.error(self.poses[i], T[i]) / task.weights[rows]
-            pos[i] = float(np.linalg.norm(e[rows < 3]))
+            Ti, Di = T[..., i, :, :], D[..., i, :, :]
+            dp = (Di[..., :3, 3] - Ti[..., :3, 3])[..., rows[rows < 3]]
+            pos[..., i] = np.sqrt(np.sum(dp * dp, axis=-1))
             if task.axis is not None:
-                a, a_d = T[i][:3, task.axis], self.poses[i][:3, task.axis]
-                ori[i] = float(np.arctan2(np.linalg.norm(np.cross(a, a_d)), a @ a_d))
-            else:
-                ori[i] = float(np.linalg.norm(e[rows >= 3]))
+                a, a_d = Ti[..., :3, task.axis], Di[..., :3, task.axis]
+                ori[..., i] = np.arctan2(np.linalg.norm(np.cross(a, a_d), axis=-1), np.sum(a * a_d, axis=-1))
+            elif np.any(rows >= 3):
+                R = Di[..., :3, :3] @ np.swapaxes(Ti[..., :3, :3], -1, -2)
+                w = so3_log_batch(R.reshape(-1, 3, 3)).reshape(lead + (3,))[..., rows[rows >= 3] - 3]
+                ori[..., i] = np.sqrt(np.sum(w * w, axis=-1))
         return pos, ori
 
 
