@@ -15,7 +15,7 @@ from kinverse.solve.directions import TaskDirections, task_directions
 if TYPE_CHECKING:
     from kinverse.model.robot import Robot
 
-__all__ = ["REASONS", "BatchResult", "SolveResult"]
+__all__ = ["REASONS", "BatchResult", "SolveResult", "quick_result"]
 
 FloatArray = NDArray[np.float64]
 
@@ -63,6 +63,30 @@ class SolveResult:
     method: str
     task: Task
     directions: TaskDirections | None = None
+
+
+_new = object.__new__
+
+
+def quick_result(q: FloatArray, success: bool, position_error: float, orientation_error: float, time: float,
+                 reason: str, method: str, task: Task) -> SolveResult:
+    """A :class:`SolveResult` with no iterations, restarts or directions, built without the
+    frozen dataclass's ``__init__`` (one ``object.__setattr__`` per field, about 1 us: as much
+    as a whole closed-form solve). The same object as ``SolveResult(...)`` gives."""
+    result = _new(SolveResult)
+    fields = result.__dict__
+    fields["q"] = q
+    fields["success"] = success
+    fields["position_error"] = position_error
+    fields["orientation_error"] = orientation_error
+    fields["iterations"] = 0
+    fields["restarts"] = 0
+    fields["time"] = time
+    fields["reason"] = reason
+    fields["method"] = method
+    fields["task"] = task
+    fields["directions"] = None
+    return result
 
 
 @dataclass(frozen=True, eq=False)

@@ -28,6 +28,7 @@ from kinverse.solve._checks import (
 from kinverse.solve._clik import solve_clik
 from kinverse.solve._restarts import MAX_JUMP, TIME_BUDGET
 from kinverse.solve.analytic._solve import solve_analytic, solve_analytic_within
+from kinverse.solve.analytic._solver import solve_lean
 from kinverse.solve.directions import task_directions
 from kinverse.solve.multi import solve_frames
 from kinverse.solve.results import REASONS, SolveResult
@@ -112,6 +113,13 @@ def solve(
         >>> result.success, result.reason
         (True, 'converged')
     """
+    if (method == "analytic" and task is None and max_jump is None and max_iterations is _MAX_ITERATIONS
+            and max_restarts is _MAX_RESTARTS and attempt_iterations is None and time_budget is None
+            and joint_limits is _JOINT_LIMITS and seed is _SEED):
+        # The closed forms with the other options untouched (the default objects): no settings to build.
+        lean = solve_lean(robot, target, q0, position_tolerance, orientation_tolerance)
+        if lean is not None:
+            return lean
     if isinstance(target, Mapping):  # a target per frame of a whole Model: kinverse.solve.multi
         return solve_frames(robot, target, q0, tasks=task, method=method, joint_limits=joint_limits,  # type: ignore
                             position_tolerance=position_tolerance, orientation_tolerance=orientation_tolerance,
@@ -157,6 +165,10 @@ def solve(
                          int(s[_lm.S_ITERATIONS]), int(s[_lm.S_RESTARTS]), time.perf_counter() - start,
                          REASONS[reason], method, task)
     return result if result.success else _explained(robot, T_d, result)
+
+
+_MAX_ITERATIONS, _MAX_RESTARTS, _JOINT_LIMITS, _SEED = (solve.__kwdefaults__[k] for k in  # type: ignore[index]
+                                                          ("max_iterations", "max_restarts", "joint_limits", "seed"))
 
 
 def _explained(robot: Robot, T_d: FloatArray, result: SolveResult) -> SolveResult:

@@ -112,6 +112,42 @@ def trig_solve(A, B, C, tol):
 
 
 @njit(**INLINE)
+def trig_solve_cs(A, B, C, tol):
+    """:func:`trig_solve` with each root's cosine and sine, found without sin or cos.
+
+    Returns (count, theta_1, cos_1, sin_1, theta_2, cos_2, sin_2); count -1 means every
+    angle (the angles are then 0). With (A, B) = r (cos phi, sin phi) and C / r = cos d the
+    roots are phi +- d, whose cosines and sines follow from the sum formulas; each angle then
+    costs one arctangent, in (-pi, pi].
+    """
+    r = math.sqrt(A * A + B * B)
+    if r <= tol:
+        return (-1 if abs(C) <= tol else 0), 0.0, 1.0, 0.0, 0.0, 1.0, 0.0
+    if abs(C) > r + tol:
+        return 0, 0.0, 1.0, 0.0, 0.0, 1.0, 0.0
+    cp, sp = A / r, B / r
+    k = max(-1.0, min(1.0, C / r))
+    sd = math.sqrt(max(0.0, (1.0 - k) * (1.0 + k)))
+    c1, s1 = cp * k - sp * sd, sp * k + cp * sd  # phi + d
+    c2, s2 = cp * k + sp * sd, sp * k - cp * sd  # phi - d
+    return 2, math.atan2(s1, c1), c1, s1, math.atan2(s2, c2), c2, s2
+
+
+@njit(**INLINE)
+def subproblem1_cs(w, u, v, tol):
+    """:func:`subproblem1` with the angle's cosine and sine: (free, angle, cos, sin)."""
+    up = sub(u, scaled(w, dot(w, u)))
+    vp = sub(v, scaled(w, dot(w, v)))
+    if math.sqrt(dot(up, up)) <= tol:
+        return True, 0.0, 1.0, 0.0
+    y, x = dot(w, cross(up, vp)), dot(up, vp)
+    r = math.sqrt(x * x + y * y)
+    if r == 0.0:  # v has no part normal to w: any angle, this one is 0
+        return False, 0.0, 1.0, 0.0
+    return False, math.atan2(y, x), x / r, y / r
+
+
+@njit(**INLINE)
 def subproblem1(w, u, v, tol):
     """(free, angle) rotating vector u onto v about the unit axis w (Paden-Kahan subproblem 1).
 

@@ -26,52 +26,79 @@ from kinverse.solve.analytic._plan import (
 
 
 # ---------------------------------------------------------------------- checking by FK
+@njit(**INLINE)
+def _advance(plan, k, qk, r, t):
+    """The chain through joint k: (r, t, z, o), r the rotation (9-tuple, row-major) and t the
+    translation (3-tuple) of E_1 ... E_k, and z, o joint k's axis and point as the joints
+    before it have moved them (what the Jacobian's column k is made of)."""
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = r
+    tx, ty, tz = t
+    w0, w1, w2 = plan[PL_W + 3 * k], plan[PL_W + 3 * k + 1], plan[PL_W + 3 * k + 2]
+    p0, p1, p2 = plan[PL_P + 3 * k], plan[PL_P + 3 * k + 1], plan[PL_P + 3 * k + 2]
+    # The axis as it is now: direction R w, through R p + t.
+    z = (r00 * w0 + r01 * w1 + r02 * w2, r10 * w0 + r11 * w1 + r12 * w2, r20 * w0 + r21 * w1 + r22 * w2)
+    o = (r00 * p0 + r01 * p1 + r02 * p2 + tx, r10 * p0 + r11 * p1 + r12 * p2 + ty,
+         r20 * p0 + r21 * p1 + r22 * p2 + tz)
+    zx, zy, zz = z
+    if plan[PL_PRISMATIC + k] != 0.0:
+        return r, (tx + zx * qk, ty + zy * qk, tz + zz * qk), z, o
+    # E_k rotates by q_k about the current axis: R <- Rot(z) R, t <- o + Rot(z) (t - o).
+    c, s = math.cos(qk), math.sin(qk)
+    v = 1.0 - c
+    a00, a01, a02 = c + v * zx * zx, v * zx * zy - s * zz, v * zx * zz + s * zy
+    a10, a11, a12 = v * zy * zx + s * zz, c + v * zy * zy, v * zy * zz - s * zx
+    a20, a21, a22 = v * zz * zx - s * zy, v * zz * zy + s * zx, c + v * zz * zz
+    r = (a00 * r00 + a01 * r10 + a02 * r20, a00 * r01 + a01 * r11 + a02 * r21, a00 * r02 + a01 * r12 + a02 * r22,
+         a10 * r00 + a11 * r10 + a12 * r20, a10 * r01 + a11 * r11 + a12 * r21, a10 * r02 + a11 * r12 + a12 * r22,
+         a20 * r00 + a21 * r10 + a22 * r20, a20 * r01 + a21 * r11 + a22 * r21, a20 * r02 + a21 * r12 + a22 * r22)
+    dx, dy, dz = tx - o[0], ty - o[1], tz - o[2]
+    t = (o[0] + a00 * dx + a01 * dy + a02 * dz, o[1] + a10 * dx + a11 * dy + a12 * dz,
+         o[2] + a20 * dx + a21 * dy + a22 * dz)
+    return r, t, z, o
+
+
+@njit(**INLINE)
+def _tool(plan, r, t):
+    """The tool pose (R 9-tuple, t 3-tuple) of E_1 ... E_6 = (r, t): times M."""
+    m = (plan[PL_M], plan[PL_M + 1], plan[PL_M + 2], plan[PL_M + 4], plan[PL_M + 5], plan[PL_M + 6],
+         plan[PL_M + 8], plan[PL_M + 9], plan[PL_M + 10])
+    R = (r[0] * m[0] + r[1] * m[3] + r[2] * m[6], r[0] * m[1] + r[1] * m[4] + r[2] * m[7],
+         r[0] * m[2] + r[1] * m[5] + r[2] * m[8],
+         r[3] * m[0] + r[4] * m[3] + r[5] * m[6], r[3] * m[1] + r[4] * m[4] + r[5] * m[7],
+         r[3] * m[2] + r[4] * m[5] + r[5] * m[8],
+         r[6] * m[0] + r[7] * m[3] + r[8] * m[6], r[6] * m[1] + r[7] * m[4] + r[8] * m[7],
+         r[6] * m[2] + r[7] * m[5] + r[8] * m[8])
+    mx, my, mz = plan[PL_M + 3], plan[PL_M + 7], plan[PL_M + 11]
+    return R, (r[0] * mx + r[1] * my + r[2] * mz + t[0], r[3] * mx + r[4] * my + r[5] * mz + t[1],
+               r[6] * mx + r[7] * my + r[8] * mz + t[2])
+
+
+_IDENTITY = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
+
+
+@njit(**OPTIONS)
+def fk_pose(plan, q):
+    """Tool pose of T(q) = E_1 ... E_6 M as (R 9-tuple row-major, t 3-tuple); allocates nothing."""
+    r, t = _IDENTITY, (0.0, 0.0, 0.0)
+    for k in range(6):
+        r, t, _, _ = _advance(plan, k, q[k], r, t)
+    return _tool(plan, r, t)
+
+
 @njit(**OPTIONS)
 def fk(plan, q, R, t, J, with_jacobian):
     """Tool pose (R, t) of T(q) = E_1 ... E_6 M; with ``with_jacobian`` also J (6, 6),
     rows [linear; angular] in the world frame, as :meth:`kinverse.Robot.jacobian`."""
-    r00, r01, r02, r10, r11, r12, r20, r21, r22 = 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0
-    tx, ty, tz = 0.0, 0.0, 0.0
+    r, tr = _IDENTITY, (0.0, 0.0, 0.0)
     for k in range(6):
-        w0, w1, w2 = plan[PL_W + 3 * k], plan[PL_W + 3 * k + 1], plan[PL_W + 3 * k + 2]
-        p0, p1, p2 = plan[PL_P + 3 * k], plan[PL_P + 3 * k + 1], plan[PL_P + 3 * k + 2]
-        # The axis as it is now: direction R w, through R p + t.
-        zx = r00 * w0 + r01 * w1 + r02 * w2
-        zy = r10 * w0 + r11 * w1 + r12 * w2
-        zz = r20 * w0 + r21 * w1 + r22 * w2
-        ox = r00 * p0 + r01 * p1 + r02 * p2 + tx
-        oy = r10 * p0 + r11 * p1 + r12 * p2 + ty
-        oz = r20 * p0 + r21 * p1 + r22 * p2 + tz
+        r, tr, z, o = _advance(plan, k, q[k], r, tr)
         if with_jacobian:
-            J[3, k], J[4, k], J[5, k] = zx, zy, zz  # linear rows filled once the tool is known
-            J[0, k], J[1, k], J[2, k] = ox, oy, oz
-        if plan[PL_PRISMATIC + k] != 0.0:
-            tx += zx * q[k]
-            ty += zy * q[k]
-            tz += zz * q[k]
-            continue
-        # E_k rotates by q_k about the current axis: R <- Rot(z) R, t <- o + Rot(z) (t - o).
-        c, s = math.cos(q[k]), math.sin(q[k])
-        v = 1.0 - c
-        a00, a01, a02 = c + v * zx * zx, v * zx * zy - s * zz, v * zx * zz + s * zy
-        a10, a11, a12 = v * zy * zx + s * zz, c + v * zy * zy, v * zy * zz - s * zx
-        a20, a21, a22 = v * zz * zx - s * zy, v * zz * zy + s * zx, c + v * zz * zz
-        r00, r01, r02, r10, r11, r12, r20, r21, r22 = (
-            a00 * r00 + a01 * r10 + a02 * r20, a00 * r01 + a01 * r11 + a02 * r21, a00 * r02 + a01 * r12 + a02 * r22,
-            a10 * r00 + a11 * r10 + a12 * r20, a10 * r01 + a11 * r11 + a12 * r21, a10 * r02 + a11 * r12 + a12 * r22,
-            a20 * r00 + a21 * r10 + a22 * r20, a20 * r01 + a21 * r11 + a22 * r21, a20 * r02 + a21 * r12 + a22 * r22)
-        dx, dy, dz = tx - ox, ty - oy, tz - oz
-        tx = ox + a00 * dx + a01 * dy + a02 * dz
-        ty = oy + a10 * dx + a11 * dy + a12 * dz
-        tz = oz + a20 * dx + a21 * dy + a22 * dz
+            J[3, k], J[4, k], J[5, k] = z  # linear rows filled once the tool is known
+            J[0, k], J[1, k], J[2, k] = o
+    Rt, tt = _tool(plan, r, tr)
     for i in range(3):
-        R[0, i] = r00 * plan[PL_M + i] + r01 * plan[PL_M + 4 + i] + r02 * plan[PL_M + 8 + i]
-        R[1, i] = r10 * plan[PL_M + i] + r11 * plan[PL_M + 4 + i] + r12 * plan[PL_M + 8 + i]
-        R[2, i] = r20 * plan[PL_M + i] + r21 * plan[PL_M + 4 + i] + r22 * plan[PL_M + 8 + i]
-    mx, my, mz = plan[PL_M + 3], plan[PL_M + 7], plan[PL_M + 11]
-    t[0] = r00 * mx + r01 * my + r02 * mz + tx
-    t[1] = r10 * mx + r11 * my + r12 * mz + ty
-    t[2] = r20 * mx + r21 * my + r22 * mz + tz
+        R[i, 0], R[i, 1], R[i, 2] = Rt[3 * i], Rt[3 * i + 1], Rt[3 * i + 2]
+        t[i] = tt[i]
     if with_jacobian:
         for k in range(6):
             zx, zy, zz = J[3, k], J[4, k], J[5, k]
@@ -83,23 +110,42 @@ def fk(plan, q, R, t, J, with_jacobian):
                 J[0, k], J[1, k], J[2, k] = zy * dz - zz * dy, zz * dx - zx * dz, zx * dy - zy * dx
 
 
+@njit(**INLINE)
+def pose_error_values(T, R, t):
+    """(|dp| [m], angle [rad], dp 3-tuple, rotation vector 3-tuple) of the target T against the
+    pose (R 9-tuple, t 3-tuple): dp = p_d - p, the rotation vector that of R_d R^T."""
+    dp = (T[0, 3] - t[0], T[1, 3] - t[1], T[2, 3] - t[2])
+    # A = R_d R^T: only its trace and skew part are needed.
+    a = (T[0, 0] * R[0] + T[0, 1] * R[1] + T[0, 2] * R[2], T[0, 0] * R[3] + T[0, 1] * R[4] + T[0, 2] * R[5],
+         T[0, 0] * R[6] + T[0, 1] * R[7] + T[0, 2] * R[8],
+         T[1, 0] * R[0] + T[1, 1] * R[1] + T[1, 2] * R[2], T[1, 0] * R[3] + T[1, 1] * R[4] + T[1, 2] * R[5],
+         T[1, 0] * R[6] + T[1, 1] * R[7] + T[1, 2] * R[8],
+         T[2, 0] * R[0] + T[2, 1] * R[1] + T[2, 2] * R[2], T[2, 0] * R[3] + T[2, 1] * R[4] + T[2, 2] * R[5],
+         T[2, 0] * R[6] + T[2, 1] * R[7] + T[2, 2] * R[8])
+    vx, vy, vz = a[7] - a[5], a[2] - a[6], a[3] - a[1]
+    s = 0.5 * math.sqrt(vx * vx + vy * vy + vz * vz)
+    cos = 0.5 * (a[0] + a[4] + a[8] - 1.0)
+    angle = math.atan2(s, cos)
+    k = 0.5 if s < 1e-12 else angle / (2.0 * s)
+    return (math.sqrt(dp[0] * dp[0] + dp[1] * dp[1] + dp[2] * dp[2]), angle, dp, (k * vx, k * vy, k * vz))
+
+
 @njit(**OPTIONS)
 def pose_error(T, R, t, e):
     """e (6,) = [p_d - p; rotation vector of R_d R^T]; returns (|dp| [m], angle [rad])."""
-    for i in range(3):
-        e[i] = T[i, 3] - t[i]
-    # A = R_d R^T
-    A = np.empty((3, 3))
-    for i in range(3):
-        for j in range(3):
-            A[i, j] = T[i, 0] * R[j, 0] + T[i, 1] * R[j, 1] + T[i, 2] * R[j, 2]
-    vx, vy, vz = A[2, 1] - A[1, 2], A[0, 2] - A[2, 0], A[1, 0] - A[0, 1]
-    s = 0.5 * math.sqrt(vx * vx + vy * vy + vz * vz)
-    cos = 0.5 * (A[0, 0] + A[1, 1] + A[2, 2] - 1.0)
-    angle = math.atan2(s, cos)
-    k = 0.5 if s < 1e-12 else angle / (2.0 * s)
-    e[3], e[4], e[5] = k * vx, k * vy, k * vz
-    return math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2]), angle
+    Rt = (R[0, 0], R[0, 1], R[0, 2], R[1, 0], R[1, 1], R[1, 2], R[2, 0], R[2, 1], R[2, 2])
+    ep, eo, dp, rv = pose_error_values(T, Rt, (t[0], t[1], t[2]))
+    e[0], e[1], e[2] = dp
+    e[3], e[4], e[5] = rv
+    return ep, eo
+
+
+@njit(**OPTIONS)
+def errors(plan, T, q):
+    """(position [m], orientation [rad]) errors of q against T, by the plan's FK; allocates nothing."""
+    R, t = fk_pose(plan, q)
+    ep, eo, _, _ = pose_error_values(T, R, t)
+    return ep, eo
 
 
 @njit(**OPTIONS)

@@ -30,13 +30,14 @@ imperfect description still gets exact solutions.
 from __future__ import annotations
 
 import math
+import weakref
 from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
 from numpy.typing import NDArray
 
-from kinverse.exceptions import SolverError
+from kinverse.exceptions import InputError, SolverError
 from kinverse.model.robot import Robot
 from kinverse.solve.analytic import _plan as P
 
@@ -295,3 +296,43 @@ def detect(robot: Robot) -> Geometry:
         f"UR-like (six revolute joints, axes 2-4 parallel, axes 5 and 6 meeting): {other}; "
         f"tolerance {GEOMETRY_TOLERANCE:g} rad and {GEOMETRY_TOLERANCE * scale:.3g} m"
     )
+
+
+# Detected structures (or the refusal), per robot: robots are immutable, and detection
+# costs ~100 us, far more than a solve. Weak keys: a robot dropped by the caller goes.
+_GEOMETRIES: weakref.WeakKeyDictionary[Robot, Geometry | SolverError] = weakref.WeakKeyDictionary()
+
+
+def _check_robot(robot: Robot) -> None:
+    if not isinstance(robot, Robot):
+        raise InputError(f"robot must be a kinverse Robot, got {type(robot).__name__}")
+
+
+def geometry(robot: Robot) -> Geometry:
+    """The closed-form structure of ``robot`` (detected once per robot, then cached).
+
+    Raises:
+        InputError: if ``robot`` is not a :class:`kinverse.Robot`.
+        SolverError: if the robot has neither structure (the closed forms cannot solve it);
+            the message says what was checked and where each check failed.
+    """
+    _check_robot(robot)
+    found = _GEOMETRIES.get(robot)
+    if found is None:
+        try:
+            found = detect(robot)
+        except SolverError as exc:
+            found = exc
+        _GEOMETRIES[robot] = found
+    if isinstance(found, SolverError):
+        raise SolverError(str(found))
+    return found
+
+
+def supports(robot: Robot) -> bool:
+    """Whether ``robot`` has a structure with a closed form (see :func:`geometry`)."""
+    try:
+        geometry(robot)
+    except SolverError:
+        return False
+    return True

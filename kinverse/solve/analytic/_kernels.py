@@ -5,9 +5,10 @@ Private: the public entry points are in :mod:`kinverse.analytic`; the derivation
 (``T(q) = E_1(q_1) ... E_6(q_6) M``, see ``_geometry``), packed with the joint limits
 into one float array ``plan`` whose slots are the ``PL_*`` indices of ``_plan``.
 
-One kernel, :func:`run`, serves every entry point so each helper is compiled once
-(numba links a call to a compiled function to whichever copy loaded first; one caller
-means one copy, and results that do not depend on what ran before). For each target it
+Two entry points, :func:`nearest` (one target, the solution nearest a reference: what
+``solve(method="analytic")`` calls) and :func:`run` (many targets, every mode; its
+``MODE_NEAREST`` calls :func:`nearest` per target, so a batch gives the single call's
+rows). :func:`run`, for each target,
 
 1. checks that the target is a rigid transform (else ``STATUS_BAD_TARGET``) and, in
    ``MODE_NEAREST``, that the reference is within the limits (else ``STATUS_BAD_REFERENCE``);
@@ -18,16 +19,15 @@ means one copy, and results that do not depend on what ran before). For each tar
    when it is below ``ACCEPT_*``;
 4. wraps revolute joints into (-pi, pi] and drops duplicates (one row per class);
 5. in ``MODE_LIMITED``, replaces each class by its 2 pi representative within the limits
-   nearest (Euclidean norm) to the reference row, dropping classes without one; in
-   ``MODE_NEAREST``, keeps only the nearest of those.
+   nearest (Euclidean norm) to the reference row, dropping classes without one.
 
 Outputs: ``out[k, j, :6]`` the joint values of class j of target k, ``out[k, j, 6:8]`` its
 position [m] and orientation [rad] errors; ``meta[k]`` = (count, degenerate flags,
-status). In ``MODE_NEAREST`` row 0 holds the chosen configuration.
+status). In ``MODE_NEAREST`` row 0 holds the chosen configuration (q0 when unreachable).
 
 numba's cache checks only the file that defines a kernel: after editing ``_algebra``,
-``_structures`` or ``_check``, clear the kernel cache (``docs/install.md``), or ``run``
-keeps the old code it was compiled with.
+``_structures``, ``_limits`` or ``_check``, clear the kernel cache (``docs/install.md``), or
+the kernels keep the old code they were compiled with.
 """
 
 from __future__ import annotations
@@ -38,13 +38,13 @@ import numpy as np
 from numba import njit
 
 from kinverse.solve.analytic._algebra import wrap
-from kinverse.solve.analytic._check import check, rigid
+from kinverse.solve.analytic._check import check, errors, rigid
+from kinverse.solve.analytic._limits import in_limits
 from kinverse.solve.analytic._plan import (
     ACCEPT_ORIENTATION,
     ACCEPT_POSITION,
     CLASS_TOLERANCE,
     KIND_SPHERICAL,
-    LIMIT_TOLERANCE,
     M_COUNT,
     M_FLAGS,
     M_STATUS,
@@ -57,6 +57,8 @@ from kinverse.solve.analytic._plan import (
     PL_PRISMATIC,
     PL_SCALE,
     PL_UPPER,
+    POLISH_ORIENTATION,
+    POLISH_POSITION,
     STATUS_BAD_REFERENCE,
     STATUS_BAD_TARGET,
     STATUS_JOINT_LIMITS,
@@ -67,79 +69,57 @@ from kinverse.solve.analytic._plan import (
 from kinverse.solve.analytic._structures import parallel_axes, spherical_wrist
 
 
-# ---------------------------------------------------------------------- limits
 @njit(**OPTIONS)
-def _in_limits(plan, cls, q0, q):
-    """The 2 pi representatives of class ``cls`` nearest to q0 within the limits into q.
-
-    Returns the squared distance |q - q0|^2, or -(violation) < 0 when some joint has no
-    value within its limits (q is then clipped onto them).
-    """
-    dist = 0.0
-    violation = 0.0
-    for i in range(6):
-        lo, hi = plan[PL_LOWER + i], plan[PL_UPPER + i]
-        v = cls[i]
-        if plan[PL_PRISMATIC + i] == 0.0:
-            k = math.floor((q0[i] - v) / TWO_PI + 0.5)
-            kmin = math.ceil((lo - LIMIT_TOLERANCE - v) / TWO_PI) if lo > -math.inf else -math.inf
-            kmax = math.floor((hi + LIMIT_TOLERANCE - v) / TWO_PI) if hi < math.inf else math.inf
-            if kmin > kmax:
-                # No turn fits: the representative nearest the interval, then clipped.
-                k = kmin if abs(v + TWO_PI * kmin - lo) < abs(v + TWO_PI * kmax - hi) else kmax
-            else:
-                k = min(max(k, kmin), kmax)
-            v = v + TWO_PI * k
-        if v < lo - LIMIT_TOLERANCE or v > hi + LIMIT_TOLERANCE:
-            violation += max(lo - v, v - hi)
-        v = min(max(v, lo), hi)
-        q[i] = v
-        dist += (v - q0[i]) ** 2
-    return dist if violation == 0.0 else -violation
+def _candidates(plan, T, qr, cand, nearest):
+    if plan[PL_KIND] == KIND_SPHERICAL:
+        return spherical_wrist(plan, T, qr, cand, nearest)
+    return parallel_axes(plan, T, qr, cand, nearest)
 
 
-# ---------------------------------------------------------------------- entry point
 @njit(**OPTIONS)
 def _accepted(scale, ep, eo):
     return ep <= ACCEPT_POSITION * max(1.0, scale) and eo <= ACCEPT_ORIENTATION
 
 
 @njit(**OPTIONS)
-def _nearest(plan, T, qr, cand, n, q, work, R, t, J, e, A):
-    """The accepted candidate nearest qr within the limits into q (row 0 of ``work`` gets its
-    errors); returns STATUS_OK, STATUS_JOINT_LIMITS (q: the least violating, clipped) or
-    STATUS_UNREACHABLE. Candidates are checked by FK in order of distance, so usually once."""
+def _nearest_checked(plan, T, qr, q):
+    """Every candidate, checked by FK nearest first and polished, the first accepted into q:
+    (status, position error, orientation error) with STATUS_OK, STATUS_JOINT_LIMITS (q: the
+    least violating true solution, clipped onto the limits) or STATUS_UNREACHABLE (q
+    untouched). Candidates are checked in order of distance, so usually once."""
     scale = plan[PL_SCALE]
+    cand = np.empty((MAX_CANDIDATES, 6))
+    n, _, _ = _candidates(plan, T, qr, cand, False)
+    R, t, J, e, A = np.empty((3, 3)), np.empty(3), np.empty((6, 6)), np.empty(6), np.empty((6, 6))
     dist = np.empty(MAX_CANDIDATES)
     for j in range(n):
-        dist[j] = _in_limits(plan, cand[j], qr, q)
-    order = np.argsort(dist[:n])
+        dist[j] = in_limits(plan, cand[j], qr, q)
+    order = np.argsort(dist[:n], kind="mergesort")
     # Feasible candidates (dist >= 0) nearest first.
     for idx in range(n):
         j = order[idx]
         if dist[j] < 0.0:
             continue
-        _in_limits(plan, cand[j], qr, q)
+        in_limits(plan, cand[j], qr, q)
         check(plan, T, q, R, t, J, e, A, True)
         for i in range(6):  # polishing may step a rounding error past a limit
             q[i] = min(max(q[i], plan[PL_LOWER + i]), plan[PL_UPPER + i])
         ep, eo = check(plan, T, q, R, t, J, e, A, False)
         if _accepted(scale, ep, eo):
-            work[0], work[1] = ep, eo
-            return STATUS_OK
+            return STATUS_OK, ep, eo
     # None within the limits: the least violating true solution, clipped onto them.
+    row = np.empty(6)
     for idx in range(n - 1, -1, -1):
         j = order[idx]
         if dist[j] >= 0.0:
             continue
-        work[2:8] = cand[j]
-        ep, eo = check(plan, T, work[2:8], R, t, J, e, A, True)
+        row[:] = cand[j]
+        ep, eo = check(plan, T, row, R, t, J, e, A, True)
         if _accepted(scale, ep, eo):
-            _in_limits(plan, work[2:8], qr, q)
+            in_limits(plan, row, qr, q)
             ep, eo = check(plan, T, q, R, t, J, e, A, False)
-            work[0], work[1] = ep, eo
-            return STATUS_JOINT_LIMITS
-    return STATUS_UNREACHABLE
+            return STATUS_JOINT_LIMITS, ep, eo
+    return STATUS_UNREACHABLE, 0.0, 0.0
 
 
 @njit(**OPTIONS)
@@ -149,6 +129,38 @@ def _inside(plan, q):
         if not (plan[PL_LOWER + i] <= q[i] <= plan[PL_UPPER + i]) or abs(q[i]) == math.inf:
             return False
     return True
+
+
+@njit(**OPTIONS)
+def nearest(plan, T, q0, q):
+    """The solution within the limits nearest to q0 (6,) of the target T (4, 4), into q (6,).
+
+    Returns (status, position error [m], orientation error [rad]) of q: STATUS_OK;
+    STATUS_JOINT_LIMITS (solutions exist, none within the limits: q is the least violating,
+    clipped onto them); STATUS_UNREACHABLE (q is q0); STATUS_BAD_TARGET or
+    STATUS_BAD_REFERENCE (q untouched). The common case allocates nothing: the candidates
+    stream through, the nearest kept (``_limits.emit``), and it alone is checked by FK; only
+    when that check would polish it, or no candidate is within the limits, are all
+    candidates kept and checked in order (:func:`_nearest_checked`), which gives the same
+    answer in the common case.
+    """
+    if not rigid(T):
+        return STATUS_BAD_TARGET, 0.0, 0.0
+    if not _inside(plan, q0):
+        return STATUS_BAD_REFERENCE, 0.0, 0.0
+    _, _, best = _candidates(plan, T, q0, q.reshape((1, 6)), True)
+    if best < math.inf:
+        ep, eo = errors(plan, T, q)
+        if ep <= POLISH_POSITION * plan[PL_SCALE] and eo <= POLISH_ORIENTATION:
+            return STATUS_OK, ep, eo
+    # Polishing, or no candidate within the limits (the stream skips those, so it cannot
+    # tell "out of reach" from "outside the limits"): every candidate, checked in order.
+    status, ep, eo = _nearest_checked(plan, T, q0, q)
+    if status != STATUS_UNREACHABLE:
+        return status, ep, eo
+    q[:] = q0
+    ep, eo = errors(plan, T, q)
+    return STATUS_UNREACHABLE, ep, eo
 
 
 @njit(**OPTIONS)
@@ -168,38 +180,31 @@ def run(plan, targets, qref, mode, out, meta):
     e = np.empty(6)
     A = np.empty((6, 6))
     q = np.empty(6)
-    work = np.empty(8)
     first_bad = -1
-    spherical = plan[PL_KIND] == KIND_SPHERICAL
     scale = plan[PL_SCALE]
     for k in range(m):
         T = targets[k]
         qr = qref[k if qref.shape[0] > 1 else 0]
         meta[k, M_COUNT] = 0
         meta[k, M_FLAGS] = 0
+        if mode == MODE_NEAREST:
+            status, ep, eo = nearest(plan, T, qr, q)
+            meta[k, M_STATUS] = status
+            if status == STATUS_BAD_TARGET or status == STATUS_BAD_REFERENCE:
+                if first_bad < 0:
+                    first_bad = k
+                continue
+            meta[k, M_COUNT] = 1
+            out[k, 0, :6] = q
+            out[k, 0, 6], out[k, 0, 7] = ep, eo
+            continue
         if not rigid(T):
             meta[k, M_STATUS] = STATUS_BAD_TARGET
             if first_bad < 0:
                 first_bad = k
             continue
-        if mode == MODE_NEAREST and not _inside(plan, qr):
-            meta[k, M_STATUS] = STATUS_BAD_REFERENCE
-            if first_bad < 0:
-                first_bad = k
-            continue
-        if spherical:
-            n, flags = spherical_wrist(plan, T, qr, cand)
-        else:
-            n, flags = parallel_axes(plan, T, qr, cand)
+        n, flags, _ = _candidates(plan, T, qr, cand, False)
         meta[k, M_FLAGS] = flags
-        if mode == MODE_NEAREST:
-            status = _nearest(plan, T, qr, cand, n, q, work, R, t, J, e, A)
-            meta[k, M_STATUS] = status
-            if status != STATUS_UNREACHABLE:
-                meta[k, M_COUNT] = 1
-                out[k, 0, :6] = q
-                out[k, 0, 6], out[k, 0, 7] = work[0], work[1]
-            continue
         count = 0
         for j in range(n):
             q[:] = cand[j]
@@ -233,7 +238,7 @@ def run(plan, targets, qref, mode, out, meta):
         if mode == MODE_LIMITED:
             kept = 0
             for j in range(count):
-                if _in_limits(plan, out[k, j], qr, q) >= 0.0:
+                if in_limits(plan, out[k, j], qr, q) >= 0.0:
                     ep, eo = check(plan, T, q, R, t, J, e, A, False)
                     out[k, kept, :6] = q
                     out[k, kept, 6] = ep

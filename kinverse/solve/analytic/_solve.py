@@ -14,13 +14,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from kinverse.clik.tasks import Task
-from kinverse.exceptions import InputError, SolverError
+from kinverse.exceptions import SolverError
 from kinverse.model.robot import Robot
 from kinverse.solve import _lm
-from kinverse.solve._checks import check_q0, check_target
-from kinverse.solve.analytic import _errors, _run, analyze, geometry
 from kinverse.solve.analytic import _plan as P
-from kinverse.solve.analytic._kernels import run
+from kinverse.solve.analytic._geometry import geometry
+from kinverse.solve.analytic._sets import _errors, _run, analyze
+from kinverse.solve.analytic._solver import _prepared, solve_one
 from kinverse.solve.results import REASONS, SolveResult
 from kinverse.solve.settings import SolverSettings
 
@@ -49,25 +49,12 @@ def _reasons(meta: FloatArray, out: FloatArray, settings: SolverSettings) -> NDA
     return np.where(ok, _CONVERGED, np.where(status == P.STATUS_JOINT_LIMITS, _JOINT_LIMITS, _UNREACHABLE))
 
 
-def _unreached(robot: Robot, targets: FloatArray, starts: FloatArray, out: FloatArray, rows: NDArray[np.bool_]) -> None:
-    """Rows with no solution at all keep their q0, with its errors."""
-    for k in np.flatnonzero(rows):
-        q = starts[k if starts.shape[0] > 1 else 0]
-        F = robot.fk(q)
-        T = targets[k]
-        A = T[:3, :3] @ F[:3, :3].T
-        cos = np.clip((np.trace(A) - 1) / 2, -1.0, 1.0)
-        sin = 0.5 * np.linalg.norm([A[2, 1] - A[1, 2], A[0, 2] - A[2, 0], A[1, 0] - A[0, 1]])
-        out[k, 0, :6] = q
-        out[k, 0, 6] = np.linalg.norm(T[:3, 3] - F[:3, 3])
-        out[k, 0, 7] = np.arctan2(sin, cos)
-
-
 def solve_analytic(robot: Robot, T_d: FloatArray, q_start: FloatArray, task: Task, settings: SolverSettings,
                    start: float) -> SolveResult:
-    """One target: the closed-form solution nearest ``q_start`` as a :class:`SolveResult`.
+    """One target: the closed-form solution nearest ``q_start`` as a :class:`SolveResult`
+    (:func:`~kinverse.solve.analytic._solver.solve_one`, after the settings and the task).
 
-    ``T_d`` (4, 4) and ``q_start`` (6,) are new float arrays whose shapes are checked; the kernel
+    ``T_d`` (4, 4) and ``q_start`` (6,) are float arrays whose shapes are checked; the kernel
     checks their values (a rigid transform; finite and within the limits), and the full checks
     run only to word the error.
 
@@ -75,27 +62,10 @@ def solve_analytic(robot: Robot, T_d: FloatArray, q_start: FloatArray, task: Tas
         InputError: for a target that is not a rigid transform, or a q0 outside the limits.
         SolverError: for a robot without a supported structure or a task other than the full pose.
     """
-    geo = geometry(robot)
+    plan, home = _prepared(robot)
     check_task(task)
-    out = np.empty((1, P.MAX_CLASSES, 8))
-    meta = np.empty((1, 3))
-    if run(geo.plan, T_d.reshape(1, 4, 4), q_start.reshape(1, 6), P.MODE_NEAREST, out, meta) >= 0:
-        check_target(T_d)
-        check_q0(robot, q_start)
-        raise InputError("target or q0 rejected")  # the checks above name the problem first
-    status = meta.item(0, P.M_STATUS)
-    if status == P.STATUS_UNREACHABLE:
-        _unreached(robot, T_d.reshape(1, 4, 4), q_start.reshape(1, 6), out, np.ones(1, dtype=bool))
-    row = out[0, 0]
-    ep, eo = row.item(6), row.item(7)
-    if status == P.STATUS_OK and ep <= settings.position_tolerance and eo <= settings.orientation_tolerance:
-        code = _CONVERGED
-    else:
-        code = _JOINT_LIMITS if status == P.STATUS_JOINT_LIMITS else _UNREACHABLE
-    q = row[:6].copy()
-    q.setflags(write=False)
-    return SolveResult(q, code == _CONVERGED, ep, eo, 0, 0, time.perf_counter() - start, REASONS[code],
-                       "analytic", task)
+    return solve_one(robot, plan, home, T_d, q_start, settings.position_tolerance, settings.orientation_tolerance,
+                     task, start)
 
 
 def solve_analytic_within(robot: Robot, T_d: FloatArray, q_ref: FloatArray, jump: FloatArray, task: Task,
@@ -150,7 +120,6 @@ def solve_rows(robot: Robot, targets: FloatArray, starts: FloatArray, task: Task
             stats[k, _lm.S_TIME] = r.time
         return
     out, meta = _run(geo, np.ascontiguousarray(targets), np.ascontiguousarray(starts), P.MODE_NEAREST)
-    _unreached(robot, targets, starts, out, meta[:, P.M_STATUS] == P.STATUS_UNREACHABLE)
     q_out[:] = out[:, 0, :6]
     stats[:] = 0.0
     stats[:, _lm.S_POSITION_ERROR] = out[:, 0, 6]
