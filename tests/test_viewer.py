@@ -442,8 +442,14 @@ def test_a_whole_urdf_tree_is_drawn_and_every_frame_follows_its_target() -> None
     assert not _viewer_threads()
 
 
-def test_tree_frames_are_checked_and_chosen() -> None:
+def test_tree_frames_are_checked_and_chosen(tmp_path: pathlib.Path) -> None:
     from kinverse.viewer.tree_frames import default_frames
+
+    viewer = serve(_two_link_urdf(tmp_path / "pkg", "../meshes/upper.stl"), frames="upper", block=False)
+    try:
+        assert viewer.frames == ("upper",)  # one name, not its letters
+    finally:
+        viewer.close()
 
     path = _example_robot("baxter_description/urdf/baxter.urdf")
     with pytest.raises(ModelError, match="left_grippr"):

@@ -327,7 +327,7 @@ def serve(robot_or_model: Robot | Model | str | os.PathLike[str], port: int | No
             with a chain.
         ModelError: for an unknown robot or frame; URDFError, MJCFError for a bad file.
     """
-    wanted = None if frames is None else tuple(frames)
+    wanted = None if frames is None else (frames,) if isinstance(frames, str) else tuple(frames)
     if _wants_tree(robot_or_model, base_link, tip_link, wanted):
         model, link_poses, description, chosen, notes = load_model(robot_or_model, wanted)  # type: ignore[arg-type]
         robot: Robot | Model = model
