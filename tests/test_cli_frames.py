@@ -316,3 +316,46 @@ def test_mjcf_without_mujoco_is_a_kinverse_error(capsys, monkeypatch):
     for argv in (["fk", path, "--frame", "tips_arm", "0"], ["fk", path, "0"]):
         line = one_line_error(capsys, *argv)
         assert "pip install 'kinverse[mjcf]'" in line
+
+
+# ---------------------------------------------------------------------------- floating base
+def _ant() -> str:
+    return os.path.join(os.path.dirname(_pusher()), "ant.xml")
+
+
+def test_floating_base_coordinates_come_first(capsys, rng):
+    path = _ant()
+    model = Model.from_mjcf(path, floating=True)
+    q = rng.uniform(np.maximum(model.lower, -1.0), np.minimum(model.upper, 1.0))
+    _, data = run_json(capsys, "fk", path, "--floating", "--frame", "torso", "--frame", "body4", *q_text(q))
+    assert data["joint_names"][:6] == ["floating_x", "floating_y", "floating_z", "floating_yaw", "floating_pitch",
+                                       "floating_roll"]
+    for frame in ("torso", "body4"):
+        np.testing.assert_allclose(data["frames"][frame]["matrix"], model.fk(q, frame), atol=1e-12)
+    _, data = run_json(capsys, "jacobian", path, "--floating", "--frame", "body4", *q_text(q))
+    np.testing.assert_allclose(data["frames"]["body4"]["jacobian"], model.jacobian(q, "body4"), atol=1e-12)
+
+
+def test_floating_base_track_runs_the_whole_tree_for_one_frame(capsys, tmp_path):
+    path = _ant()
+    model = Model.from_mjcf(path, floating=True)
+    start = model.fk(model.home, "body4")[:3, 3]
+    end = start + [0.0, 0.1, 0.0]
+    out = tmp_path / "ant"
+    code, data = run_json(capsys, "track", path, "--floating", "--frame", "body4", "--line", *start, *end,
+                          "--duration", 0.5, "--dt", 0.005, "--controller", "pinv", "--q0", *q_text(model.home),
+                          "--out", out, "--no-plots")
+    assert code == 0 and data["frames"] == ["body4"]
+    header, table = _rows(out / "q.csv")
+    q = table[:, 1:1 + model.dof]
+    col = header.index("x_body4")
+    np.testing.assert_allclose(model.fk(q, "body4")[:, :3, 3], table[:, col:col + 3], atol=1e-9)
+    assert np.linalg.norm(table[-1, col:col + 3] - end) < 1e-3
+
+
+def test_a_free_joint_needs_floating(capsys):
+    path = _ant()
+    assert "--floating" in one_line_error(capsys, "fk", path, "--frame", "torso", "0")
+    assert "goes with --frame" in one_line_error(capsys, "fk", path, "--floating", "0")
+    assert "goes with --frame" in one_line_error(capsys, "fk", "puma560", "--floating", "--frame", "tool",
+                                                 *["0"] * 6)

@@ -148,6 +148,10 @@ def add_robot_arguments(parser: argparse.ArgumentParser, with_q: bool = True, fr
                             help="a frame of the whole tree of a URDF/MJCF file (repeatable; 'kinverse robots "
                                  "FILE' lists them); joint values are then every coordinate of the tree. A "
                                  f"built-in robot has one frame, {SERIAL_FRAME!r}")
+        parser.add_argument("--floating", action="store_true",
+                            help="with --frame: the tree's root moves freely, six leading coordinates floating_x, "
+                                 "_y, _z [m], floating_yaw, _pitch, _roll [rad] (a URDF floating joint or an MJCF "
+                                 "free joint at the root needs it)")
     if with_q:
         parser.add_argument("q", nargs="+", type=finite, help="joint values, [rad] or [m]")
     parser.add_argument("--deg", action="store_true", help="revolute joint values (and rpy) in degrees")
@@ -178,9 +182,9 @@ def is_file(name: str) -> bool:
     return name.lower().endswith((".urdf", ".xml")) or os.sep in name or "/" in name
 
 
-def read_model(path: str) -> Model:
+def read_model(path: str, floating: bool = False) -> Model:
     """The whole tree of a file: MJCF (through MuJoCo, the mjcf extra) for ``.xml``, URDF otherwise."""
-    return Model.from_mjcf(path) if path.lower().endswith(".xml") else Model.from_urdf(path)
+    return Model.from_mjcf(path, floating) if path.lower().endswith(".xml") else Model.from_urdf(path, floating)
 
 
 def load_robot(args: argparse.Namespace) -> Robot:
@@ -215,8 +219,11 @@ def load_subject(args: argparse.Namespace) -> tuple[Robot | Model, list[str] | N
         MissingDependencyError: for an MJCF file without mujoco.
     """
     frames = list(getattr(args, "frame", None) or [])
+    floating = bool(getattr(args, "floating", False))
     if len(set(frames)) != len(frames):
         raise InputError(f"--frame names a frame twice: {frames}")
+    if floating and not (frames and is_file(args.robot)):
+        raise InputError("--floating models the whole tree of a URDF or MJCF file: it goes with --frame")
     if not frames:
         return load_robot(args), None
     if args.base_link or args.tip_link:
@@ -228,7 +235,12 @@ def load_subject(args: argparse.Namespace) -> tuple[Robot | Model, list[str] | N
                 raise InputError(f"{robot.name} is a serial robot: --frame " +
                                  near_matches(name, [SERIAL_FRAME], "frame"))
         return robot, None
-    model = read_model(args.robot)
+    try:
+        model = read_model(args.robot, floating)
+    except ModelError as exc:
+        if "floating=True" not in str(exc):
+            raise
+        raise type(exc)(f"{exc} (at the command line: --floating)") from None
     model.frame_indices(frames)  # an unknown name: the model's own error, with near matches
     return model, frames
 

@@ -127,7 +127,8 @@ def run_frames(args: argparse.Namespace, model: Model, frames: list[str], path: 
     start = q0_given if q0_given is not None else np.asarray(model.home)
     trajectory = trajectory_of(args, model.fk(start, frames[0])[:3, :3], path)
     q0 = q0_given if q0_given is not None else _start(model, frames[0], trajectory.poses[0], task)
-    held = {f: (T if task.has_orientation else T[:3, 3]) for f, T in zip(frames[1:], model.fk(q0, frames[1:]))}
+    others: Any = model.fk(q0, frames[1:]) if len(frames) > 1 else []
+    held = {f: (T if task.has_orientation else T[:3, 3]) for f, T in zip(frames[1:], others)}
     result = track(model, {frames[0]: trajectory, **held}, q0, law, dt=args.dt, task={f: task for f in frames},
                    limits=args.limits)
     if result.steps == 0:
@@ -168,7 +169,8 @@ def run_frames(args: argparse.Namespace, model: Model, frames: list[str], path: 
         common.print_json(summary)
         return 0 if success else 1
     verdict = "diverged" if diverged else ("within tolerance" if success else "outside tolerance")
-    print(f"{model.name}: {frames[0]} tracked, {', '.join(frames[1:])} held, with {summary['controller']} "
+    print(f"{model.name}: {frames[0]} tracked" + (f", {', '.join(frames[1:])} held" if len(frames) > 1 else "")
+          + f", with {summary['controller']} "
           f"(gain {args.gain:g}, dt {args.dt:g} s): {verdict}")
     print(f"  {result.steps} steps, status {result.status}"
           + (f", diverged at step {result.diverged_at}" if diverged else ""))

@@ -144,7 +144,8 @@ def run(args: argparse.Namespace) -> int:
         raise InputError("--normal applies to --circle only")
     if args.gif and args.no_plots:
         raise InputError("--gif draws with matplotlib; it cannot go with --no-plots")
-    if isinstance(subject, Model) and frames is not None and len(frames) > 1:
+    if isinstance(subject, Model) and frames is not None and (len(frames) > 1 or subject.floating):
+        # A chain does not carry the floating base: such a model runs whole, even for one frame.
         return run_frames(args, subject, frames, path)
     model = subject if isinstance(subject, Model) else None
     robot: Robot = model.chain(frames[0]) if model is not None and frames else subject  # type: ignore[assignment]
