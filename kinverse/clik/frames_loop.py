@@ -61,8 +61,9 @@ Stop = Callable[[FloatArray, list[FloatArray], FloatArray], tuple[bool, bool]]
 class FramesLoop:
     """:class:`kinverse.ClosedLoop` on a :class:`~kinverse.Model`: one step toward a target per frame.
 
-    ``ClosedLoop(model, law, ...)`` builds one. Its :meth:`step` takes the targets of this
-    instant: ``{frame: pose (4, 4) or position (3,)}`` or a list of levels (see the module).
+    ``ClosedLoop(model, law, ...)`` builds one (a FramesLoop, not a ClosedLoop subclass). Its
+    :meth:`step` takes the targets of this instant: ``{frame: pose (4, 4) or position (3,)}`` or
+    a list of levels (see the module).
 
     Args:
         model: The model.
@@ -109,6 +110,11 @@ class FramesLoop:
     def compiled(self) -> bool:
         """False: the multi-frame step runs the law's Python step."""
         return False
+
+    @property
+    def robot(self) -> Any:
+        """The model (the name :class:`kinverse.ClosedLoop` gives its first argument)."""
+        return self.model
 
     def plans(self, targets: object, what: str = "targets") -> tuple[list[Plan], FloatArray | None]:
         """The checked levels of ``targets`` and the trajectories' times (or None)."""
