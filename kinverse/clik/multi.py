@@ -33,6 +33,7 @@ from numpy.typing import ArrayLike, NDArray
 from kinverse._validate import as_pose, real_array, real_scalar
 from kinverse.clik.tasks import Task
 from kinverse.exceptions import InputError, SolverError
+from kinverse.model._kernels import pose_error
 from kinverse.transforms import so3_log_batch
 
 __all__ = ["FrameTargets", "JointSubset", "check_model", "frame_targets", "is_model", "joint_subset",
@@ -121,6 +122,7 @@ class FrameTargets:
     tasks: tuple[Task, ...]
     index: NDArray[np.intp]
     kernel_tasks: FloatArray = field(init=False, repr=False)
+    _rows: tuple[NDArray[np.intp], NDArray[np.intp], FloatArray] | None = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         kernel = np.empty((len(self.tasks), 7))
@@ -129,7 +131,15 @@ class FrameTargets:
             kernel[i, 6] = -1.0 if task.axis is None else float(task.axis)
         for a in (self.poses, self.index):
             a.setflags(write=False)
-        object.__setattr__(self, "kernel_tasks", kernel)  # a frozen dataclass's own derived field
+        # Derived fields of a frozen dataclass. Row tasks only: each stacked row's frame, pose
+        # row and weight, so that stacked() selects every row at once (the rows of Task.linearize).
+        object.__setattr__(self, "kernel_tasks", kernel)
+        rows = None
+        if all(task.axis is None for task in self.tasks):
+            rows = (np.array([i for i, task in enumerate(self.tasks) for _ in task.rows], dtype=np.intp),
+                    np.array([r for task in self.tasks for r in task.rows], dtype=np.intp),
+                    np.array([task.weights[r] for task in self.tasks for r in task.rows]))
+        object.__setattr__(self, "_rows", rows)
 
     def __len__(self) -> int:
         return len(self.frames)
@@ -156,6 +166,13 @@ class FrameTargets:
         """
         goal = self.poses if poses is None else poses
         T, Jf = model.fk_jacobian(q, list(self.frames))
+        if self._rows is not None:  # row tasks: the compiled pose error of each frame, every row at once
+            frame, row, w = self._rows
+            full = np.empty((len(self.frames), 6))
+            for i in range(len(self.frames)):
+                pose_error(np.ascontiguousarray(goal[i]), T[i], full[i])
+            xdot = np.zeros(w.size) if twists is None else np.asarray(twists)[frame, row] * w
+            return full[frame, row] * w, Jf[frame, row] * w[:, None], xdot
         parts = [task.linearize(goal[i], T[i], Jf[i], None if twists is None else twists[i])
                  for i, task in enumerate(self.tasks)]
         return (np.concatenate([p[0] for p in parts]), np.vstack([p[1] for p in parts]),
