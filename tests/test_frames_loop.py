@@ -310,6 +310,12 @@ def test_bad_multi_frame_input(baxter):
         kinverse.converge(model, {HANDS[0]: T}, model.home, law, task=Task.pose())
     with pytest.raises(SolverError, match="without a target"):
         kinverse.converge(model, {HANDS[0]: T}, model.home, law, task={HANDS[1]: Task.pose()})
+    sheared = T.copy()
+    sheared[0, 1] += 0.1
+    with pytest.raises(InputError, match=r"targets\[.left_gripper.\] is not a rotation matrix"):
+        kinverse.converge(model, {HANDS[0]: sheared}, model.home, law)
+    with pytest.raises(InputError, match="outside the joint limits"):
+        kinverse.converge(model, {HANDS[0]: T}, model.upper + 0.1, law)
     loop = ClosedLoop(model, law, dt=0.01)
     with pytest.raises(InputError, match="no target"):
         loop.step(model.home, {HANDS[0]: T}, {HANDS[1]: np.zeros(6)})

@@ -199,9 +199,14 @@ def track(robot: Robot | Model, trajectory: object, q0: ArrayLike, controller: L
             run stops with status ``"diverged"``. Default 1.0 (1 m for a position task).
         limit_gain: Joint-limit avoidance gain for ``limits="null_space"``.
         velocity_limits: ``"scale"``, ``"clip"`` or None (see the module docstring).
+        free: With a Model: the joints that may move (default: all that move a target frame).
+        locked: With a Model: the joints held (names, or ``{name: value}``).
 
     Returns:
-        A :class:`TrackResult` with status ``"completed"`` or ``"diverged"``.
+        A :class:`TrackResult` with status ``"completed"`` or ``"diverged"``. With a
+        :class:`~kinverse.Model` for ``robot`` and ``{frame: Trajectory}`` (or a list of levels:
+        task priority) for ``trajectory``, a :class:`~kinverse.clik.frames_result.FramesTrackResult`
+        (:mod:`kinverse.clik.frames_loop`; ``task`` is then ``{frame: Task}``).
 
     Raises:
         InputError: for a bad q0 or trajectory.
@@ -270,10 +275,14 @@ def converge(robot: Robot | Model, target_pose: object, q0: ArrayLike, controlle
             or a value is not finite. Default 10.
         limit_gain: Joint-limit avoidance gain for ``limits="null_space"``.
         velocity_limits: ``"scale"``, ``"clip"`` or None.
+        free: With a Model: the joints that may move (default: all that move a target frame).
+        locked: With a Model: the joints held (names, or ``{name: value}``).
 
     Returns:
         A :class:`TrackResult` whose status is ``"converged"``, ``"max_iterations"``,
-        ``"time_budget"`` or ``"diverged"``; the last row is the final iterate.
+        ``"time_budget"`` or ``"diverged"``; the last row is the final iterate. With a
+        :class:`~kinverse.Model` and ``{frame: pose or position}`` (or a list of levels), a
+        :class:`~kinverse.clik.frames_result.FramesTrackResult` (:mod:`kinverse.clik.frames_loop`).
 
     Raises:
         InputError: for a bad target or q0.
