@@ -15,7 +15,11 @@ The user cache dir is ``$KINVERSE_CACHE_DIR`` when set, else the platform's
 (``$XDG_CACHE_HOME/kinverse`` or ``~/.cache/kinverse`` on Linux, ``~/Library/Caches/kinverse``
 on macOS, ``%LOCALAPPDATA%\\kinverse`` on Windows). The folder name carries the version and
 the source path, so two installs (a venv, a checkout) never share an index; numba itself
-checks each entry against the source file's hash and its own version. Functions of any other
+checks each entry against the source file's hash and its own version. Kernels inline
+kernels of other files (``inline="always"``), and numba hashes the file of the function it
+caches only: an edited ``model/_kernels.py`` would leave the loop kernels that inline it
+running the old code. So the stamp here also holds the hash of every kinverse file the
+function's module names (modules, compiled functions), and of theirs in turn. Functions of any other
 package are left to numba's usual locators, and nothing global (``NUMBA_CACHE_DIR``) is set.
 When that folder cannot be written, numba's own locators apply, as before.
 
@@ -27,6 +31,9 @@ from __future__ import annotations
 import hashlib
 import os
 import pathlib
+import sys
+import types
+from functools import cache
 
 from numba.core import caching
 from numba.misc.appdirs import AppDirs
@@ -51,11 +58,50 @@ def _inside_package(py_file: str) -> bool:
         return False
 
 
+@cache
+def _sources(module_name: str | None) -> tuple[str, ...]:
+    """The kinverse files a module's compiled code may come from: its own, and those of the
+    modules and compiled functions it names, transitively (sorted)."""
+    found: set[str] = set()
+    pending = [sys.modules.get(module_name or "")]
+    while pending:
+        module = pending.pop()
+        path = getattr(module, "__file__", None)
+        if module is None or path is None or path in found or not _inside_package(path):
+            continue
+        found.add(path)
+        for value in list(vars(module).values()):
+            if isinstance(value, types.ModuleType):
+                pending.append(value)
+            elif hasattr(value, "py_func"):  # a numba dispatcher
+                pending.append(sys.modules.get(getattr(value.py_func, "__module__", "")))
+    return tuple(sorted(found))
+
+
+def _file_hash(path: str) -> str:
+    try:
+        st = os.stat(path)
+    except OSError:
+        return ""
+    return _hash_of(path, st.st_mtime_ns, st.st_size)
+
+
+@cache
+def _hash_of(path: str, mtime_ns: int, size: int) -> str:
+    # Keyed by time and size too, so that a file edited while the process runs is hashed again.
+    try:
+        with open(path, "rb") as f:
+            return hashlib.sha256(f.read()).hexdigest()
+    except OSError:
+        return ""
+
+
 class KinverseCacheLocator(caching._SourceFileBackedLocatorMixin, caching._CacheLocator):
     """numba cache locator for functions defined in kinverse's own source files."""
 
     def __init__(self, py_func: object, py_file: str) -> None:
         self._py_file = py_file
+        self._module = getattr(py_func, "__module__", None)
         self._lineno = py_func.__code__.co_firstlineno  # type: ignore[attr-defined]
         source_folder = os.path.dirname(os.path.abspath(py_file))
         digest = hashlib.sha1(source_folder.encode()).hexdigest()[:16]
@@ -63,6 +109,10 @@ class KinverseCacheLocator(caching._SourceFileBackedLocatorMixin, caching._Cache
 
     def get_cache_path(self) -> str:
         return self._cache_path
+
+    def get_source_stamp(self) -> object:
+        own = super().get_source_stamp()  # type: ignore[misc]
+        return (own, tuple(_file_hash(path) for path in _sources(self._module) if path != self._py_file))
 
     @classmethod
     def from_function(cls, py_func: object, py_file: str) -> KinverseCacheLocator | None:

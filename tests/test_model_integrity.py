@@ -89,20 +89,26 @@ def test_equal_limits_in_a_urdf_lock_and_placeholders_do_not():
     lambda q: np.asfortranarray(np.tile(q, (3, 1))),
     lambda q: np.repeat(q, 2)[::2],
     lambda q: np.tile(q, (4, 2))[:, ::2],
-], ids=["fortran", "strided", "strided-batch"])
+    lambda q: np.frombuffer(q.tobytes(), dtype=np.float64),
+    lambda q: np.frombuffer(b"\0" + q.tobytes(), dtype=np.float64, offset=1),
+], ids=["fortran", "strided", "strided-batch", "read-only", "unaligned"])
 def test_unusual_layouts_are_converted_before_the_kernels(make):
     robot = robots.load("ur5")
     q = np.array(robot.home) + 0.1
     robot.fk_jacobian(q)
     robot.fk_jacobian(np.tile(q, (2, 1)))
+    robot.fk(np.tile(q, (2, 1)))
     robot.frames(q)
-    counts = [len(k.signatures) for k in (_kernels.fk_batch, _kernels.fk_jacobian_batch, _kernels.frames)]
+    kernels = (_kernels.fk_batch, _kernels.fk_jacobian_batch, _kernels.frames, _kernels.fk_one,
+               _kernels.fk_jacobian_one)
+    counts = [len(k.signatures) for k in kernels]
     arr = make(q)
     T, _ = robot.fk_jacobian(arr)
     np.testing.assert_allclose(T, np.broadcast_to(robot.fk(q), T.shape), atol=1e-14)
     np.testing.assert_allclose(robot.fk(arr), T, atol=1e-14)
+    np.testing.assert_allclose(robot.jacobian(arr), robot.fk_jacobian(np.array(arr))[1], atol=1e-14)
     robot.frames(arr)
-    assert [len(k.signatures) for k in (_kernels.fk_batch, _kernels.fk_jacobian_batch, _kernels.frames)] == counts
+    assert [len(k.signatures) for k in kernels] == counts
 
 
 def test_read_only_home_takes_the_compiled_path():
@@ -150,3 +156,17 @@ def test_urdf_numbers_are_decimal_only(value):
             f'<child link="b"/><limit lower="-1" upper="{value}"/></joint></robot>')
     with pytest.raises(URDFError, match="decimal"):
         Robot.from_urdf(text)
+
+
+def test_kernel_caches_are_stamped_with_the_files_they_inline(monkeypatch):
+    # numba checks a cache against its function's own file; the loop kernels inline _kernels.
+    from kinverse import _numba_cache
+    from kinverse.clik import _loop_kernels
+
+    kernel = next(v for v in vars(_loop_kernels).values() if hasattr(v, "py_func"))
+    locator = _numba_cache.KinverseCacheLocator(kernel.py_func, kernel.py_func.__code__.co_filename)
+    assert _kernels.__file__ in _numba_cache._sources(_loop_kernels.__name__)
+    before = locator.get_source_stamp()
+    real = _numba_cache._file_hash
+    monkeypatch.setattr(_numba_cache, "_file_hash", lambda p: "edited" if p == _kernels.__file__ else real(p))
+    assert locator.get_source_stamp() != before

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from kinverse import InputError, Model, ModelError, Robot, URDFError
-from kinverse.transforms import rpy_to_matrix, transform
+from kinverse.transforms import rpy_to_matrix, so3_exp, transform
 
 
 def _joint(name, parent, child, kind="revolute", axis="0 0 1", xyz="0.1 0 0.2", extra=""):
@@ -94,6 +94,45 @@ def test_several_frames_at_once(rng):
     assert model.fk(q).shape == (2, 3, len(model.frames), 4, 4)
     assert model.jacobian(q, ["tip", "c"]).shape == (2, 3, 2, 6, model.dof)
 
+
+
+@pytest.mark.parametrize("axis", ["1 0 0", "-1 0 0", "0 1 0", "0 -1 0", "0 0 1", "0 0 -1", "0.6 0 -0.8"])
+def test_each_joint_axis_turns_as_the_axis_angle_formula(axis, rng):
+    # Coordinate axes take their own closed forms in the kernels; so3_exp is the judge for all.
+    model = Model.from_urdf(_urdf(_joint("j", "base", "link", axis=axis)))
+    q = rng.uniform(-2, 2, 1)
+    u = np.array([float(x) for x in axis.split()])
+    origin = transform(rpy_to_matrix(0.1, -0.2, 0.3), [0.1, 0, 0.2])
+    np.testing.assert_allclose(model.fk(q, "link"), origin @ transform(so3_exp(u * q[0])), atol=1e-14)
+
+
+@pytest.mark.parametrize("make", [
+    lambda q: np.frombuffer(q.tobytes(), dtype=np.float64),  # read-only
+    lambda q: np.repeat(q, 2)[::2],  # strided
+    lambda q: np.frombuffer(b"\0" + q.tobytes(), dtype=np.float64, offset=1),  # unaligned
+], ids=["read-only", "strided", "unaligned"])
+def test_any_one_configuration_takes_the_compiled_path_without_a_new_compile(make, rng):
+    from kinverse.model import _tree_kernels
+
+    model = Model.from_urdf(TREE)
+    q = rng.uniform(-1, 1, model.dof)
+    calls = (lambda x: model.fk(x), lambda x: model.fk(x, ["tip", "c"]), lambda x: model.jacobian(x, "tip"),
+             lambda x: model.fk_jacobian(x, ["tip", "left"]))
+    expected = [call(q) for call in calls]
+    kernels = (_tree_kernels.poses_one, _tree_kernels.jacobians_one, _tree_kernels.poses_jacobians_one)
+    counts = [len(k.signatures) for k in kernels]
+    def flat(result):
+        return np.concatenate([np.ravel(a) for a in result]) if isinstance(result, tuple) else np.ravel(result)
+
+    for call, want in zip(calls, expected):
+        np.testing.assert_array_equal(flat(call(make(q))), flat(want))
+        # The batch kernels are the judge of the one-configuration ones.
+        np.testing.assert_allclose(flat(call(q[np.newaxis])), flat(want), atol=1e-15)
+    assert [len(k.signatures) for k in kernels] == counts
+    with pytest.raises(InputError):
+        model.fk(np.full(model.dof, np.nan))
+    with pytest.raises(InputError):
+        model.jacobian(np.zeros(model.dof + 1), "tip")
 
 def test_floating_base_composes_with_the_fixed_tree(rng):
     fixed = Model.from_urdf(TREE)

@@ -12,15 +12,15 @@ dispatcher about 0.1 us. Two layouts, told apart by ``chain[0, 3, 3]``:
   coupling ``value = multiplier * q[index] + offset`` as ``[0, 0] = index``,
   ``[0, 1] = multiplier``, ``[0, 2] = offset``, and ``[1, 0]`` = n, the number of
   coordinates; ``chain[2 m]`` is the base and ``chain[2 m + 1]`` the tool. A coupled joint's
-  motion enters column ``index`` of the Jacobian, scaled by its multiplier. Every kernel is compiled with
-``nogil`` so batches can run on several threads, and with ``cache`` so that a new process
-loads the machine code instead of compiling it again.
+  motion enters column ``index`` of the Jacobian, scaled by its multiplier.
 
-The kernels other kernels call (``fk``, ``fk_jacobian``, ``pose_error``, ``rotation_log``,
-``all_finite``) are inlined into their callers: numba links a call to another compiled
-function to whichever copy of it the process loaded first, and two separately compiled
-copies may differ in the last bit (a sin/cos pair, for one), which made solver results
-depend on what had run before in the process.
+Every kernel is compiled with ``nogil`` (batches can run on threads) and ``cache``. The ones
+other kernels call (``fk``, ``fk_jacobian``, ``rotate``, ``pose_error``, ``rotation_log``,
+``all_finite``) are inlined into their callers, here and in other modules: numba links a call
+to another compiled function to whichever copy of it the process loaded first, and two copies
+may differ in the last bit, which made solver results depend on what had run before. An
+inlined copy lives in its caller's cache, which numba checks against the caller's file only;
+:mod:`kinverse._numba_cache` stamps each cache with the files its code comes from as well.
 
 The state of the chain is kept in scalars (a rotation r00..r22 and a position px..pz)
 rather than small arrays: numba then keeps it in registers, with no allocation per joint.
@@ -31,9 +31,21 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, types
 
 _OPTIONS = {"cache": True, "nogil": True, "fastmath": False, "error_model": "numpy"}
+
+
+def _one_q(*outputs):
+    """Signatures (chain, q, *outputs) of a kernel Python calls with one q, compiled ahead.
+
+    Chain and outputs are kinverse's own C-contiguous arrays. q: first the usual form, at full
+    speed, then any 1-D float64 array (read-only, strided, unaligned) by numba's safe
+    conversion, so that no q compiles anew in a loop and Python need not test q's flags.
+    """
+    chain, exact = types.Array(types.float64, 3, "C"), types.Array(types.float64, 1, "C")
+    other = types.Array(types.float64, 1, "A", readonly=True, aligned=False)
+    return [types.boolean(chain, q, *outputs) for q in (exact, other)]
 
 
 @njit(inline="always", **_OPTIONS)
@@ -43,6 +55,41 @@ def all_finite(q):
         if not (v == v) or v == math.inf or v == -math.inf:
             return False
     return True
+
+
+@njit(inline="always", **_OPTIONS)
+def rotate(a00, a01, a02, a10, a11, a12, a20, a21, a22, ux, uy, uz, c, s):
+    """``A @ M``: a rotation A (row by row) times the turn M about the unit axis u, where
+    ``c``, ``s`` are the angle's cosine and sine; the one joint motion of chains and trees.
+
+    About a coordinate axis (+ or -), as for every DH and most URDF joints, the product mixes
+    two columns of A; otherwise M is Rodrigues' ``c I + s [u]x + (1 - c) u u^T``.
+    """
+    if ux == 0.0 and uy == 0.0 and (uz == 1.0 or uz == -1.0):
+        s = s * uz
+        return (a00 * c + a01 * s, a01 * c - a00 * s, a02,
+                a10 * c + a11 * s, a11 * c - a10 * s, a12,
+                a20 * c + a21 * s, a21 * c - a20 * s, a22)
+    if uy == 0.0 and uz == 0.0 and (ux == 1.0 or ux == -1.0):
+        s = s * ux
+        return (a00, a01 * c + a02 * s, a02 * c - a01 * s,
+                a10, a11 * c + a12 * s, a12 * c - a11 * s,
+                a20, a21 * c + a22 * s, a22 * c - a21 * s)
+    if ux == 0.0 and uz == 0.0 and (uy == 1.0 or uy == -1.0):
+        s = s * uy
+        return (a00 * c - a02 * s, a01, a02 * c + a00 * s,
+                a10 * c - a12 * s, a11, a12 * c + a10 * s,
+                a20 * c - a22 * s, a21, a22 * c + a20 * s)
+    v = 1.0 - c
+    m00, m01, m02 = c + v * ux * ux, v * ux * uy - s * uz, v * ux * uz + s * uy
+    m10, m11, m12 = v * uy * ux + s * uz, c + v * uy * uy, v * uy * uz - s * ux
+    m20, m21, m22 = v * uz * ux - s * uy, v * uz * uy + s * ux, c + v * uz * uz
+    return (a00 * m00 + a01 * m10 + a02 * m20, a00 * m01 + a01 * m11 + a02 * m21,
+            a00 * m02 + a01 * m12 + a02 * m22,
+            a10 * m00 + a11 * m10 + a12 * m20, a10 * m01 + a11 * m11 + a12 * m21,
+            a10 * m02 + a11 * m12 + a12 * m22,
+            a20 * m00 + a21 * m10 + a22 * m20, a20 * m01 + a21 * m11 + a22 * m21,
+            a20 * m02 + a21 * m12 + a22 * m22)
 
 
 @njit(inline="always", **_OPTIONS)
@@ -104,33 +151,8 @@ def _chain_walk(chain, q, T_out, J_out, frames_out, mode):
         else:
             c = math.cos(q[i])
             s = math.sin(q[i])
-            if ux == 0.0 and uy == 0.0 and uz == 1.0:
-                # About z, the axis of every DH joint and of most URDF joints: A @ Rz(q)
-                # mixes two columns only.
-                r00, r01, r02 = a00 * c + a01 * s, a01 * c - a00 * s, a02
-                r10, r11, r12 = a10 * c + a11 * s, a11 * c - a10 * s, a12
-                r20, r21, r22 = a20 * c + a21 * s, a21 * c - a20 * s, a22
-            else:
-                v = 1.0 - c
-                # Rodrigues: M = c I + s [u]x + (1 - c) u u^T
-                m00 = c + v * ux * ux
-                m01 = v * ux * uy - s * uz
-                m02 = v * ux * uz + s * uy
-                m10 = v * uy * ux + s * uz
-                m11 = c + v * uy * uy
-                m12 = v * uy * uz - s * ux
-                m20 = v * uz * ux - s * uy
-                m21 = v * uz * uy + s * ux
-                m22 = c + v * uz * uz
-                r00 = a00 * m00 + a01 * m10 + a02 * m20
-                r01 = a00 * m01 + a01 * m11 + a02 * m21
-                r02 = a00 * m02 + a01 * m12 + a02 * m22
-                r10 = a10 * m00 + a11 * m10 + a12 * m20
-                r11 = a10 * m01 + a11 * m11 + a12 * m21
-                r12 = a10 * m02 + a11 * m12 + a12 * m22
-                r20 = a20 * m00 + a21 * m10 + a22 * m20
-                r21 = a20 * m01 + a21 * m11 + a22 * m21
-                r22 = a20 * m02 + a21 * m12 + a22 * m22
+            r00, r01, r02, r10, r11, r12, r20, r21, r22 = rotate(
+                a00, a01, a02, a10, a11, a12, a20, a21, a22, ux, uy, uz, c, s)
             px, py, pz = qx, qy, qz
         if mode == 2:
             f = frames_out[i]
@@ -189,10 +211,7 @@ def _coupled_walk(chain, q, T_out, J_out, frames_out, mode):
     m = (chain.shape[0] - 2) // 2
     base = chain[2 * m]
     tool = chain[2 * m + 1]
-    R = np.empty((3, 3))
-    A = np.empty((3, 3))
-    M = np.empty((3, 3))
-    p = np.empty(3)
+    R, A, M, p = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty(3)
     for r in range(3):
         p[r] = base[r, 3]
         for c in range(3):
@@ -285,6 +304,18 @@ def fk_jacobian(chain, q, T_out, J_out):
         return False
     _walk(chain, q, T_out, J_out, T_out[np.newaxis], 1)
     return True
+
+
+@njit(_one_q(types.Array(types.float64, 2, "C")), **_OPTIONS)
+def fk_one(chain, q, T_out):
+    """:func:`fk` for Python callers (signatures in :func:`_one_q`)."""
+    return fk(chain, q, T_out)
+
+
+@njit(_one_q(types.Array(types.float64, 2, "C"), types.Array(types.float64, 2, "C")), **_OPTIONS)
+def fk_jacobian_one(chain, q, T_out, J_out):
+    """:func:`fk_jacobian` for Python callers (signatures in :func:`_one_q`)."""
+    return fk_jacobian(chain, q, T_out, J_out)
 
 
 @njit(**_OPTIONS)

@@ -5,110 +5,116 @@ as two arrays, frames in topological order (a parent before its children):
 
 - ``frames`` (m, 4, 4): frame k's origin relative to its parent frame, with the last row
   replaced by (axis x, axis y, axis z, kind): kind 0 fixed, 1 revolute, 2 prismatic.
-- ``links`` (m, 4): parent index (-1 for the world), coordinate index (-1 when fixed),
-  multiplier and offset; a moving frame turns or slides by ``multiplier * q[index] + offset``.
+- ``links`` (m, 5): parent index (-1 for the world), coordinate index (-1 when fixed),
+  multiplier, offset, and 1.0 when the origin's rotation is the identity (else 0.0); a
+  moving frame turns or slides by ``multiplier * q[index] + offset``.
 
-A frame's pose is its parent's pose, then its origin, then its motion, as in
-:mod:`kinverse.model._kernels`; the Jacobian column of a joint ancestor of frame f is
-``(z x (p_f - o), z)`` (revolute) or ``(z, 0)`` (prismatic), times the multiplier, added to
-the column of its coordinate.
+A frame's pose is its parent's pose, then its origin, then its motion
+(:func:`kinverse.model._kernels.rotate`, shared with the serial chain); the Jacobian column
+of a joint ancestor of frame f is ``(z x (p_f - o), z)`` (revolute) or ``(z, 0)``
+(prismatic), times the multiplier, added to the column of its coordinate.
+
+Which frames a call computes is a *plan*, an index array: ``plan[0]`` = n, the number of
+coordinates (q's length, checked), ``plan[1]`` = t, the number of target frames,
+``plan[2:2 + t]`` the targets, then one entry per frame, 1 for a frame to compute (the targets
+and their ancestors, or every frame) and 0 for one to skip. One array instead of a mask and
+a target list saves a dispatch argument.
 """
 
 from __future__ import annotations
 
 import math
 
-from numba import njit
+import numpy as np
+from numba import njit, types
+
+from kinverse.model._kernels import rotate
 
 _OPTIONS = {"cache": True, "nogil": True, "fastmath": False, "error_model": "numpy"}
 
 
 @njit(inline="always", **_OPTIONS)
 def _poses(frames, links, q, out, needed):
-    # Scalars rather than small arrays, as in _kernels._chain_walk: numba keeps them in registers.
-    # needed (m,) bool: frames whose poses are wanted (ancestors included); others are skipped.
+    """World poses into out (m, 4, 4) of the frames k where ``needed[k]`` (m,) is nonzero.
+
+    ``needed`` must hold every ancestor of a needed frame. Scalars rather than small arrays,
+    as in :mod:`kinverse.model._kernels`: numba keeps them in registers. The body stays in
+    the loop and reads elements by full index: as an inlined helper, or through row views,
+    the same code ran 1.5 to 3 times slower.
+    """
     for k in range(frames.shape[0]):
         if not needed[k]:
             continue
-        o = frames[k]
         parent = int(links[k, 0])
+        tx, ty, tz = frames[k, 0, 3], frames[k, 1, 3], frames[k, 2, 3]
         if parent < 0:
-            a00, a01, a02, px = o[0, 0], o[0, 1], o[0, 2], o[0, 3]
-            a10, a11, a12, py = o[1, 0], o[1, 1], o[1, 2], o[1, 3]
-            a20, a21, a22, pz = o[2, 0], o[2, 1], o[2, 2], o[2, 3]
+            a00, a01, a02, px = frames[k, 0, 0], frames[k, 0, 1], frames[k, 0, 2], tx
+            a10, a11, a12, py = frames[k, 1, 0], frames[k, 1, 1], frames[k, 1, 2], ty
+            a20, a21, a22, pz = frames[k, 2, 0], frames[k, 2, 1], frames[k, 2, 2], tz
         else:
-            P = out[parent]
-            r00, r01, r02 = P[0, 0], P[0, 1], P[0, 2]
-            r10, r11, r12 = P[1, 0], P[1, 1], P[1, 2]
-            r20, r21, r22 = P[2, 0], P[2, 1], P[2, 2]
-            a00 = r00 * o[0, 0] + r01 * o[1, 0] + r02 * o[2, 0]
-            a01 = r00 * o[0, 1] + r01 * o[1, 1] + r02 * o[2, 1]
-            a02 = r00 * o[0, 2] + r01 * o[1, 2] + r02 * o[2, 2]
-            a10 = r10 * o[0, 0] + r11 * o[1, 0] + r12 * o[2, 0]
-            a11 = r10 * o[0, 1] + r11 * o[1, 1] + r12 * o[2, 1]
-            a12 = r10 * o[0, 2] + r11 * o[1, 2] + r12 * o[2, 2]
-            a20 = r20 * o[0, 0] + r21 * o[1, 0] + r22 * o[2, 0]
-            a21 = r20 * o[0, 1] + r21 * o[1, 1] + r22 * o[2, 1]
-            a22 = r20 * o[0, 2] + r21 * o[1, 2] + r22 * o[2, 2]
-            px = P[0, 3] + r00 * o[0, 3] + r01 * o[1, 3] + r02 * o[2, 3]
-            py = P[1, 3] + r10 * o[0, 3] + r11 * o[1, 3] + r12 * o[2, 3]
-            pz = P[2, 3] + r20 * o[0, 3] + r21 * o[1, 3] + r22 * o[2, 3]
-        kind = o[3, 3]
+            r00, r01, r02 = out[parent, 0, 0], out[parent, 0, 1], out[parent, 0, 2]
+            r10, r11, r12 = out[parent, 1, 0], out[parent, 1, 1], out[parent, 1, 2]
+            r20, r21, r22 = out[parent, 2, 0], out[parent, 2, 1], out[parent, 2, 2]
+            px = out[parent, 0, 3] + r00 * tx + r01 * ty + r02 * tz
+            py = out[parent, 1, 3] + r10 * tx + r11 * ty + r12 * tz
+            pz = out[parent, 2, 3] + r20 * tx + r21 * ty + r22 * tz
+            if links[k, 4] != 0.0:  # most URDF origins only translate
+                a00, a01, a02 = r00, r01, r02
+                a10, a11, a12 = r10, r11, r12
+                a20, a21, a22 = r20, r21, r22
+            else:
+                o00, o01, o02 = frames[k, 0, 0], frames[k, 0, 1], frames[k, 0, 2]
+                o10, o11, o12 = frames[k, 1, 0], frames[k, 1, 1], frames[k, 1, 2]
+                o20, o21, o22 = frames[k, 2, 0], frames[k, 2, 1], frames[k, 2, 2]
+                a00 = r00 * o00 + r01 * o10 + r02 * o20
+                a01 = r00 * o01 + r01 * o11 + r02 * o21
+                a02 = r00 * o02 + r01 * o12 + r02 * o22
+                a10 = r10 * o00 + r11 * o10 + r12 * o20
+                a11 = r10 * o01 + r11 * o11 + r12 * o21
+                a12 = r10 * o02 + r11 * o12 + r12 * o22
+                a20 = r20 * o00 + r21 * o10 + r22 * o20
+                a21 = r20 * o01 + r21 * o11 + r22 * o21
+                a22 = r20 * o02 + r21 * o12 + r22 * o22
+        kind = frames[k, 3, 3]
         if kind != 0.0:
             value = links[k, 2] * q[int(links[k, 1])] + links[k, 3]
-            ux, uy, uz = o[3, 0], o[3, 1], o[3, 2]
+            ux, uy, uz = frames[k, 3, 0], frames[k, 3, 1], frames[k, 3, 2]
             if kind == 2.0:
                 px += (a00 * ux + a01 * uy + a02 * uz) * value
                 py += (a10 * ux + a11 * uy + a12 * uz) * value
                 pz += (a20 * ux + a21 * uy + a22 * uz) * value
             else:
-                cs = math.cos(value)
-                sn = math.sin(value)
-                if ux == 0.0 and uy == 0.0 and uz == 1.0:
-                    a00, a01 = a00 * cs + a01 * sn, a01 * cs - a00 * sn
-                    a10, a11 = a10 * cs + a11 * sn, a11 * cs - a10 * sn
-                    a20, a21 = a20 * cs + a21 * sn, a21 * cs - a20 * sn
-                else:
-                    v = 1.0 - cs
-                    m00, m01, m02 = cs + v * ux * ux, v * ux * uy - sn * uz, v * ux * uz + sn * uy
-                    m10, m11, m12 = v * uy * ux + sn * uz, cs + v * uy * uy, v * uy * uz - sn * ux
-                    m20, m21, m22 = v * uz * ux - sn * uy, v * uz * uy + sn * ux, cs + v * uz * uz
-                    a00, a01, a02 = (a00 * m00 + a01 * m10 + a02 * m20, a00 * m01 + a01 * m11 + a02 * m21,
-                                     a00 * m02 + a01 * m12 + a02 * m22)
-                    a10, a11, a12 = (a10 * m00 + a11 * m10 + a12 * m20, a10 * m01 + a11 * m11 + a12 * m21,
-                                     a10 * m02 + a11 * m12 + a12 * m22)
-                    a20, a21, a22 = (a20 * m00 + a21 * m10 + a22 * m20, a20 * m01 + a21 * m11 + a22 * m21,
-                                     a20 * m02 + a21 * m12 + a22 * m22)
-        f = out[k]
-        f[0, 0], f[0, 1], f[0, 2], f[0, 3] = a00, a01, a02, px
-        f[1, 0], f[1, 1], f[1, 2], f[1, 3] = a10, a11, a12, py
-        f[2, 0], f[2, 1], f[2, 2], f[2, 3] = a20, a21, a22, pz
-        f[3, 0], f[3, 1], f[3, 2], f[3, 3] = 0.0, 0.0, 0.0, 1.0
+                a00, a01, a02, a10, a11, a12, a20, a21, a22 = rotate(
+                    a00, a01, a02, a10, a11, a12, a20, a21, a22, ux, uy, uz, math.cos(value), math.sin(value))
+        out[k, 0, 0], out[k, 0, 1], out[k, 0, 2], out[k, 0, 3] = a00, a01, a02, px
+        out[k, 1, 0], out[k, 1, 1], out[k, 1, 2], out[k, 1, 3] = a10, a11, a12, py
+        out[k, 2, 0], out[k, 2, 1], out[k, 2, 2], out[k, 2, 3] = a20, a21, a22, pz
+        out[k, 3, 0], out[k, 3, 1], out[k, 3, 2], out[k, 3, 3] = 0.0, 0.0, 0.0, 1.0
 
 
 @njit(inline="always", **_OPTIONS)
 def _jacobian(frames, links, poses, target, J):
+    """Jacobian J (6, n) of frame ``target`` from the poses of it and its ancestors."""
     for r in range(6):
         for c in range(J.shape[1]):
             J[r, c] = 0.0
     px, py, pz = poses[target, 0, 3], poses[target, 1, 3], poses[target, 2, 3]
     a = target
     while a >= 0:
-        o = frames[a]
-        if o[3, 3] != 0.0:
-            T = poses[a]
-            ux, uy, uz = o[3, 0], o[3, 1], o[3, 2]
-            zx = T[0, 0] * ux + T[0, 1] * uy + T[0, 2] * uz
-            zy = T[1, 0] * ux + T[1, 1] * uy + T[1, 2] * uz
-            zz = T[2, 0] * ux + T[2, 1] * uy + T[2, 2] * uz
+        kind = frames[a, 3, 3]
+        if kind != 0.0:
+            ux, uy, uz = frames[a, 3, 0], frames[a, 3, 1], frames[a, 3, 2]
+            zx = poses[a, 0, 0] * ux + poses[a, 0, 1] * uy + poses[a, 0, 2] * uz
+            zy = poses[a, 1, 0] * ux + poses[a, 1, 1] * uy + poses[a, 1, 2] * uz
+            zz = poses[a, 2, 0] * ux + poses[a, 2, 1] * uy + poses[a, 2, 2] * uz
             k = int(links[a, 1])
             m = links[a, 2]
-            if o[3, 3] == 2.0:
+            if kind == 2.0:
                 J[0, k] += m * zx
                 J[1, k] += m * zy
                 J[2, k] += m * zz
             else:
-                dx, dy, dz = px - T[0, 3], py - T[1, 3], pz - T[2, 3]
+                dx, dy, dz = px - poses[a, 0, 3], py - poses[a, 1, 3], pz - poses[a, 2, 3]
                 J[0, k] += m * (zy * dz - zz * dy)
                 J[1, k] += m * (zz * dx - zx * dz)
                 J[2, k] += m * (zx * dy - zy * dx)
@@ -116,22 +122,6 @@ def _jacobian(frames, links, poses, target, J):
                 J[4, k] += m * zy
                 J[5, k] += m * zz
         a = int(links[a, 0])
-
-
-@njit(**_OPTIONS)
-def poses_batch(frames, links, Q, out, needed):
-    """World poses out (N, m, 4, 4) of the needed frames for configurations Q (N, n)."""
-    for i in range(Q.shape[0]):
-        _poses(frames, links, Q[i], out[i], needed)
-
-
-@njit(**_OPTIONS)
-def poses_jacobians_batch(frames, links, Q, targets, out, J, needed):
-    """Poses out (N, m, 4, 4) and Jacobians J (N, k, 6, n) of the frames ``targets`` (k,)."""
-    for i in range(Q.shape[0]):
-        _poses(frames, links, Q[i], out[i], needed)
-        for t in range(targets.shape[0]):
-            _jacobian(frames, links, out[i], targets[t], J[i, t])
 
 
 @njit(inline="always", **_OPTIONS)
@@ -144,20 +134,62 @@ def _finite(q):
 
 
 @njit(**_OPTIONS)
-def poses_one(frames, links, q, out, needed):
-    """World poses out (m, 4, 4) of the needed frames for one q (n,); False if q is not finite."""
-    if not _finite(q):
-        return False
-    _poses(frames, links, q, out, needed)
-    return True
+def poses_batch(frames, links, Q, out, plan):
+    """World poses out (N, m, 4, 4) of the planned frames for checked configurations Q (N, n)."""
+    for i in range(Q.shape[0]):
+        _poses(frames, links, Q[i], out[i], plan[2 + plan[1]:])
 
 
 @njit(**_OPTIONS)
-def jacobians_one(frames, links, q, targets, scratch, J, needed):
-    """Jacobians J (k, 6, n) of the frames ``targets`` for one q; poses into scratch (m, 4, 4)."""
-    if not _finite(q):
+def poses_jacobians_batch(frames, links, Q, plan, out, J):
+    """Poses out (N, m, 4, 4) and Jacobians J (N, t, 6, n) of the plan's t targets."""
+    for i in range(Q.shape[0]):
+        _poses(frames, links, Q[i], out[i], plan[2 + plan[1]:])
+        for t in range(plan[1]):
+            _jacobian(frames, links, out[i], plan[2 + t], J[i, t])
+
+
+def _one_q(*outputs):
+    """Signatures of a kernel Python calls with one q: (frames, links, q, plan, *outputs).
+
+    As :func:`kinverse.model._kernels._one_q`: the exact form of kinverse's own arrays, and
+    any 1-D float64 q, so that no caller's q makes numba compile in the middle of a loop.
+    """
+    model = (types.Array(types.float64, 3, "C"), types.Array(types.float64, 2, "C"))
+    plan = types.Array(types.intp, 1, "C", readonly=True)
+    exact = types.Array(types.float64, 1, "C")
+    other = types.Array(types.float64, 1, "A", readonly=True, aligned=False)
+    return [types.boolean(*model, q, plan, *outputs) for q in (exact, other)]
+
+
+@njit(_one_q(types.Array(types.float64, 3, "C")), **_OPTIONS)
+def poses_one(frames, links, q, plan, out):
+    """World poses out (m, 4, 4) of the planned frames for one q (n,); False on a bad q (not
+    of length n, or not finite)."""
+    if q.shape[0] != plan[0] or not _finite(q):
         return False
-    _poses(frames, links, q, scratch, needed)
-    for t in range(targets.shape[0]):
-        _jacobian(frames, links, scratch, targets[t], J[t])
+    _poses(frames, links, q, out, plan[2 + plan[1]:])
+    return True
+
+
+@njit(_one_q(types.Array(types.float64, 3, "C")), **_OPTIONS)
+def jacobians_one(frames, links, q, plan, J):
+    """Jacobians J (t, 6, n) of the plan's t target frames for one q; False on a bad q."""
+    if q.shape[0] != plan[0] or not _finite(q):
+        return False
+    scratch = np.empty((frames.shape[0], 4, 4))
+    _poses(frames, links, q, scratch, plan[2 + plan[1]:])
+    for t in range(plan[1]):
+        _jacobian(frames, links, scratch, plan[2 + t], J[t])
+    return True
+
+
+@njit(_one_q(types.Array(types.float64, 3, "C"), types.Array(types.float64, 3, "C")), **_OPTIONS)
+def poses_jacobians_one(frames, links, q, plan, out, J):
+    """Poses out (m, 4, 4) and Jacobians J (t, 6, n) of the plan's targets for one q."""
+    if q.shape[0] != plan[0] or not _finite(q):
+        return False
+    _poses(frames, links, q, out, plan[2 + plan[1]:])
+    for t in range(plan[1]):
+        _jacobian(frames, links, out, plan[2 + t], J[t])
     return True

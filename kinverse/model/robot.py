@@ -225,10 +225,10 @@ class Robot:
         Raises:
             InputError: on a wrong shape, NaN / infinite values or a masked array.
         """
-        # One compiled signature: C-contiguous, writable float64 (others would compile anew).
-        if type(q) is np.ndarray and q.dtype is _F64 and q.ndim == 1 and q.flags.carray:
+        # Any 1-D float64 q: fk_one is compiled ahead for all of them (_kernels._one_q).
+        if type(q) is np.ndarray and q.dtype is _F64 and q.ndim == 1:
             T = np.empty((4, 4))
-            if _kernels.fk(self.packed, q, T):
+            if _kernels.fk_one(self.packed, q, T):
                 return T
         arr = self.check_q(q)
         flat = np.array(arr.reshape(-1, self.dof))
@@ -250,6 +250,10 @@ class Robot:
         Returns:
             Jacobians, shape (..., 6, n).
         """
+        if type(q) is np.ndarray and q.dtype is _F64 and q.ndim == 1:
+            J = np.empty(self._j_shape)
+            if _kernels.fk_jacobian_one(self.packed, q, np.empty((4, 4)), J):
+                return J
         return self.fk_jacobian(q)[1]
 
     def fk_jacobian(self, q: ArrayLike) -> tuple[FloatArray, FloatArray]:
@@ -261,12 +265,11 @@ class Robot:
         Returns:
             ``(T, J)`` of shapes (..., 4, 4) and (..., 6, n), as :meth:`fk` and :meth:`jacobian`.
         """
-        # The single-configuration path is what solver loops call: one type test, two
-        # allocations and one compiled call, which also checks the length and finiteness.
-        if type(q) is np.ndarray and q.dtype is _F64 and q.ndim == 1 and q.flags.carray:
+        # What solver loops call: one type test, two allocations, one compiled call (checking q).
+        if type(q) is np.ndarray and q.dtype is _F64 and q.ndim == 1:
             T = np.empty((4, 4))
             J = np.empty(self._j_shape)
-            if _kernels.fk_jacobian(self.packed, q, T, J):
+            if _kernels.fk_jacobian_one(self.packed, q, T, J):
                 return T, J
         n = self.dof
         arr = self.check_q(q)
@@ -289,8 +292,7 @@ class Robot:
             the frame origin), row m is the tool pose.
         """
         arr = self.check_q(q)
-        m = len(self.joints)
-        flat = arr.reshape(-1, self.dof)
+        flat, m = arr.reshape(-1, self.dof), len(self.joints)
         out = np.empty((flat.shape[0], m + 1, 4, 4))
         for row, dest in zip(flat, out):
             _kernels.frames(self.compiled.packed, np.array(row), dest[m], dest[:m])
@@ -300,11 +302,10 @@ class Robot:
     def lock(self, values: Mapping[str | int, float]) -> Robot:
         """A robot of the remaining coordinates, with the given ones held at fixed values.
 
-        The new robot's forward kinematics equal this robot's with the locked joints at
-        their values (the paper blocks the sliding joint q1 this way in its first set
-        of simulations). A locked joint's motion is folded into the next free joint's
-        origin, or into the tool when no free joint follows; mimic joints of a locked
-        joint are folded at their coupled values.
+        The new robot's forward kinematics equal this robot's with the locked joints at their
+        values (the paper blocks the sliding joint q1 this way in its first simulations). A
+        locked joint's motion is folded into the next free joint's origin, or into the tool
+        when no free joint follows; its mimic joints are folded at their coupled values.
 
         Args:
             values: Coordinate name or index (from 0) -> value [rad] or [m].
@@ -313,8 +314,7 @@ class Robot:
             A new :class:`Robot` with ``dof - len(values)`` coordinates.
 
         Raises:
-            ModelError: for an unknown joint, a value outside its limits, or locking
-                every joint.
+            ModelError: for an unknown joint, a value outside its limits, or locking every joint.
         """
         held = lock_values(self.coordinates, values)
         if len(held) == self.dof:

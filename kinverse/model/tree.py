@@ -21,6 +21,7 @@ import os
 from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -41,6 +42,21 @@ _F64 = np.dtype(np.float64)
 FLOATING = (("floating_x", 2.0, (1, 0, 0)), ("floating_y", 2.0, (0, 1, 0)), ("floating_z", 2.0, (0, 0, 1)),
             ("floating_yaw", 1.0, (0, 0, 1)), ("floating_pitch", 1.0, (0, 1, 0)),
             ("floating_roll", 1.0, (1, 0, 0)))
+
+
+class _Selection(NamedTuple):
+    """Frames named in a call: their indices, the kernels' plan, the Jacobians' shape, and
+    whether one name (not a list) was given."""
+
+    targets: NDArray[np.intp]
+    plan: NDArray[np.intp]
+    jacobian_shape: tuple[int, int, int]
+    single: bool
+
+
+def _read_only(arr: NDArray[np.intp]) -> NDArray[np.intp]:
+    arr.setflags(write=False)
+    return arr
 
 
 @dataclass(frozen=True, eq=False)
@@ -76,12 +92,11 @@ class Model:
     links: FloatArray = field(init=False, repr=False)
     index: dict[str, int] = field(init=False, repr=False)
     public: NDArray[np.intp] = field(init=False, repr=False)
-    every: NDArray[np.bool_] = field(init=False, repr=False)
     _n: int = field(init=False, repr=False)
     _pose_shape: tuple[int, int, int] = field(init=False, repr=False)
     _all_public: bool = field(init=False, repr=False)
-    _selections: dict[object, tuple[NDArray[np.intp], NDArray[np.bool_]]] = field(
-        init=False, repr=False, default_factory=dict)
+    _plan_all: NDArray[np.intp] = field(init=False, repr=False)
+    _selections: dict[object, _Selection] = field(init=False, repr=False, default_factory=dict)
 
     def __post_init__(self) -> None:
         d = self.description
@@ -165,13 +180,15 @@ class Model:
         set_ = object.__setattr__  # normalizing its own fields, as dataclasses do
         set_(self, "frames", tuple(names[k] for k in public))
         set_(self, "public", np.array(public, dtype=np.intp))
-        set_(self, "every", np.ones(len(rows), dtype=np.bool_))
         set_(self, "_n", len(coords))
+        set_(self, "_plan_all", _read_only(np.array([len(coords), 0] + [1] * len(rows), dtype=np.intp)))
         set_(self, "_pose_shape", (len(rows), 4, 4))
         set_(self, "_all_public", len(public) == len(rows))
         set_(self, "index", {names[k]: k for k in public})
         set_(self, "frame_data", frame_data)
-        set_(self, "links", np.array(links, dtype=float).reshape(-1, 4))
+        # The fifth column marks origins without rotation, whose product the kernels skip.
+        identity = [1.0 if np.array_equal(origin[:3, :3], np.eye(3)) else 0.0 for _, origin, *_ in rows]
+        set_(self, "links", np.column_stack([np.array(links, dtype=float).reshape(-1, 4), identity]))
         set_(self, "joint_names", tuple(c[0] for c in coords))
         lower, upper, velocity = (np.array([c[i] for c in coords], dtype=float) for i in (1, 2, 3))
         bounded = np.isfinite(lower) & np.isfinite(upper)
@@ -221,13 +238,13 @@ class Model:
 
     def frame_indices(self, frames: str | Sequence[str]) -> NDArray[np.intp]:
         """Internal indices of frame names; an unknown name lists the nearest ones."""
-        return self._select(frames)[0]
+        return self._select(frames).targets
 
-    def _select(self, frames: str | Sequence[str]) -> tuple[NDArray[np.intp], NDArray[np.bool_]]:
-        """Indices of the named frames, and the mask of them and their ancestors (cached)."""
-        key = frames if type(frames) is str else tuple(frames) if isinstance(frames, (list, tuple)) else None
+    def _select(self, frames: str | Sequence[str]) -> _Selection:
+        """The named frames' indices and the kernels' plan for them (cached per name or list)."""
+        key = tuple(frames) if type(frames) is list else frames
         try:
-            cached = self._selections.get(key)  # type: ignore[arg-type]
+            cached = self._selections.get(key)
         except TypeError:  # unhashable names
             cached = None
         if cached is not None:
@@ -247,11 +264,14 @@ class Model:
             while k >= 0 and not needed[k]:
                 needed[k] = True
                 k = int(self.links[k, 0])
-        out.setflags(write=False)
-        needed.setflags(write=False)
-        if key is not None and len(self._selections) < 256:
-            self._selections[key] = (out, needed)
-        return out, needed
+        plan = np.concatenate([[self._n, len(out)], out, needed]).astype(np.intp)
+        selection = _Selection(_read_only(out), _read_only(plan), (len(out), 6, self._n), isinstance(frames, str))
+        try:
+            if len(self._selections) < 256:
+                self._selections[key] = selection
+        except TypeError:
+            pass
+        return selection
 
     def check_q(self, q: ArrayLike, name: str = "q") -> FloatArray:
         """``q`` as a C-contiguous float64 array (..., n), or an InputError."""
@@ -277,25 +297,32 @@ class Model:
             InputError: for a bad ``q``.
             ModelError: for an unknown frame (the message lists near matches).
         """
-        if type(q) is np.ndarray and q.dtype is _F64 and q.ndim == 1 and q.shape[0] == self._n and q.flags.carray:
-            # One configuration, the form loops pass: one compiled call, no reshaping.
+        if type(q) is np.ndarray and q.dtype is _F64 and q.ndim == 1:
+            # One configuration, the form loops pass: one compiled call (compiled ahead for any
+            # 1-D float64 q, and checking its length and values), no reshaping.
             poses = np.empty(self._pose_shape)
-            select, needed = (self.public, self.every) if frame is None else self._select(frame)
-            if _tree_kernels.poses_one(self.frame_data, self.links, q, poses, needed):
-                if frame is None:
+            if frame is None:
+                if _tree_kernels.poses_one(self.frame_data, self.links, q, self._plan_all, poses):
                     return poses if self._all_public else poses[self.public]
-                return poses[select[0]] if isinstance(frame, str) else poses[select]
+            else:
+                targets, plan, _, single = self._select(frame)
+                if _tree_kernels.poses_one(self.frame_data, self.links, q, plan, poses):
+                    return poses[targets[0]] if single else poses[targets]
         arr = self.check_q(q)
-        select, needed = (self.public, self.every) if frame is None else self._select(frame)
+        if frame is None:
+            select, plan = self.public, self._plan_all
+        else:
+            chosen = self._select(frame)
+            select, plan = chosen.targets, chosen.plan
         flat = arr.reshape(math.prod(arr.shape[:-1]), self.dof)
         out = np.empty((flat.shape[0], self.frame_data.shape[0], 4, 4))
-        _tree_kernels.poses_batch(self.frame_data, self.links, flat, out, needed)
+        _tree_kernels.poses_batch(self.frame_data, self.links, flat, out, plan)
         if frame is None and len(self.public) == out.shape[1]:
-            chosen = out
+            result = out
         else:
-            chosen = out[:, select]
+            result = out[:, select]
         lead = arr.shape[:-1]
-        return chosen.reshape(lead + (4, 4)) if isinstance(frame, str) else chosen.reshape(lead + chosen.shape[1:])
+        return result.reshape(lead + (4, 4)) if isinstance(frame, str) else result.reshape(lead + result.shape[1:])
 
     def fk_jacobian(self, q: ArrayLike, frame: str | Sequence[str]) -> tuple[FloatArray, FloatArray]:
         """Poses and Jacobians of frames from one pass over the tree.
@@ -309,35 +336,33 @@ class Model:
             (..., k, 6, n) for a list. J is the geometric Jacobian of the frame origin in the
             world frame, rows [linear; angular]; mimic joints add to their source's column.
         """
-        if type(q) is np.ndarray and q.dtype is _F64 and q.shape == (self.dof,) and q.flags.carray:
-            targets, needed = self._select(frame)
-            poses = np.empty(self.frame_data.shape)
-            J = np.empty((len(targets), 6, self.dof))
-            if _tree_kernels.jacobians_one(self.frame_data, self.links, q, targets, poses, J, needed):
-                if isinstance(frame, str):
+        targets, plan, shape, single = self._select(frame)
+        if type(q) is np.ndarray and q.dtype is _F64 and q.ndim == 1:
+            poses = np.empty(self._pose_shape)
+            J = np.empty(shape)
+            if _tree_kernels.poses_jacobians_one(self.frame_data, self.links, q, plan, poses, J):
+                if single:
                     return poses[targets[0]], J[0]
                 return poses[targets], J
         arr = self.check_q(q)
-        targets, needed = self._select(frame)
         flat = arr.reshape(math.prod(arr.shape[:-1]), self.dof)
         poses = np.empty((flat.shape[0], self.frame_data.shape[0], 4, 4))
-        J = np.empty((flat.shape[0], len(targets), 6, self.dof))
-        _tree_kernels.poses_jacobians_batch(self.frame_data, self.links, flat, targets, poses, J, needed)
+        J = np.empty((flat.shape[0],) + shape)
+        _tree_kernels.poses_jacobians_batch(self.frame_data, self.links, flat, plan, poses, J)
         T = poses[:, targets]
         lead = arr.shape[:-1]
-        if isinstance(frame, str):
+        if single:
             return T.reshape(lead + (4, 4)), J.reshape(lead + (6, self.dof))
         return T.reshape(lead + T.shape[1:]), J.reshape(lead + J.shape[1:])
 
     def jacobian(self, q: ArrayLike, frame: str | Sequence[str]) -> FloatArray:
         """Geometric Jacobian (..., 6, n) of a frame origin in the world frame, or (..., k, 6, n)
         for a list of k frames (see :meth:`fk_jacobian`)."""
-        if type(q) is np.ndarray and q.dtype is _F64 and q.ndim == 1 and q.shape[0] == self._n and q.flags.carray:
-            targets, needed = self._select(frame)
-            J = np.empty((len(targets), 6, self._n))
-            if _tree_kernels.jacobians_one(self.frame_data, self.links, q, targets,
-                                           np.empty(self._pose_shape), J, needed):
-                return J[0] if isinstance(frame, str) else J
+        if type(q) is np.ndarray and q.dtype is _F64 and q.ndim == 1:
+            _, plan, shape, single = self._select(frame)
+            J = np.empty(shape)
+            if _tree_kernels.jacobians_one(self.frame_data, self.links, q, plan, J):
+                return J[0] if single else J
         return self.fk_jacobian(q, frame)[1]
 
     def chain(self, tip: str, base: str | None = None) -> Robot:

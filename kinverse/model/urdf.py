@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import math
 import os
-import re
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 
@@ -32,7 +31,7 @@ import defusedxml.ElementTree as SafeET
 import numpy as np
 from defusedxml import DefusedXmlException
 
-from kinverse._io import read_file
+from kinverse._io import parse_number, read_file
 from kinverse.exceptions import URDFError
 from kinverse.model.description import Description, JointSpec
 from kinverse.model.joints import Mimic, plain
@@ -46,16 +45,12 @@ MAX_URDF_BYTES = 16 * 1024 * 1024
 _SPEC_TYPES = ("revolute", "continuous", "prismatic", "fixed", "floating", "planar")
 
 
-#: A decimal number as URDF (and XML Schema) writes it; no "1_0", "nan" or hexadecimal.
-_NUMBER = re.compile(r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?|[+-]?inf(?:inity)?", re.IGNORECASE)
-
-
 def number(text: str) -> float:
-    """A decimal number, strictly; ValueError otherwise (``float`` alone takes ``"1_0"``)."""
-    stripped = text.strip()
-    if not _NUMBER.fullmatch(stripped):
-        raise ValueError(text)
-    return float(stripped)
+    """A decimal number (:func:`kinverse._io.parse_number`) that is not NaN; ValueError otherwise."""
+    value = parse_number(text)
+    if value != value:
+        raise ValueError(f"not a number: {text[:40]!r}")
+    return value
 
 
 def _read_source(urdf: str | os.PathLike[str] | bytes) -> str | bytes:
