@@ -21,22 +21,12 @@ from kinverse import robots
 
 sys.path.insert(0, str(pathlib.Path(__file__).parent))
 from _machine import machine_lines  # noqa: E402
+from _timing import per_call  # noqa: E402
 
 HERE = pathlib.Path(__file__).parent
 URDF = {"panda": HERE.parent / "kinverse" / "model" / "robot_data" / "panda.urdf",
         "puma560": HERE.parent / "tests" / "data" / "puma560.urdf"}
 TIP = {"panda": "panda_link8", "puma560": "tool"}
-
-
-def per_call(fn, qs, repeats):
-    """Median over ``repeats`` loops of the time per call [us]."""
-    timings = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        for q in qs:
-            fn(q)
-        timings.append((time.perf_counter() - start) / len(qs) * 1e6)
-    return float(np.median(timings))
 
 
 def bench_kinverse(robot, qs, batch, repeats):
@@ -111,7 +101,7 @@ def main(argv=None) -> int:
                          else f"| {name} | {key} | {ours[key]:.3f} | - | - |")
         if name == "panda":
             lines.append(f"| {name} | batch fk+jac throughput | {1e6 / ours['batch fk+jac']:,.0f} /s | | |")
-    lines += ["", "Targets (issue 2): one FK+Jacobian call on Panda no slower than pinocchio's "
+    lines += ["", "Targets: one FK+Jacobian call on Panda no slower than pinocchio's "
               "forwardKinematics + updateFramePlacement + computeFrameJacobian (ratio <= 1); batched, "
               ">= 1,000,000 FK+Jacobian evaluations per second on one core for a 7-joint arm.", ""]
     text = "\n".join(lines)

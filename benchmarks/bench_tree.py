@@ -15,7 +15,6 @@ import argparse
 import importlib.metadata
 import pathlib
 import sys
-import time
 
 import numpy as np
 
@@ -23,6 +22,7 @@ from kinverse import Model
 
 sys.path.insert(0, str(pathlib.Path(__file__).parent))
 from _machine import machine_lines  # noqa: E402
+from _timing import per_call  # noqa: E402
 
 HERE = pathlib.Path(__file__).parent
 FRAMES = ("gripper_left_base_link", "gripper_right_base_link")
@@ -31,17 +31,6 @@ FRAMES = ("gripper_left_base_link", "gripper_right_base_link")
 def talos_path() -> str:
     dist = importlib.metadata.distribution("example-robot-data")
     return next(str(dist.locate_file(f)) for f in dist.files or () if str(f).endswith("talos_full_v2.urdf"))
-
-
-def per_call(fn, qs, repeats):
-    """Median over ``repeats`` loops of the time per call [us]."""
-    timings = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        for q in qs:
-            fn(q)
-        timings.append((time.perf_counter() - start) / len(qs) * 1e6)
-    return float(np.median(timings))
 
 
 def main(argv=None) -> int:
@@ -115,7 +104,7 @@ def main(argv=None) -> int:
               f"{t_one:.2f} | {t_one / t_theirs:.2f} |",
               f"| pinocchio forwardKinematics + updateFramePlacements + computeJointJacobians + "
               f"2 getFrameJacobian | {t_theirs:.2f} | 1 |", "",
-              "Target (issue 12): the first row at most pinocchio's (ratio <= 1).", ""]
+              "Target: the first row at most pinocchio's (ratio <= 1).", ""]
     text = "\n".join(lines)
     print(text)
     if args.output or not args.quick:

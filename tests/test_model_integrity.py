@@ -9,7 +9,7 @@ import pytest
 
 import kinverse
 from kinverse import InputError, Joint, ModelError, Robot, URDFError, robots
-from kinverse.model import _kernels
+from kinverse.model import _kernels, _single
 from kinverse.transforms import transform
 
 MODEL = pathlib.Path(kinverse.__file__).parent / "model"
@@ -99,8 +99,7 @@ def test_unusual_layouts_are_converted_before_the_kernels(make):
     robot.fk_jacobian(np.tile(q, (2, 1)))
     robot.fk(np.tile(q, (2, 1)))
     robot.frames(q)
-    kernels = (_kernels.fk_batch, _kernels.fk_jacobian_batch, _kernels.frames, _kernels.fk_one,
-               _kernels.fk_jacobian_one)
+    kernels = (_kernels.fk_batch, _kernels.fk_jacobian_batch, _kernels.frames, *_single.chain_kernels(False))
     counts = [len(k.signatures) for k in kernels]
     arr = make(q)
     T, _ = robot.fk_jacobian(arr)

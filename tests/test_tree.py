@@ -119,7 +119,7 @@ def test_any_one_configuration_takes_the_compiled_path_without_a_new_compile(mak
     calls = (lambda x: model.fk(x), lambda x: model.fk(x, ["tip", "c"]), lambda x: model.jacobian(x, "tip"),
              lambda x: model.fk_jacobian(x, ["tip", "left"]))
     expected = [call(q) for call in calls]
-    kernels = (_tree_kernels.poses_one, _tree_kernels.jacobians_one, _tree_kernels.poses_jacobians_one)
+    kernels = _tree_kernels.one_q_kernels()
     counts = [len(k.signatures) for k in kernels]
     def flat(result):
         return np.concatenate([np.ravel(a) for a in result]) if isinstance(result, tuple) else np.ravel(result)

@@ -21,6 +21,7 @@ to another compiled function to whichever copy of it the process loaded first, a
 may differ in the last bit, which made solver results depend on what had run before. An
 inlined copy lives in its caller's cache, which numba checks against the caller's file only;
 :mod:`kinverse._numba_cache` stamps each cache with the files its code comes from as well.
+The kernels Python calls with one configuration are in :mod:`kinverse.model._single`.
 
 The state of the chain is kept in scalars (a rotation r00..r22 and a position px..pz)
 rather than small arrays: numba then keeps it in registers, with no allocation per joint.
@@ -31,21 +32,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, types
+from numba import njit
 
 _OPTIONS = {"cache": True, "nogil": True, "fastmath": False, "error_model": "numpy"}
-
-
-def _one_q(*outputs):
-    """Signatures (chain, q, *outputs) of a kernel Python calls with one q, compiled ahead.
-
-    Chain and outputs are kinverse's own C-contiguous arrays. q: first the usual form, at full
-    speed, then any 1-D float64 array (read-only, strided, unaligned) by numba's safe
-    conversion, so that no q compiles anew in a loop and Python need not test q's flags.
-    """
-    chain, exact = types.Array(types.float64, 3, "C"), types.Array(types.float64, 1, "C")
-    other = types.Array(types.float64, 1, "A", readonly=True, aligned=False)
-    return [types.boolean(chain, q, *outputs) for q in (exact, other)]
 
 
 @njit(inline="always", **_OPTIONS)
@@ -304,18 +293,6 @@ def fk_jacobian(chain, q, T_out, J_out):
         return False
     _walk(chain, q, T_out, J_out, T_out[np.newaxis], 1)
     return True
-
-
-@njit(_one_q(types.Array(types.float64, 2, "C")), **_OPTIONS)
-def fk_one(chain, q, T_out):
-    """:func:`fk` for Python callers (signatures in :func:`_one_q`)."""
-    return fk(chain, q, T_out)
-
-
-@njit(_one_q(types.Array(types.float64, 2, "C"), types.Array(types.float64, 2, "C")), **_OPTIONS)
-def fk_jacobian_one(chain, q, T_out, J_out):
-    """:func:`fk_jacobian` for Python callers (signatures in :func:`_one_q`)."""
-    return fk_jacobian(chain, q, T_out, J_out)
 
 
 @njit(**_OPTIONS)

@@ -24,11 +24,14 @@ a target list saves a dispatch argument.
 from __future__ import annotations
 
 import math
+from functools import cache
+from typing import Any
 
 import numpy as np
 from numba import njit, types
 
 from kinverse.model._kernels import rotate
+from kinverse.model._single import ANY_Q
 
 _OPTIONS = {"cache": True, "nogil": True, "fastmath": False, "error_model": "numpy"}
 
@@ -149,21 +152,12 @@ def poses_jacobians_batch(frames, links, Q, plan, out, J):
             _jacobian(frames, links, out[i], plan[2 + t], J[i, t])
 
 
-def _one_q(*outputs):
-    """Signatures of a kernel Python calls with one q: (frames, links, q, plan, *outputs).
-
-    As :func:`kinverse.model._kernels._one_q`: the exact form of kinverse's own arrays, and
-    any 1-D float64 q, so that no caller's q makes numba compile in the middle of a loop.
-    """
-    model = (types.Array(types.float64, 3, "C"), types.Array(types.float64, 2, "C"))
-    plan = types.Array(types.intp, 1, "C", readonly=True)
-    exact = types.Array(types.float64, 1, "C")
-    other = types.Array(types.float64, 1, "A", readonly=True, aligned=False)
-    return [types.boolean(*model, q, plan, *outputs) for q in (exact, other)]
+_MODEL = (types.Array(types.float64, 3, "C"), types.Array(types.float64, 2, "C"))
+_PLAN = types.Array(types.intp, 1, "C", readonly=True)
+_ARRAY3 = types.Array(types.float64, 3, "C")
 
 
-@njit(_one_q(types.Array(types.float64, 3, "C")), **_OPTIONS)
-def poses_one(frames, links, q, plan, out):
+def _poses_one(frames, links, q, plan, out):
     """World poses out (m, 4, 4) of the planned frames for one q (n,); False on a bad q (not
     of length n, or not finite)."""
     if q.shape[0] != plan[0] or not _finite(q):
@@ -172,8 +166,7 @@ def poses_one(frames, links, q, plan, out):
     return True
 
 
-@njit(_one_q(types.Array(types.float64, 3, "C")), **_OPTIONS)
-def jacobians_one(frames, links, q, plan, J):
+def _jacobians_one(frames, links, q, plan, J):
     """Jacobians J (t, 6, n) of the plan's t target frames for one q; False on a bad q."""
     if q.shape[0] != plan[0] or not _finite(q):
         return False
@@ -184,8 +177,7 @@ def jacobians_one(frames, links, q, plan, J):
     return True
 
 
-@njit(_one_q(types.Array(types.float64, 3, "C"), types.Array(types.float64, 3, "C")), **_OPTIONS)
-def poses_jacobians_one(frames, links, q, plan, out, J):
+def _poses_jacobians_one(frames, links, q, plan, out, J):
     """Poses out (m, 4, 4) and Jacobians J (t, 6, n) of the plan's targets for one q."""
     if q.shape[0] != plan[0] or not _finite(q):
         return False
@@ -193,3 +185,18 @@ def poses_jacobians_one(frames, links, q, plan, out, J):
     for t in range(plan[1]):
         _jacobian(frames, links, out, plan[2 + t], J[t])
     return True
+
+
+@cache
+def one_q_kernels() -> tuple[Any, Any, Any]:
+    """``(poses_one, jacobians_one, poses_jacobians_one)``, built on first use.
+
+    Each has one signature (frames, links, q, plan, *outputs) taking any 1-D float64 q, as
+    :data:`kinverse.model._single.ANY_Q` explains; numba compiles it, or loads it from its
+    cache, when decorated, so that is done on first use and not at import.
+    """
+    def build(function: Any, *outputs: Any) -> Any:
+        return njit([types.boolean(*_MODEL, ANY_Q, _PLAN, *outputs)], **_OPTIONS)(function)
+
+    return (build(_poses_one, _ARRAY3), build(_jacobians_one, _ARRAY3),
+            build(_poses_jacobians_one, _ARRAY3, _ARRAY3))

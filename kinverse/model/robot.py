@@ -18,7 +18,7 @@ from __future__ import annotations
 import dataclasses
 import os
 from collections import Counter
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Literal
@@ -28,7 +28,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from kinverse._validate import real_array, real_scalar
 from kinverse.exceptions import InputError, ModelError
-from kinverse.model import _kernels
+from kinverse.model import _kernels, _single
 from kinverse.model._chain import fold, home_configuration, joint_tuple, lock_values, read_only
 from kinverse.model.compiled import CompiledChain, compile_chain
 from kinverse.model.description import Description, resolve_couplings
@@ -83,6 +83,8 @@ class Robot:
     compiled: CompiledChain = field(init=False, repr=False)
     packed: FloatArray = field(init=False, repr=False)
     _j_shape: tuple[int, int] = field(init=False, repr=False)
+    _fk_one: Callable[..., bool] = field(init=False, repr=False)
+    _fk_jacobian_one: Callable[..., bool] = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         # Normalizing its own fields here is the one place a frozen dataclass sets them.
@@ -122,6 +124,9 @@ class Robot:
         set_(self, "compiled", compiled)
         set_(self, "packed", compiled.packed)
         set_(self, "_j_shape", (6, len(coordinates)))
+        fk_one, fk_jacobian_one = _single.chain_kernels(compiled.coupled)  # for this chain's layout
+        set_(self, "_fk_one", fk_one)
+        set_(self, "_fk_jacobian_one", fk_jacobian_one)
         set_(self, "home", home_configuration(self.home, coordinates, held, self.name))
 
     # ------------------------------------------------------------------ description
@@ -169,9 +174,8 @@ class Robot:
     def moving_rows(self) -> NDArray[np.bool_]:
         """Which of the six pose rows [x, y, z, rx, ry, rz] the joints can move at all.
 
-        A row that is zero in the Jacobian at 16 configurations spread over the limits
-        (seeded, so the answer is fixed) is taken as never moving, such as z and the tilts
-        of a planar arm. Computed once per robot (robots are immutable). Read-only (6,).
+        A row zero in the Jacobian at 16 seeded configurations spread over the limits is taken
+        as never moving (z and the tilts of a planar arm). Computed once; read-only (6,).
         """
         rng = np.random.default_rng(0)
         lower = np.where(np.isfinite(self.lower), self.lower, -np.pi)
@@ -188,8 +192,7 @@ class Robot:
 
     def within_limits(self, q: ArrayLike, tolerance: float = 0.0) -> bool | NDArray[np.bool_]:
         """Whether ``q`` (..., n) lies within the position limits, widened by ``tolerance``."""
-        q = self.check_q(q)
-        tolerance = real_scalar(tolerance, "tolerance")
+        q, tolerance = self.check_q(q), real_scalar(tolerance, "tolerance")
         result = np.all((q >= self.lower - tolerance) & (q <= self.upper + tolerance), axis=-1)
         return bool(result) if result.ndim == 0 else result
 
@@ -197,17 +200,15 @@ class Robot:
         """Return ``q`` as a C-contiguous float64 array of shape (..., n), or raise.
 
         Raises:
-            InputError: for a masked array, if the last axis is not of length n, or if a
-                value is NaN or infinite.
+            InputError: for a masked array, a last axis not of length n, or NaN or infinity.
         """
         if isinstance(q, np.ma.MaskedArray):
             raise InputError(f"{name} is a masked array; kinverse would ignore the mask: pass plain "
                              "values (np.ma.filled, or drop the masked rows)")
         arr = real_array(q, name, finite=False)
         if arr.ndim == 0 or arr.shape[-1] != self.dof:
-            raise InputError(
-                f"{name} must have shape (..., {self.dof}) for robot {self.name!r}, got shape {arr.shape}"
-            )
+            raise InputError(f"{name} must have shape (..., {self.dof}) for robot {self.name!r}, "
+                             f"got shape {arr.shape}")
         if not np.all(np.isfinite(arr)):
             raise InputError(f"{name} contains NaN or infinite values")
         return np.ascontiguousarray(arr)
@@ -225,10 +226,10 @@ class Robot:
         Raises:
             InputError: on a wrong shape, NaN / infinite values or a masked array.
         """
-        # Any 1-D float64 q: fk_one is compiled ahead for all of them (_kernels._one_q).
+        # Any 1-D float64 q: the kernel is compiled ahead for all of them (_single.ANY_Q).
         if type(q) is np.ndarray and q.dtype is _F64 and q.ndim == 1:
             T = np.empty((4, 4))
-            if _kernels.fk_one(self.packed, q, T):
+            if self._fk_one(self.packed, q, T):
                 return T
         arr = self.check_q(q)
         flat = np.array(arr.reshape(-1, self.dof))
@@ -239,10 +240,10 @@ class Robot:
     def jacobian(self, q: ArrayLike) -> FloatArray:
         """Geometric Jacobian J(q) (Eq. 1.2) of the tool frame origin, in the world frame.
 
-        Rows are [linear; angular]: ``J @ qdot`` is (v, w), the velocity [m/s] of the tool
-        origin and the angular velocity [rad/s] of the tool, both in world coordinates.
-        A revolute column is ``(z_i x (p - o_i), z_i)``, a prismatic one ``(z_i, 0)``; a mimic
-        joint's column, times its multiplier, is added to its source's.
+        Rows [linear; angular]: ``J @ qdot`` is (v, w), the tool origin's velocity [m/s] and the
+        tool's angular velocity [rad/s], in world coordinates. A revolute column is
+        ``(z_i x (p - o_i), z_i)``, a prismatic one ``(z_i, 0)``; a mimic joint's column, times
+        its multiplier, is added to its source's.
 
         Args:
             q: Joint values, shape (..., n).
@@ -252,7 +253,7 @@ class Robot:
         """
         if type(q) is np.ndarray and q.dtype is _F64 and q.ndim == 1:
             J = np.empty(self._j_shape)
-            if _kernels.fk_jacobian_one(self.packed, q, np.empty((4, 4)), J):
+            if self._fk_jacobian_one(self.packed, q, np.empty((4, 4)), J):
                 return J
         return self.fk_jacobian(q)[1]
 
@@ -269,10 +270,9 @@ class Robot:
         if type(q) is np.ndarray and q.dtype is _F64 and q.ndim == 1:
             T = np.empty((4, 4))
             J = np.empty(self._j_shape)
-            if _kernels.fk_jacobian_one(self.packed, q, T, J):
+            if self._fk_jacobian_one(self.packed, q, T, J):
                 return T, J
-        n = self.dof
-        arr = self.check_q(q)
+        n, arr = self.dof, self.check_q(q)
         flat = np.array(arr.reshape(-1, n))
         T = np.empty((flat.shape[0], 4, 4))
         J = np.empty((flat.shape[0], 6, n))

@@ -21,7 +21,7 @@ import os
 from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -96,6 +96,7 @@ class Model:
     _pose_shape: tuple[int, int, int] = field(init=False, repr=False)
     _all_public: bool = field(init=False, repr=False)
     _plan_all: NDArray[np.intp] = field(init=False, repr=False)
+    _one_q: tuple[Any, Any, Any] = field(init=False, repr=False)
     _selections: dict[object, _Selection] = field(init=False, repr=False, default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -181,6 +182,7 @@ class Model:
         set_(self, "frames", tuple(names[k] for k in public))
         set_(self, "public", np.array(public, dtype=np.intp))
         set_(self, "_n", len(coords))
+        set_(self, "_one_q", _tree_kernels.one_q_kernels())
         set_(self, "_plan_all", _read_only(np.array([len(coords), 0] + [1] * len(rows), dtype=np.intp)))
         set_(self, "_pose_shape", (len(rows), 4, 4))
         set_(self, "_all_public", len(public) == len(rows))
@@ -302,11 +304,11 @@ class Model:
             # 1-D float64 q, and checking its length and values), no reshaping.
             poses = np.empty(self._pose_shape)
             if frame is None:
-                if _tree_kernels.poses_one(self.frame_data, self.links, q, self._plan_all, poses):
+                if self._one_q[0](self.frame_data, self.links, q, self._plan_all, poses):
                     return poses if self._all_public else poses[self.public]
             else:
                 targets, plan, _, single = self._select(frame)
-                if _tree_kernels.poses_one(self.frame_data, self.links, q, plan, poses):
+                if self._one_q[0](self.frame_data, self.links, q, plan, poses):
                     return poses[targets[0]] if single else poses[targets]
         arr = self.check_q(q)
         if frame is None:
@@ -340,7 +342,7 @@ class Model:
         if type(q) is np.ndarray and q.dtype is _F64 and q.ndim == 1:
             poses = np.empty(self._pose_shape)
             J = np.empty(shape)
-            if _tree_kernels.poses_jacobians_one(self.frame_data, self.links, q, plan, poses, J):
+            if self._one_q[2](self.frame_data, self.links, q, plan, poses, J):
                 if single:
                     return poses[targets[0]], J[0]
                 return poses[targets], J
@@ -361,7 +363,7 @@ class Model:
         if type(q) is np.ndarray and q.dtype is _F64 and q.ndim == 1:
             _, plan, shape, single = self._select(frame)
             J = np.empty(shape)
-            if _tree_kernels.jacobians_one(self.frame_data, self.links, q, plan, J):
+            if self._one_q[1](self.frame_data, self.links, q, plan, J):
                 return J[0] if single else J
         return self.fk_jacobian(q, frame)[1]
 
