@@ -645,3 +645,21 @@ def test_the_solve_button_solves_every_frame_of_a_tree() -> None:
         assert "solved" in viewer.panel.solve_text.content
     finally:
         viewer.close()
+
+
+@pytest.mark.parametrize("law", ["transpose-robust", "transpose", "dls"])
+def test_the_tree_gain_bound_is_the_chain_bound_for_one_frame(law: str) -> None:
+    """One target frame of a Model: the panel's bound equals kinverse.stability.gain_bound on the
+    serial chain to that frame (Model.chain), at the same joint values."""
+    from kinverse.clik.stability import gain_bound
+    from kinverse.viewer.plant import FramesPlant, law_for
+
+    model = kinverse.Model.from_urdf(_example_robot("baxter_description/urdf/baxter.urdf"))
+    chain = model.chain("left_gripper")
+    plant = FramesPlant(model, ("left_gripper",))
+    settings = LoopSettings(law=law, gain=30.0)
+    rng = np.random.default_rng(2)
+    for q in rng.uniform(model.lower, model.upper, (3, model.dof)):
+        q_chain = np.array([q[model.joint_names.index(name)] for name in chain.joint_names])
+        expected = gain_bound(chain, q_chain, settings.dt, law_for(settings), kinverse.Task.position())
+        assert np.isclose(plant.bound(q, settings), expected, rtol=1e-9)
