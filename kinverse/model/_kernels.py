@@ -200,7 +200,7 @@ def _coupled_walk(chain, q, T_out, J_out, frames_out, mode):
     m = (chain.shape[0] - 2) // 2
     base = chain[2 * m]
     tool = chain[2 * m + 1]
-    R, A, M, p = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty(3)
+    R, A, p = np.empty((3, 3)), np.empty((3, 3)), np.empty(3)
     for r in range(3):
         p[r] = base[r, 3]
         for c in range(3):
@@ -222,16 +222,11 @@ def _coupled_walk(chain, q, T_out, J_out, frames_out, mode):
                 for c in range(3):
                     R[r, c] = A[r, c]
         else:
-            cs = math.cos(value)
-            sn = math.sin(value)
-            v = 1.0 - cs
-            M[0, 0], M[0, 1], M[0, 2] = cs + v * ux * ux, v * ux * uy - sn * uz, v * ux * uz + sn * uy
-            M[1, 0], M[1, 1], M[1, 2] = v * uy * ux + sn * uz, cs + v * uy * uy, v * uy * uz - sn * ux
-            M[2, 0], M[2, 1], M[2, 2] = v * uz * ux - sn * uy, v * uz * uy + sn * ux, cs + v * uz * uz
+            R[0, 0], R[0, 1], R[0, 2], R[1, 0], R[1, 1], R[1, 2], R[2, 0], R[2, 1], R[2, 2] = rotate(
+                A[0, 0], A[0, 1], A[0, 2], A[1, 0], A[1, 1], A[1, 2], A[2, 0], A[2, 1], A[2, 2],
+                ux, uy, uz, math.cos(value), math.sin(value))
             for r in range(3):
                 p[r] = points[i, r]
-                for c in range(3):
-                    R[r, c] = A[r, 0] * M[0, c] + A[r, 1] * M[1, c] + A[r, 2] * M[2, c]
         if mode == 2:
             f = frames_out[i]
             for r in range(3):
