@@ -29,8 +29,7 @@ import numpy as np
 from numba import njit
 
 from kinverse.clik.laws import _kernels as law_kernels
-from kinverse.clik.laws import two_stage
-from kinverse.clik.laws._dispatch import simple_law
+from kinverse.clik.laws import damped, pseudo_inverse, transpose, two_stage
 from kinverse.model import _kernels
 
 _OPTIONS = {"cache": True, "nogil": True, "fastmath": False, "error_model": "numpy"}
@@ -117,34 +116,19 @@ def _task_rows(cfg, T_d, T, twist, J, e6, x6):
             J[r, i] *= wr
 
 
-@njit(**_OPTIONS)
-def core(chain, cfg, q, T_d, twist, dt, T, J, e6, x6, qdot, q_next, applied):
-    """One step: e = x̂ - f(q), q̇ = the law, velocity policy, q_next = q + T q̇ (clamped).
-
-    Returns False on non-finite values or a law code the kernel does not know.
-    """
-    n = q.shape[0]
+@njit(inline="always", **_OPTIONS)
+def _begin(chain, cfg, q, T_d, twist, T, J, e6, x6):
+    """fk and J, then the task rows in place; False on a bad q."""
     if not _kernels.fk_jacobian(chain, q, T, J):
         return False
-    has_null = cfg[H_NS_LIMIT] != 0.0 or cfg[H_NS_MANIP] != 0.0
-    q0dot = np.zeros(n) if has_null else qdot
-    if has_null:
-        if cfg[H_NS_LIMIT] != 0.0:
-            law_kernels.joint_limit_gradient(q, cfg[HEADER:HEADER + n], cfg[HEADER + n:HEADER + 2 * n],
-                                             cfg[H_NS_LIMIT], q0dot)
-        if cfg[H_NS_MANIP] != 0.0:
-            law_kernels.manipulability_gradient(chain, q, J, cfg[H_NS_WEIGHTS:H_NS_WEIGHTS + 6], cfg[H_NS_MANIP],
-                                                q0dot)
-    code = int(cfg[H_LAW])
-    if code == two_stage.CODE:
-        # The two stages take the geometric Jacobian as it is; e6 is then the task's error.
-        if not two_stage.step(cfg[HEADER + 3 * n:], T_d, T, twist, J, qdot, applied):
-            return False
-        _task_rows(cfg, T_d, T, twist, J, e6, x6)
-    else:
-        _task_rows(cfg, T_d, T, twist, J, e6, x6)
-        if not simple_law(code, cfg, HEADER + 3 * n, J, e6, x6, int(cfg[H_M]), q0dot, has_null, qdot, applied):
-            return False
+    _task_rows(cfg, T_d, T, twist, J, e6, x6)
+    return True
+
+
+@njit(inline="always", **_OPTIONS)
+def _finish(cfg, q, dt, qdot, q_next):
+    """The joint velocity policy on q̇, then q_next = q + T q̇ (clamped); False on non-finite values."""
+    n = q.shape[0]
     policy = cfg[H_SPEED]
     if policy != 0.0:
         vmax = cfg[HEADER + 2 * n:HEADER + 3 * n]
@@ -182,36 +166,114 @@ def core(chain, cfg, q, T_d, twist, dt, T, J, e6, x6, qdot, q_next, applied):
     return ok
 
 
-@njit(**_OPTIONS)
-def step(chain, cfg, q, T_d, twist, out):
-    """The step API: out[:n] = q̇, out[n:2n] = q_next, out[2n:3n] = applied gains, out[3n:3n+6] = e.
+@njit(inline="always", **_OPTIONS)
+def _task_gains_applied(cfg, at, n, applied):
+    """The inverse family's gains are per task row: recorded as they are (rows beyond n as 0)."""
+    for i in range(n):
+        applied[i] = cfg[at + i] if i < 6 else 0.0
 
-    Returns False when q or the result is not finite.
-    """
+
+# One compiled core per law (and per null-space variant of the pseudo-inverse), each with the
+# signature core(chain, cfg, q, T_d, twist, dt, T, J, e6, x6, qdot, q_next, applied) -> ok:
+# one step e = x̂ - f(q), q̇ = the law, velocity policy, q_next = q + T q̇ (clamped). A run
+# compiles only the core of its law (a kernel with every law inlined took a minute to compile).
+@njit(**_OPTIONS)
+def core_transpose(chain, cfg, q, T_d, twist, dt, T, J, e6, x6, qdot, q_next, applied):
+    """The Jacobian-transpose family (block: :mod:`kinverse.clik.laws.transpose`)."""
+    if not _begin(chain, cfg, q, T_d, twist, T, J, e6, x6):
+        return False
+    n = q.shape[0]
+    at = HEADER + 3 * n
+    g = at + transpose.P_GAINS
+    law_kernels.transpose_law(J, e6, x6, cfg[at + transpose.P_ROBUST] != 0.0, cfg[at + transpose.P_THRESHOLD],
+                              cfg[at + transpose.P_FEEDFORWARD] != 0.0, cfg[g:g + n], qdot, applied)
+    return _finish(cfg, q, dt, qdot, q_next)
+
+
+@njit(inline="always", **_OPTIONS)
+def _pinv_tail(cfg, q, T_d, twist, dt, T, J, e6, x6, q0dot, has_null, qdot, q_next, applied):
+    """The pseudo-inverse step after fk and the null-space velocity q0dot (used when has_null)."""
+    n = q.shape[0]
+    _task_rows(cfg, T_d, T, twist, J, e6, x6)
+    at = HEADER + 3 * n
+    g = at + pseudo_inverse.P_TASK_GAINS
+    law_kernels.pinv_law(J, e6, x6, cfg[g:g + 6], cfg[at + pseudo_inverse.P_RCOND], q0dot, has_null, qdot)
+    _task_gains_applied(cfg, g, n, applied)
+    return _finish(cfg, q, dt, qdot, q_next)
+
+
+@njit(**_OPTIONS)
+def core_pinv(chain, cfg, q, T_d, twist, dt, T, J, e6, x6, qdot, q_next, applied):
+    """The pseudo-inverse without a null-space term (block: :mod:`kinverse.clik.laws.pseudo_inverse`)."""
+    if not _kernels.fk_jacobian(chain, q, T, J):
+        return False
+    return _pinv_tail(cfg, q, T_d, twist, dt, T, J, e6, x6, qdot, False, qdot, q_next, applied)
+
+
+@njit(**_OPTIONS)
+def core_pinv_limits(chain, cfg, q, T_d, twist, dt, T, J, e6, x6, qdot, q_next, applied):
+    """The pseudo-inverse with the joint-limit null-space term (gain ``H_NS_LIMIT``)."""
+    if not _kernels.fk_jacobian(chain, q, T, J):
+        return False
+    n = q.shape[0]
+    q0dot = np.zeros(n)
+    law_kernels.joint_limit_gradient(q, cfg[HEADER:HEADER + n], cfg[HEADER + n:HEADER + 2 * n], cfg[H_NS_LIMIT],
+                                     q0dot)
+    return _pinv_tail(cfg, q, T_d, twist, dt, T, J, e6, x6, q0dot, True, qdot, q_next, applied)
+
+
+@njit(**_OPTIONS)
+def core_pinv_null(chain, cfg, q, T_d, twist, dt, T, J, e6, x6, qdot, q_next, applied):
+    """The pseudo-inverse with the manipulability gradient, and the joint-limit term when its gain is set."""
+    if not _kernels.fk_jacobian(chain, q, T, J):
+        return False
+    n = q.shape[0]
+    q0dot = np.zeros(n)
+    if cfg[H_NS_LIMIT] != 0.0:
+        law_kernels.joint_limit_gradient(q, cfg[HEADER:HEADER + n], cfg[HEADER + n:HEADER + 2 * n],
+                                         cfg[H_NS_LIMIT], q0dot)
+    law_kernels.manipulability_gradient(chain, q, J, cfg[H_NS_WEIGHTS:H_NS_WEIGHTS + 6], cfg[H_NS_MANIP], q0dot)
+    return _pinv_tail(cfg, q, T_d, twist, dt, T, J, e6, x6, q0dot, True, qdot, q_next, applied)
+
+
+@njit(**_OPTIONS)
+def core_dls(chain, cfg, q, T_d, twist, dt, T, J, e6, x6, qdot, q_next, applied):
+    """Damped least squares (block: :mod:`kinverse.clik.laws.damped`)."""
+    if not _begin(chain, cfg, q, T_d, twist, T, J, e6, x6):
+        return False
+    n = q.shape[0]
+    at = HEADER + 3 * n
+    g = at + damped.P_TASK_GAINS
+    law_kernels.dls_law(J, e6, x6, cfg[g:g + 6], int(cfg[at + damped.P_RULE]), cfg[at + damped.P_DAMPING],
+                        cfg[at + damped.P_THRESHOLD], int(cfg[H_M]), qdot)
+    _task_gains_applied(cfg, g, n, applied)
+    return _finish(cfg, q, dt, qdot, q_next)
+
+
+@njit(**_OPTIONS)
+def core_two_stage(chain, cfg, q, T_d, twist, dt, T, J, e6, x6, qdot, q_next, applied):
+    """The two-stage law (block: :mod:`kinverse.clik.laws.two_stage`); its stages take the geometric J."""
+    if not _kernels.fk_jacobian(chain, q, T, J):
+        return False
+    n = q.shape[0]
+    if not two_stage.step(cfg[HEADER + 3 * n:], T_d, T, twist, J, qdot, applied):
+        return False
+    _task_rows(cfg, T_d, T, twist, J, e6, x6)  # e6 is then the task's error
+    return _finish(cfg, q, dt, qdot, q_next)
+
+
+@njit(inline="always", **_OPTIONS)
+def _step(core, chain, cfg, q, T_d, twist, out):
     n = q.shape[0]
     T = np.empty((4, 4))
     J = np.empty((6, n))
     x6 = np.empty(6)
-    return core(chain, cfg, q, T_d, twist, cfg[H_DT], T, J, out[3 * n:3 * n + 6], x6,
-                out[:n], out[n:2 * n], out[2 * n:3 * n])
+    return core(chain, cfg, q, T_d, twist, cfg[H_DT], T, J, out[3 * n:3 * n + 6], x6, out[:n], out[n:2 * n],
+                out[2 * n:3 * n])
 
 
-@njit(**_OPTIONS)
-def run(chain, cfg, T_d, twists, dts, Q, QD, G, E6, start, stop, tolerance, bound):
-    """Steps start..stop-1 of the loop from Q[start]: the compiled half of the loop driver.
-
-    Args:
-        T_d: Desired poses (N, 4, 4), one per step, or (1, 4, 4) for a constant target.
-        twists: Desired twists (N, 6) or (1, 6). dts: (N,) or (1,) the step after each sample.
-        Q, QD, G: Outputs (rows, n): q (Q[start] is the current q), q̇, applied gains.
-        E6: Output (rows, 6), weighted error rows.
-        tolerance: Stop when ‖e_k‖ <= tolerance (negative: never).
-        bound: Error norm beyond which the run has diverged.
-
-    Returns:
-        (status, k): 0 converged at k, 1 ran every step (k = stop), 2 diverged at k
-        (non-finite values or ‖e_k‖ > bound; rows from k on are not valid).
-    """
+@njit(inline="always", **_OPTIONS)
+def _run(core, chain, cfg, T_d, twists, dts, Q, QD, G, E6, start, stop, tolerance, bound):
     n = Q.shape[1]
     T = np.empty((4, 4))
     J = np.empty((6, n))
@@ -232,6 +294,88 @@ def run(chain, cfg, T_d, twists, dts, Q, QD, G, E6, start, stop, tolerance, boun
         if k + 1 < Q.shape[0]:
             Q[k + 1, :] = q_next
     return 1, stop
+
+
+# The step API and the loop driver's compiled half, per core. step(chain, cfg, q, T_d, twist,
+# out): out[:n] = q̇, out[n:2n] = q_next, out[2n:3n] = applied gains, out[3n:3n+6] = e; False
+# when q or the result is not finite. run(chain, cfg, T_d, twists, dts, Q, QD, G, E6, start,
+# stop, tolerance, bound): steps start..stop-1 from Q[start] (T_d (N or 1, 4, 4), twists
+# (N or 1, 6), dts (N or 1,); outputs Q, QD, G (rows, n), E6 (rows, 6)), stopping when
+# ‖e_k‖ <= tolerance (negative: never); returns (status, k): 0 converged at k, 1 ran every
+# step (k = stop), 2 diverged at k (non-finite values or ‖e_k‖ > bound).
+@njit(**_OPTIONS)
+def step_transpose(chain, cfg, q, T_d, twist, out):  # noqa: D103
+    return _step(core_transpose, chain, cfg, q, T_d, twist, out)
+
+
+@njit(**_OPTIONS)
+def run_transpose(chain, cfg, T_d, twists, dts, Q, QD, G, E6, start, stop, tolerance, bound):  # noqa: D103
+    return _run(core_transpose, chain, cfg, T_d, twists, dts, Q, QD, G, E6, start, stop, tolerance, bound)
+
+
+@njit(**_OPTIONS)
+def step_pinv(chain, cfg, q, T_d, twist, out):  # noqa: D103
+    return _step(core_pinv, chain, cfg, q, T_d, twist, out)
+
+
+@njit(**_OPTIONS)
+def run_pinv(chain, cfg, T_d, twists, dts, Q, QD, G, E6, start, stop, tolerance, bound):  # noqa: D103
+    return _run(core_pinv, chain, cfg, T_d, twists, dts, Q, QD, G, E6, start, stop, tolerance, bound)
+
+
+@njit(**_OPTIONS)
+def step_pinv_limits(chain, cfg, q, T_d, twist, out):  # noqa: D103
+    return _step(core_pinv_limits, chain, cfg, q, T_d, twist, out)
+
+
+@njit(**_OPTIONS)
+def run_pinv_limits(chain, cfg, T_d, twists, dts, Q, QD, G, E6, start, stop, tolerance, bound):  # noqa: D103
+    return _run(core_pinv_limits, chain, cfg, T_d, twists, dts, Q, QD, G, E6, start, stop, tolerance, bound)
+
+
+@njit(**_OPTIONS)
+def step_pinv_null(chain, cfg, q, T_d, twist, out):  # noqa: D103
+    return _step(core_pinv_null, chain, cfg, q, T_d, twist, out)
+
+
+@njit(**_OPTIONS)
+def run_pinv_null(chain, cfg, T_d, twists, dts, Q, QD, G, E6, start, stop, tolerance, bound):  # noqa: D103
+    return _run(core_pinv_null, chain, cfg, T_d, twists, dts, Q, QD, G, E6, start, stop, tolerance, bound)
+
+
+@njit(**_OPTIONS)
+def step_dls(chain, cfg, q, T_d, twist, out):  # noqa: D103
+    return _step(core_dls, chain, cfg, q, T_d, twist, out)
+
+
+@njit(**_OPTIONS)
+def run_dls(chain, cfg, T_d, twists, dts, Q, QD, G, E6, start, stop, tolerance, bound):  # noqa: D103
+    return _run(core_dls, chain, cfg, T_d, twists, dts, Q, QD, G, E6, start, stop, tolerance, bound)
+
+
+@njit(**_OPTIONS)
+def step_two_stage(chain, cfg, q, T_d, twist, out):  # noqa: D103
+    return _step(core_two_stage, chain, cfg, q, T_d, twist, out)
+
+
+@njit(**_OPTIONS)
+def run_two_stage(chain, cfg, T_d, twists, dts, Q, QD, G, E6, start, stop, tolerance, bound):  # noqa: D103
+    return _run(core_two_stage, chain, cfg, T_d, twists, dts, Q, QD, G, E6, start, stop, tolerance, bound)
+
+
+def kernels(code: int, limit: bool, manip: bool) -> tuple[object, object] | None:
+    """(step, run) of the core for a law code and its null-space terms; None when there is none."""
+    if code == pseudo_inverse.CODE:
+        if manip:
+            return step_pinv_null, run_pinv_null
+        return (step_pinv_limits, run_pinv_limits) if limit else (step_pinv, run_pinv)
+    if limit or manip:
+        return None
+    return _PLAIN.get(code)
+
+
+_PLAIN = {transpose.CODE: (step_transpose, run_transpose), damped.CODE: (step_dls, run_dls),
+          two_stage.CODE: (step_two_stage, run_two_stage)}
 
 
 @njit(**_OPTIONS)

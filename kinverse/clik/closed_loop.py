@@ -8,6 +8,7 @@ policies.
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -31,6 +32,7 @@ from kinverse.model.robot import Robot
 __all__ = ["LIMIT_POLICIES", "VELOCITY_POLICIES", "ClosedLoop", "LimitPolicy", "VelocityPolicy"]
 
 FloatArray = NDArray[np.float64]
+_F8 = np.dtype(np.float64)
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -78,6 +80,12 @@ class ClosedLoop:
     _cfg: FloatArray | None = dataclasses.field(init=False, repr=False)  # None: the Python step
     _task_gains: FloatArray | None = dataclasses.field(init=False, repr=False)
     _zero_twist: FloatArray = dataclasses.field(init=False, repr=False)
+    # The compiled (step, run) kernels of the law's core (see kinverse.clik._loop_kernels.kernels),
+    # and the chain and n read once: each attribute look-up costs the step API about 0.05 us.
+    _kernels: tuple[Callable[..., bool], Callable[..., tuple[int, int]]] | None = dataclasses.field(init=False,
+                                                                                                 repr=False)
+    _chain: FloatArray = dataclasses.field(init=False, repr=False)
+    _n: int = dataclasses.field(init=False, repr=False)
 
     def __new__(cls, *args: object, **kwargs: object) -> ClosedLoop:
         robot = args[0] if args else kwargs.get("robot")
@@ -103,6 +111,9 @@ class ClosedLoop:
                 JointLimitAvoidance(self.robot, positive_scalar(self.limit_gain, "limit_gain", error=SolverError)))
         set_(self, "_law", law)
         set_(self, "_zero_twist", np.zeros(6))
+        set_(self, "_chain", self.robot.packed)
+        set_(self, "_n", self.robot.dof)
+        set_(self, "_kernels", None)
         form = law.compiled(self.robot.dof, self.task)
         set_(self, "_cfg", None if form is None else self._pack(law, form))
         gains = None
@@ -119,6 +130,10 @@ class ClosedLoop:
             ns = term.compiled(self.robot) if isinstance(term, Criterion) else None
             if ns is None or not form.null_space:
                 return None
+        kernels = lk.kernels(form.code, ns is not None and ns.limit_gain != 0.0, ns is not None and ns.manip_gain != 0.0)
+        if kernels is None:  # a code without a compiled core: the law's Python step
+            return None
+        object.__setattr__(self, "_kernels", kernels)
         cfg = np.zeros(lk.law_at(n) + form.params.size)
         cfg[lk.H_DT] = self.dt
         cfg[lk.H_CLAMP] = 1.0 if self.limits != "ignore" else 0.0
@@ -206,13 +221,15 @@ class ClosedLoop:
         Raises:
             InputError: for wrong shapes or non-finite values.
         """
-        if type(q) is not np.ndarray or q.dtype != np.float64 or not q.flags.c_contiguous:
+        # ``dtype is`` (numpy's float64 descriptor is one object) is cheaper than ``!=``; any other
+        # float64 descriptor takes the slow path, which converts.
+        if type(q) is not np.ndarray or q.dtype is not _F8 or not q.flags.c_contiguous:
             q = np.ascontiguousarray(real_array(q, "q", finite=False))
-        if type(T_d) is not np.ndarray or T_d.dtype != np.float64 or not T_d.flags.c_contiguous:
+        if type(T_d) is not np.ndarray or T_d.dtype is not _F8 or not T_d.flags.c_contiguous:
             if frames_loop.per_frame(T_d):
                 frames_loop.refuse_targets_for_robot(self.robot, "T_d")
             T_d = np.ascontiguousarray(real_array(T_d, "T_d", finite=False))
-        n = self.robot.dof
+        n = self._n
         if q.shape != (n,) or T_d.shape != (4, 4):
             raise InputError(f"step needs q of shape ({n},) and T_d of shape (4, 4), got {q.shape} and {T_d.shape}")
         if twist_d is None:
@@ -221,9 +238,10 @@ class ClosedLoop:
             twist = np.ascontiguousarray(real_array(twist_d, "twist_d", finite=False))
             if twist.shape != (6,):
                 raise InputError(f"twist_d must have shape (6,), got {twist.shape}")
-        if self._cfg is not None:
+        kernels = self._kernels
+        if kernels is not None:
             out = np.empty(3 * n + 6)
-            if not lk.step(self.robot._packed, self._cfg, q, T_d, twist, out):  # type: ignore[attr-defined]
+            if not kernels[0](self._chain, self._cfg, q, T_d, twist, out):
                 raise InputError("step got NaN or infinite values in q, T_d or twist_d")
             return out[:n], out[n:2 * n]
         if not (np.all(np.isfinite(q)) and np.all(np.isfinite(T_d)) and np.all(np.isfinite(twist))):

@@ -44,7 +44,6 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from kinverse._validate import as_pose, positive_int, positive_scalar
-from kinverse.clik import _loop_kernels as lk
 from kinverse.clik import frames_loop
 from kinverse.clik.closed_loop import (
     LIMIT_POLICIES,
@@ -75,7 +74,8 @@ _CLOCK_EVERY = 64
 def _python_run(loop: ClosedLoop, T_d: FloatArray, twists: FloatArray, dts: FloatArray, Q: FloatArray,
                 QD: FloatArray, G: list[FloatArray], E6: FloatArray, start: int, stop: int, tolerance: float,
                 bound: float) -> tuple[int, int]:
-    """The Python half of the driver: the same contract as :func:`kinverse.clik._loop_kernels.run`."""
+    """The Python half of the driver: the same contract as the compiled ``run`` kernels of
+    :mod:`kinverse.clik._loop_kernels`."""
     rows = list(loop.task.rows)
     constant = T_d.shape[0] == 1
     for k in range(start, stop):
@@ -121,8 +121,8 @@ def _drive(loop: ClosedLoop, q: FloatArray, T_d: FloatArray, twists: FloatArray,
             cap = new
         stop = min(cap, k + chunk)
         if compiled:
-            code, at = lk.run(loop.robot._packed, loop._cfg, T_d, twists, dts, Q, QD, G, E6, k, stop,  # type: ignore[attr-defined]
-                              tolerance, bound)
+            code, at = loop._kernels[1](loop._chain, loop._cfg, T_d, twists, dts, Q, QD, G, E6, k, stop,  # type: ignore[index]
+                                        tolerance, bound)
         else:
             code, at = _python_run(loop, T_d, twists, dts, Q, QD, G_rows, E6, k, stop, tolerance, bound)
         if code != 1:

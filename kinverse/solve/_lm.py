@@ -18,7 +18,8 @@ and a converged q still outside them is tried once clipped onto the nearest limi
 rejected. An attempt ends when the task error meets both tolerances, when it stalls (E
 not cut by 10 % in ``_PATIENCE`` steps), when it nearly converges well outside the limits,
 or after its step cap; the next starts from a configuration drawn uniformly within the
-limits by a counter-based generator (SplitMix64) keyed on (seed, attempt), so no
+limits (the window of the one sampling rule, :func:`kinverse._validate.sampling_window`)
+by a counter-based generator (SplitMix64) keyed on (seed, attempt), so no
 generator state is shared between targets or threads. When every attempt failed, a
 final projected LM descent with step acceptance (the classic Levenberg-Marquardt update
 of the damping) from the best point returns the closest configuration within the limits.
@@ -51,6 +52,7 @@ from kinverse.solve._restarts import (
     budget_reason,
     clock_ns,
     draw_configuration,
+    draw_within_limits,
     final_reason,
 )
 from kinverse.solve._steps import (
@@ -315,7 +317,7 @@ def solve_one(chain, T_d, q_start, seed, limits, task, params, q_best, stats, pr
         if reason != CONTINUE:
             break
         attempt += 1
-        draw_configuration(seed, attempt, limits, q)
+        draw_within_limits(seed, attempt, limits, prismatic, q)
     if reason != CONVERGED and reason != TIME_BUDGET and iterations < params[P_MAX_ITERATIONS]:
         reason, iterations = _polish(chain, T_d, limits, task, params, q, q_best, best, iterations, reason,
                                      start_ns, ws)
@@ -382,7 +384,7 @@ def _solve_rows(chain, targets, q0, seeds, limits, jump, task, params, q_out, st
           np.empty(n), np.empty(n), np.empty(2))
     q = np.empty(n)
     best = np.empty(3)
-    box = np.empty((2, n))
+    box = np.empty((2, 0 if jump is None else n))
     prismatic = np.empty(n, dtype=np.bool_)
     for j in range(n):
         prismatic[j] = chain[j, 3, 3] != 0.0

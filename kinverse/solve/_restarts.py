@@ -1,10 +1,12 @@
 """The restart policy shared by every solver method: budgets, restart draws, final reasons.
 
 Private. A solve is a sequence of attempts. Each attempt starts from q0 (the first) or
-from a configuration drawn uniformly within the joint limits ([-pi, pi] where a joint is
-unlimited) by a counter-based generator (SplitMix64) keyed on (seed, attempt), so no
+from a configuration drawn uniformly within the joint limits by a counter-based generator (SplitMix64) keyed on (seed, attempt), so no
 generator state is shared between targets or threads and a seed gives the same bits in
-every process. Attempts go on until one succeeds, the iteration budget
+every process. The LM kernels draw in the window of the one sampling rule
+(:func:`kinverse._validate.sample_within_limits`: [-pi, pi] rad or [-1, 1] m where a joint is
+unlimited, a window of width 2 pi or 2 m from a one-sided limit), :func:`draw_within_limits`;
+:func:`draw_configuration` takes [-pi, pi] wherever a limit is missing. Attempts go on until one succeeds, the iteration budget
 (:func:`budget_reason`), the wall-clock budget or the restart cap; after the last
 attempt the reason is that of the best attempt (:func:`final_reason`).
 
@@ -23,6 +25,9 @@ from llvmlite import ir
 from numba import njit, types
 from numba.core import cgutils
 from numba.extending import intrinsic
+
+# The module, not its names: the kernel cache's stamp follows imported modules (kinverse._numba_cache).
+from kinverse import _validate
 
 OPTIONS = {"cache": True, "nogil": True, "fastmath": False, "error_model": "numpy"}
 
@@ -90,6 +95,32 @@ def draw_configuration(seed, attempt, limits, q_out):
             lo = -math.pi
         if not (hi < math.inf):
             hi = math.pi
+        q_out[j] = lo + u * (hi - lo)
+
+
+@njit(**OPTIONS)
+def draw_within_limits(seed, attempt, limits, prismatic, q_out):
+    """q_out (n,) uniform in the sampling window of :func:`kinverse._validate.sampling_window`.
+
+    The one sampling rule of :func:`kinverse._validate.sample_within_limits`: a finite limit
+    is kept; a joint without limits is drawn in [-h, h] (h = pi rad revolute, 1 m prismatic),
+    one limited on one side only in a window of width 2 h from its finite limit. The draws
+    are those of :func:`draw_configuration` (keyed on (seed, attempt)); on joints with two
+    finite limits the two give the same bits.
+    """
+    key = _mix(_mix(seed) ^ np.uint64(attempt))
+    for j in range(q_out.shape[0]):
+        z = _mix(key + np.uint64(j) * _GOLDEN)
+        u = np.float64(z >> np.uint64(11)) * (1.0 / 9007199254740992.0)
+        lo = limits[0, j]
+        hi = limits[1, j]
+        half = _validate.UNLIMITED_PRISMATIC_HALF_RANGE if prismatic[j] else _validate.UNLIMITED_REVOLUTE_HALF_RANGE
+        lo_finite = lo > -math.inf
+        hi_finite = hi < math.inf
+        if not lo_finite:
+            lo = hi - 2.0 * half if hi_finite else -half
+        if not hi_finite:
+            hi = lo + 2.0 * half if lo_finite else half
         q_out[j] = lo + u * (hi - lo)
 
 

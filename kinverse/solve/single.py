@@ -120,7 +120,7 @@ def solve(
         lean = solve_lean(robot, target, q0, position_tolerance, orientation_tolerance)
         if lean is not None:
             return lean
-    if isinstance(target, Mapping):  # a target per frame of a whole Model: kinverse.solve.multi
+    if type(target) is not np.ndarray and isinstance(target, Mapping):  # a target per frame: kinverse.solve.multi
         return solve_frames(robot, target, q0, tasks=task, method=method, joint_limits=joint_limits,  # type: ignore
                             position_tolerance=position_tolerance, orientation_tolerance=orientation_tolerance,
                             max_iterations=max_iterations, max_restarts=max_restarts, time_budget=time_budget,
@@ -151,9 +151,9 @@ def solve(
         return solve_analytic(robot, T_d, q_start, task, settings, start)
     if method != "lm":
         return _explained(robot, T_d, solve_clik(robot, T_d, q_start, task, method, settings, key, start))
-    out = np.empty(robot.dof)
+    out = np.empty(q_start.shape[0])
     stats = np.empty(_lm.N_STATS)
-    if _lm.solve_single(robot._packed, T_d, q_start, key, robot._limit_pairs, task._kernel_array,  # type: ignore[attr-defined]
+    if _lm.solve_single(robot.packed, T_d, q_start, key, robot.compiled.limits, task._kernel_array,
                         settings.params, out, stats) >= 0:
         check_target(target)
         check_q0(robot, q0)

@@ -20,6 +20,16 @@ _OPTIONS = {"cache": True, "nogil": True, "fastmath": False, "error_model": "num
 
 
 @njit(**_OPTIONS)
+def fk_jacobian(chain, q, T, J):
+    """:func:`kinverse.model._kernels.fk_jacobian` as a function of its own, not inlined.
+
+    The model's walk is inlined wherever it is called; the loop cores and the manipulability
+    gradient call this one instead, so a process compiles the walk once for them all.
+    """
+    return _kernels.fk_jacobian(chain, q, T, J)
+
+
+@njit(**_OPTIONS)
 def transpose_law(J, e, xdot, robust, eps, feedforward, gains, qdot, applied):
     """q̇ = K Jᵀ e (Fig. 2.1), robust gains k_i / max(‖j_i‖, eps) (Eq. 2.3-2.4), optional feed-forward.
 
@@ -308,11 +318,11 @@ def manipulability_gradient(chain, q, J, weights, gain, out):
         qh = q.copy()
         for i in range(n):
             qh[i] = q[i] + h
-            _kernels.fk_jacobian(chain, qh, T, Jh)
+            fk_jacobian(chain, qh, T, Jh)
             _weighted_rows(Jh, weights, Jt)
             wp = _manipulability(Jt)
             qh[i] = q[i] - h
-            _kernels.fk_jacobian(chain, qh, T, Jh)
+            fk_jacobian(chain, qh, T, Jh)
             _weighted_rows(Jh, weights, Jt)
             wm = _manipulability(Jt)
             qh[i] = q[i]
