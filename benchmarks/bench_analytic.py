@@ -6,9 +6,10 @@ Run from the repository root:
 
 Per robot (PUMA 560 from its DH table, UR5 from its URDF): N configurations uniform within
 the limits (``default_rng(42)``), target = FK, start/reference ``robot.home``. Timed one call
-at a time, rounds of LM and analytic interleaved so machine load hits both alike; each figure
-is the median over all calls. Targets (issue 13): ``solve(method="analytic")`` at most 0.1x
-the default ``solve`` median; all solutions in a few microseconds per target, batched.
+at a time, rounds of LM, ``solve(method="analytic")`` and the prepared ``analytic.solver(robot)``
+interleaved so machine load hits all alike; each figure is the median over all calls. Targets:
+``solve(method="analytic")`` at most 0.1x the default ``solve`` median; all solutions in a few
+microseconds per target, batched.
 Writes ``benchmarks/results/analytic.md`` (``--quick``: prints only).
 """
 
@@ -64,16 +65,20 @@ def bench(name: str, n_targets: int) -> dict[str, object]:
     q0 = np.array(robot.home)
     lm = lambda T: kinverse.solve(robot, T, q0)  # noqa: E731
     closed = lambda T: kinverse.solve(robot, T, q0, method="analytic")  # noqa: E731
-    for fn in (lm, closed):  # compile / load the kernels
+    prepared = analytic.solver(robot)
+    ready = lambda T: prepared(T, q0)  # noqa: E731
+    for fn in (lm, closed, ready):  # compile / load the kernels
         fn(targets[0])
     analytic.all_solutions_batch(robot, targets[:2])
     kinverse.solve_batch(robot, targets[:2], q0, method="analytic", workers=1)
-    lm_times, an_times = [], []
+    lm_times, an_times, ready_times = [], [], []
     chunks = np.array_split(np.arange(n_targets), ROUNDS)
     for chunk in chunks:  # interleaved rounds
         lm_times.append(per_call_times(lm, targets[chunk]))
         an_times.append(per_call_times(closed, targets[chunk]))
-    lm_t, an_t = np.concatenate(lm_times), np.concatenate(an_times)
+        ready_times.append(per_call_times(ready, targets[chunk]))
+    lm_t, an_t, ready_t = np.concatenate(lm_times), np.concatenate(an_times), np.concatenate(ready_times)
+    agree = all(np.array_equal(prepared(T, q0).q, closed(T).q) for T in targets[: min(200, n_targets)])
     lm_ok = np.mean([kinverse.solve(robot, T, q0).success for T in targets[: min(200, n_targets)]])
     results = [kinverse.solve(robot, T, q0, method="analytic") for T in targets]
     an_ok = np.mean([r.success for r in results])
@@ -89,6 +94,10 @@ def bench(name: str, n_targets: int) -> dict[str, object]:
         "analytic median": float(np.median(an_t)),
         "analytic p90": float(np.percentile(an_t, 90)),
         "ratio": float(np.median(an_t) / np.median(lm_t)),
+        "solver median": float(np.median(ready_t)),
+        "solver p90": float(np.percentile(ready_t, 90)),
+        "solver ratio": float(np.median(ready_t) / np.median(lm_t)),
+        "solver agrees": agree,
         "lm success": float(lm_ok),
         "analytic success": float(an_ok),
         "worst position error": float(worst),
@@ -109,25 +118,28 @@ def report(rows: list[dict[str, object]], command: str) -> str:
     lines += [
         "- Protocol: N configurations uniform within the limits (`default_rng(42)`), target = FK, "
         "q0 = `robot.home`; `kinverse.solve(robot, T, q0)` (LM, defaults) and "
-        "`kinverse.solve(robot, T, q0, method=\"analytic\")` timed one call at a time (wall clock, "
+        "`kinverse.solve(robot, T, q0, method=\"analytic\")` and the prepared `analytic.solver(robot)(T, q0)` "
+        "timed one call at a time (wall clock, "
         f"{ROUNDS} interleaved rounds, median over all calls); batched figures are the median of "
         f"{ROUNDS} calls on all N targets, CPU time (`time.process_time`) per target, one thread "
         "(LM batch on the first 200 targets). LM success measured on the first 200 targets.",
         "",
-        "## Single solve (the issue's target: analytic <= 0.1x LM)",
+        "## Single solve (the target: analytic <= 0.1x LM)",
         "",
         "| robot | model | N | LM median us | LM p90 us | analytic median us | analytic p90 us | "
-        "ratio analytic/LM | LM success | analytic success | worst analytic position error m |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "ratio analytic/LM | solver() median us | solver() p90 us | ratio solver()/LM | "
+        "LM success | analytic success | worst analytic position error m | solver() = solve() |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         lines.append(f"| {r['robot']} | {r['source']} | {r['N']} | {r['lm median']:.2f} | {r['lm p90']:.2f} | "
                      f"{r['analytic median']:.2f} | {r['analytic p90']:.2f} | {r['ratio']:.3f}x | "
+                     f"{r['solver median']:.2f} | {r['solver p90']:.2f} | {r['solver ratio']:.3f}x | "
                      f"{100 * r['lm success']:.1f}% | {100 * r['analytic success']:.1f}% | "
-                     f"{r['worst position error']:.1e} |")
+                     f"{r['worst position error']:.1e} | {'yes' if r['solver agrees'] else 'NO'} |")
     lines += [
         "",
-        "## Batched, per target (the issue's target: all solutions in a few microseconds)",
+        "## Batched, per target (the target: all solutions in a few microseconds)",
         "",
         "| robot | solve_batch analytic us | solve_batch LM us | all classes us (within_limits=False) | "
         "all classes within limits us | mean classes | targets with 8 classes |",

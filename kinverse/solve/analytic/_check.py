@@ -152,8 +152,7 @@ def errors(plan, T, q):
 def check(plan, T, q, R, t, J, e, A, polish):
     """Pose errors (position [m], orientation [rad]) of q, after Newton polishing when asked."""
     scale = plan[PL_SCALE]
-    fk(plan, q, R, t, J, False)
-    ep, eo = pose_error(T, R, t, e)
+    ep, eo = errors(plan, T, q)  # R, t, J, e, A are work arrays of the polishing only
     if not polish:
         return ep, eo
     for _ in range(POLISH_STEPS):

@@ -38,6 +38,7 @@ _ndarray = np.ndarray
 _empty = np.empty
 _clock = time.perf_counter
 _CONVERGED, _UNREACHABLE, _JOINT_LIMITS = "converged", "unreachable", "joint_limits"
+_OK, _LIMITED, _BAD = P.STATUS_OK, P.STATUS_JOINT_LIMITS, P.STATUS_BAD_TARGET  # _BAD and above: refused
 assert all(r in REASONS for r in (_CONVERGED, _UNREACHABLE, _JOINT_LIMITS))
 
 # Per robot (by id, with a weak reference that removes the entry when the robot goes): the
@@ -107,34 +108,35 @@ def solve_one(robot: Robot, plan: FloatArray, home: FloatArray, target: ArrayLik
         ref = _reference(robot, q0)
     q = _empty(6)
     status, ep, eo = nearest(plan, T, ref, q)
-    if status >= P.STATUS_BAD_TARGET:
+    if status >= _BAD:
         _refuse(robot, T, ref)  # type: ignore[arg-type]
     q.setflags(write=False)
-    if status == P.STATUS_OK and ep <= position_tolerance and eo <= orientation_tolerance:
+    if status == _OK and ep <= position_tolerance and eo <= orientation_tolerance:
         return quick_result(q, True, ep, eo, _clock() - start, _CONVERGED, "analytic", task)
-    reason = _JOINT_LIMITS if status == P.STATUS_JOINT_LIMITS else _UNREACHABLE
+    reason = _JOINT_LIMITS if status == _LIMITED else _UNREACHABLE
     return quick_result(q, False, ep, eo, _clock() - start, reason, "analytic", task)
 
 
 _POSE = task_for(None, True)
 
 
-def _tolerance(value: object) -> bool:
-    """Whether a tolerance can skip the settings check: a positive finite float."""
-    return type(value) is float and 0.0 < value < float("inf")
+_INF = float("inf")
 
 
 def solve_lean(robot: Robot, target: ArrayLike, q0: ArrayLike | None, position_tolerance: float,
                orientation_tolerance: float) -> SolveResult | None:
     """``solve(robot, target, q0, method="analytic", position_tolerance=..., orientation_tolerance=...)``
-    when the target is an array and both tolerances are positive floats, else None (the
-    generic path decides: positions, frames, other tolerances)."""
+    when the target is an array and both tolerances are positive finite floats, else None (the
+    generic path decides: lists, frames, other tolerances)."""
     start = _clock()
-    if type(target) is not _ndarray or not (_tolerance(position_tolerance) and _tolerance(orientation_tolerance)):
+    if not (type(target) is _ndarray and type(position_tolerance) is float and 0.0 < position_tolerance < _INF
+            and type(orientation_tolerance) is float and 0.0 < orientation_tolerance < _INF):
         return None
-    if target.shape != (4, 4):  # type: ignore[union-attr]
-        return None
-    plan, home = _prepared(robot)
+    entry = _PREPARED.get(id(robot))
+    if entry is not None and entry[0]() is robot:
+        plan, home = entry[1], entry[2]
+    else:
+        plan, home = _prepared(robot)
     return solve_one(robot, plan, home, target, q0, position_tolerance, orientation_tolerance, _POSE, start)
 
 
