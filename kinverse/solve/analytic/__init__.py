@@ -30,6 +30,10 @@ singularity, where the wrist point lies on axis 1) have infinitely many solution
 joint takes its reference value, one representative set is returned, and
 :class:`Solutions` says so (``degenerate``, ``free_joints``, ``notes``).
 
+One target: ``kinverse.solve(robot, T, q0, method="analytic")`` returns the solution within
+the limits nearest to q0 (every class and every 2 pi representative considered), and
+:func:`solver` prepares the same call once per robot for loops over many targets.
+
 Example:
     >>> import numpy as np
     >>> from kinverse import analytic, robots
