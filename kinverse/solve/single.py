@@ -113,7 +113,7 @@ def solve(
         >>> result.success, result.reason
         (True, 'converged')
     """
-    if (method == "analytic" and task is None and max_jump is None and max_iterations is _MAX_ITERATIONS
+    if (type(method) is str and method == "analytic" and task is None and max_jump is None and max_iterations is _MAX_ITERATIONS
             and max_restarts is _MAX_RESTARTS and attempt_iterations is None and time_budget is None
             and joint_limits is _JOINT_LIMITS and seed is _SEED):
         # The closed forms with the other options untouched (the default objects): no settings to build.
