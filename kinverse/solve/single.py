@@ -113,9 +113,9 @@ def solve(
         >>> result.success, result.reason
         (True, 'converged')
     """
-    if (type(method) is str and method == "analytic" and task is None and max_jump is None and max_iterations is _MAX_ITERATIONS
-            and max_restarts is _MAX_RESTARTS and attempt_iterations is None and time_budget is None
-            and joint_limits is _JOINT_LIMITS and seed is _SEED):
+    if (type(method) is str and method == "analytic" and task is None and max_jump is None
+            and max_iterations is _MAX_ITERATIONS and max_restarts is _MAX_RESTARTS and attempt_iterations is None
+            and time_budget is None and joint_limits is _JOINT_LIMITS and seed is _SEED):
         # The closed forms with the other options untouched (the default objects): no settings to build.
         lean = solve_lean(robot, target, q0, position_tolerance, orientation_tolerance)
         if lean is not None:
