@@ -214,3 +214,35 @@ def test_special_files_refused_without_blocking(tmp_path):
     assert time.perf_counter() - start < 1.0
     with pytest.raises(URDFError, match="not a regular file"):
         Robot.from_urdf(tmp_path)
+
+
+def _joint(name, kind, parent, child, mimic=None, axis="0 0 1"):
+    limit = "" if kind == "continuous" else '<limit lower="-1" upper="1" velocity="2" effort="1"/>'
+    extra = f'<mimic joint="{mimic}" multiplier="0.5" offset="0.1"/>' if mimic else ""
+    return (f'<joint name="{name}" type="{kind}"><parent link="{parent}"/><child link="{child}"/>'
+            f'<origin xyz="0.1 0 0.3" rpy="0 0.2 0"/><axis xyz="{axis}"/>{limit}{extra}</joint>')
+
+
+@pytest.mark.parametrize("joints, tip, kinds", [
+    # a prismatic coordinate, then a continuous one with its mimic on the chain
+    ([("j1", "prismatic", "a", "b"), ("j2", "continuous", "b", "c"), ("j3", "revolute", "c", "d", "j2"),
+      ("j4", "revolute", "d", "e")], "e", ["prismatic", "revolute", "revolute"]),
+    # a mimic first on the chain, following a prismatic joint off the chain
+    ([("j1", "revolute", "a", "b", "j5"), ("j2", "revolute", "b", "c"), ("j3", "continuous", "c", "d"),
+      ("j4", "revolute", "d", "e"), ("j5", "prismatic", "a", "f")], "e", ["revolute", "revolute", "revolute", "prismatic"]),
+])
+def test_the_solvers_read_each_coordinates_kind_from_the_packed_chain(joints, tip, kinds):
+    """The kernels' per-coordinate prismatic mask (restart windows, whole-turn folding) equals the
+    robot's, also in the coupled layout, where the packed joint rows are not the coordinates."""
+    from kinverse.model._kernels import coordinate_prismatic
+
+    links = "".join(f'<link name="{n}"/>' for n in "abcdef")
+    robot = Robot.from_urdf(urdf(links + "".join(_joint(*j) for j in joints)), base_link="a", tip_link=tip)
+    assert robot.compiled.coupled and list(robot.joint_kinds) == kinds
+    out = np.empty(robot.dof, dtype=np.bool_)
+    coordinate_prismatic(robot.packed, out)
+    assert out.tolist() == robot.prismatic.tolist() == [k == "prismatic" for k in kinds]
+    plain = robots.load("stanford")  # RRPRRR: the plain layout
+    out = np.empty(plain.dof, dtype=np.bool_)
+    coordinate_prismatic(plain.packed, out)
+    assert out.tolist() == plain.prismatic.tolist() and out.sum() == 1

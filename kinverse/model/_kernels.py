@@ -11,7 +11,8 @@ dispatcher about 0.1 us. Two layouts, told apart by ``chain[0, 3, 3]``:
   i < m as above with the flag 2.0 (revolute) or 3.0 (prismatic); row m + i holds joint i's
   coupling ``value = multiplier * q[index] + offset`` as ``[0, 0] = index``,
   ``[0, 1] = multiplier``, ``[0, 2] = offset``, and ``[1, 0]`` = n, the number of
-  coordinates; ``chain[2 m]`` is the base and ``chain[2 m + 1]`` the tool. A coupled joint's
+  coordinates; row m + c, c < n, also holds ``[2, 0]`` = 1.0 if coordinate c is prismatic
+  (:func:`coordinate_prismatic`); ``chain[2 m]`` is the base and ``chain[2 m + 1]`` the tool. A coupled joint's
   motion enters column ``index`` of the Jacobian, scaled by its multiplier.
 
 Every kernel is compiled with ``nogil`` (batches can run on threads) and ``cache``. The ones
@@ -188,6 +189,23 @@ def chain_dof(chain):
     if chain[0, 3, 3] >= 2.0:
         return int(chain[(chain.shape[0] - 2) // 2, 1, 0])
     return chain.shape[0] - 2
+
+
+@njit(inline="always", **_OPTIONS)
+def coordinate_prismatic(chain, out):
+    """Fill ``out`` (n,) with whether each coordinate of a packed chain is prismatic, either layout.
+
+    Plain layout: coordinate i is joint i (its flag ``chain[i, 3, 3]``). Coupled layout: the
+    flags of rows i < m are joints', not coordinates' (a coordinate may be a joint off the
+    chain), so the kind of coordinate c is kept at ``chain[m + c, 2, 0]`` (n <= m).
+    """
+    if chain[0, 3, 3] >= 2.0:
+        m = (chain.shape[0] - 2) // 2
+        for c in range(out.shape[0]):
+            out[c] = chain[m + c, 2, 0] != 0.0
+    else:
+        for c in range(out.shape[0]):
+            out[c] = chain[c, 3, 3] != 0.0
 
 
 @njit(inline="always", **_OPTIONS)

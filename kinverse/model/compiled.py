@@ -49,7 +49,7 @@ class CompiledChain:
 
 def compile_chain(joints: tuple[Joint, ...], coordinate: list[int], multiplier: list[float],
                   offset: list[float], dof: int, base: FloatArray, tool: FloatArray,
-                  lower: FloatArray, upper: FloatArray) -> CompiledChain:
+                  lower: FloatArray, upper: FloatArray, prismatic_coordinates: list[bool]) -> CompiledChain:
     """Pack the moving joints of a chain and their couplings.
 
     Args:
@@ -62,6 +62,7 @@ def compile_chain(joints: tuple[Joint, ...], coordinate: list[int], multiplier: 
         tool: Last joint frame -> tool transform (4, 4).
         lower: Lower limits (n,) of the coordinates.
         upper: Upper limits (n,) of the coordinates.
+        prismatic_coordinates: Per coordinate, whether it is prismatic (n,).
     """
     m = len(joints)
     origins = np.ascontiguousarray(np.stack([j.origin for j in joints]))
@@ -82,6 +83,7 @@ def compile_chain(joints: tuple[Joint, ...], coordinate: list[int], multiplier: 
         packed[m:2 * m, 0, 1] = factor
         packed[m:2 * m, 0, 2] = shift
         packed[m:2 * m, 1, 0] = dof
+        packed[m:m + dof, 2, 0] = np.asarray(prismatic_coordinates, dtype=float)  # the kinds of q
     packed[-2] = base
     packed[-1] = tool
     limits = np.stack([lower, upper]).astype(float)

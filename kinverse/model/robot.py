@@ -114,7 +114,8 @@ class Robot:
         lower = np.array([j.lower for j in coordinates])
         upper = np.array([j.upper for j in coordinates])
         compiled = compile_chain(joints, [index[s] for s, _, _ in walk], [m for _, m, _ in walk],
-                                 [o for _, _, o in walk], n, base, tool, lower, upper)
+                                 [o for _, _, o in walk], n, base, tool, lower, upper,
+                                 [j.kind == "prismatic" for j in coordinates])
         set_(self, "joints", joints)
         set_(self, "sources", tuple(s for s in sources if s.name in used or s.name in held))
         set_(self, "base", base)

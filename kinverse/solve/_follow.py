@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from kinverse.model._kernels import coordinate_prismatic
 from kinverse.solve._lm import N_STATS, S_REASON, solve_one
 from kinverse.solve._restarts import CONVERGED
 from kinverse.solve._restarts import OPTIONS as _OPTIONS
@@ -35,8 +36,7 @@ def follow(chain, targets, q_start, k0, limits, jump, task, params, q_out, stats
     best = np.empty(3)
     box = np.empty((2, n))
     prismatic = np.empty(n, dtype=np.bool_)
-    for j in range(n):
-        prismatic[j] = chain[j, 3, 3] != 0.0
+    coordinate_prismatic(chain, prismatic)
     stats = np.empty(N_STATS)
     guess = np.empty(n)
     for k in range(k0, targets.shape[0]):

@@ -40,7 +40,7 @@ import math
 import numpy as np
 from numba import njit
 
-from kinverse.model._kernels import fk_jacobian
+from kinverse.model._kernels import coordinate_prismatic, fk_jacobian
 from kinverse.solve._restarts import (
     CONTINUE,
     CONVERGED,
@@ -386,8 +386,7 @@ def _solve_rows(chain, targets, q0, seeds, limits, jump, task, params, q_out, st
     best = np.empty(3)
     box = np.empty((2, 0 if jump is None else n))
     prismatic = np.empty(n, dtype=np.bool_)
-    for j in range(n):
-        prismatic[j] = chain[j, 3, 3] != 0.0
+    coordinate_prismatic(chain, prismatic)
     for k in range(targets.shape[0]):
         start = q0[k] if q0.shape[0] > 1 else q0[0]
         if jump is None:
