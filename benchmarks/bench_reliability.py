@@ -62,7 +62,8 @@ def overruns(calls: int) -> list[dict]:
     far = np.eye(4)
     far[:3, 3] = [3.0, 0.0, 0.5]
     rows = []
-    for method in METHODS:
+    # The closed forms run no iteration a budget could bind (and the Panda has none).
+    for method in (m for m in METHODS if m != "analytic"):
         solve(robot, far, method=method, time_budget=1e-3)  # warm-up (compilation, caches)
         over = []
         for i in range(calls):
