@@ -111,8 +111,7 @@ class Robot:
         index = {j.name: i for i, j in enumerate(coordinates)}
         walk = [couplings.get(j.name, (j.name, 1.0, 0.0)) for j in joints]
         n = len(coordinates)
-        lower = np.array([j.lower for j in coordinates])
-        upper = np.array([j.upper for j in coordinates])
+        lower, upper = np.array([j.lower for j in coordinates]), np.array([j.upper for j in coordinates])
         compiled = compile_chain(joints, [index[s] for s, _, _ in walk], [m for _, m, _ in walk],
                                  [o for _, _, o in walk], n, base, tool, lower, upper,
                                  [j.kind == "prismatic" for j in coordinates])
