@@ -2,7 +2,7 @@
 
 Run from the repository root:
 
-    PYTHONPATH=. /tmp/venv/bin/python benchmarks/bench_clik.py [--peers /tmp/peers/venv/bin/python]
+    python benchmarks/bench_clik.py [--peers PYTHON_WITH_PEERS]
 
 Prints the figures and writes benchmarks/results/clik.md. Targets (issue 3): one step of
 the robust transpose controller for a 7-joint arm from the step API under 5 us; ``track``
@@ -149,7 +149,7 @@ def bound_study() -> list[str]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--peers", default="/tmp/peers/venv/bin/python", help="python of the peers' venv")
+    parser.add_argument("--peers", default=sys.executable, help="python of a venv with the peers (default: this one)")
     args = parser.parse_args()
     figures = {**step_figures(), **track_figures()}
     peers = {}
@@ -169,7 +169,7 @@ def main() -> None:
     report = ["# Closed-loop inverse kinematics: benchmark", "",
               f"Machine: {machine()}. Load average at the start: {os.getloadavg()[0]:.1f} (the 2 cores are "
               "shared with other jobs; figures are best-of-repeats and vary about 2x with the load).", "",
-              "Command: `PYTHONPATH=. /tmp/venv/bin/python benchmarks/bench_clik.py` (best of 3-5 repeats; "
+              "Command: `python benchmarks/bench_clik.py` (best of 3-5 repeats; "
               "numba caches warm).", "",
               "## kinverse", "", "| measurement | value |", "|---|---|"]
     report += [f"| {k} | {v:.2f} |" for k, v in figures.items()]

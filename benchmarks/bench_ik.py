@@ -10,8 +10,8 @@ the call, single solves one at a time, 5 warm-up solves excluded.
 
 Run it with the peers' interpreter (kinverse on the path)::
 
-    PYTHONPATH=. /tmp/peers/venv/bin/python benchmarks/bench_ik.py            # full, writes the report
-    PYTHONPATH=. /tmp/peers/venv/bin/python benchmarks/bench_ik.py --quick    # 100 targets, fewer peers
+    PYTHONPATH=. python benchmarks/bench_ik.py            # full, writes the report
+    PYTHONPATH=. python benchmarks/bench_ik.py --quick    # 100 targets, fewer peers
 
 See ``benchmarks/README.md``.
 """

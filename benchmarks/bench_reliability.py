@@ -11,8 +11,8 @@
 
 Run::
 
-    PYTHONPATH=. /tmp/venv/bin/python benchmarks/bench_reliability.py           # writes the report
-    PYTHONPATH=. /tmp/venv/bin/python benchmarks/bench_reliability.py --quick   # 20 calls, 100,000 targets
+    python benchmarks/bench_reliability.py           # writes the report
+    python benchmarks/bench_reliability.py --quick   # 20 calls, 100,000 targets
 
 Writes ``benchmarks/results/reliability.md`` (not with ``--quick``).
 """
@@ -119,7 +119,7 @@ def main() -> int:
     lines.extend(machine_lines())
     print("\n".join(machine_lines()))
     emit()
-    emit("Command: `PYTHONPATH=. /tmp/venv/bin/python benchmarks/bench_reliability.py`")
+    emit("Command: `python benchmarks/bench_reliability.py`")
     emit()
     emit(f"## Time-budget overrun (budget 1 ms, unreachable Panda target, {calls} calls each)")
     emit()
