@@ -638,15 +638,27 @@ import hashlib, sys
 import numpy as np
 import kinverse
 from kinverse import robots
-robot = robots.load("panda")
-Q = np.random.default_rng(3).uniform(robot.lower, robot.upper, (60, 7))
-T = robot.fk(Q)
-if sys.argv[1] == "jacobian-first":
-    robot.jacobian(Q[0])  # loads the stand-alone FK + Jacobian kernel before the solver's
-q = np.array([kinverse.solve(robot, T[i], seed=i).q for i in range(60)])
-line = kinverse.trajectories.line(T[0][:3, 3], T[0][:3, 3] + 0.1, duration=0.5, dt=1e-3)
-run = kinverse.track(robot, line, Q[0], kinverse.JacobianTranspose(20.0, robust=True))
-print(hashlib.sha256(q.tobytes() + run.q.tobytes()).hexdigest())
+
+def joint(name, parent, child, extra=""):
+    return (f'<joint name="{name}" type="revolute"><parent link="{parent}"/><child link="{child}"/>'
+            '<origin xyz="0.05 0.02 0.3" rpy="0.3 0.2 0.1"/><axis xyz="0 1 0"/>'
+            f'<limit lower="-2" upper="2" velocity="2" effort="1"/>{extra}</joint>')
+
+mimic = kinverse.Robot.from_urdf('<robot name="m">' + "".join(f'<link name="{c}"/>' for c in "abcdefg")
+                                 + joint("j1", "a", "b") + joint("j2", "b", "c") + joint("j3", "c", "d")
+                                 + joint("j4", "d", "e", '<mimic joint="j2" multiplier="0.5" offset="0.1"/>')
+                                 + joint("j5", "e", "f") + joint("j6", "f", "g") + "</robot>")
+digest = hashlib.sha256()
+for robot in (robots.load("panda"), mimic):  # the plain and the coupled (mimic) chain layouts
+    Q = np.random.default_rng(3).uniform(robot.lower, robot.upper, (60, robot.dof))
+    T = robot.fk(Q)
+    if sys.argv[1] == "jacobian-first":
+        robot.jacobian(Q[0])  # loads the stand-alone FK + Jacobian kernel before the solver's
+    q = np.array([kinverse.solve(robot, T[i], seed=i).q for i in range(60)])
+    line = kinverse.trajectories.line(T[0][:3, 3], T[0][:3, 3] + 0.1, duration=0.5, dt=1e-3)
+    run = kinverse.track(robot, line, Q[0], kinverse.JacobianTranspose(20.0, robust=True))
+    digest.update(q.tobytes() + run.q.tobytes())
+print(digest.hexdigest())
 """
 
 
