@@ -19,7 +19,8 @@ Every kernel is compiled with ``nogil`` (batches can run on threads) and ``cache
 other kernels call (``fk``, ``fk_jacobian``, ``rotate``, ``pose_error``, ``rotation_log``,
 ``all_finite``) are inlined into their callers, here and in other modules: numba links a call
 to another compiled function to whichever copy of it the process loaded first, and two copies
-may differ in the last bit, which made solver results depend on what had run before. An
+may differ in the last bit, which made solver results depend on what had run before (the
+coupled walk, the rarer layout, is the one exception: see :func:`_coupled_walk`). An
 inlined copy lives in its caller's cache, which numba checks against the caller's file only;
 :mod:`kinverse._numba_cache` stamps each cache with the files its code comes from as well.
 The kernels Python calls with one configuration are in :mod:`kinverse.model._single`.
@@ -208,9 +209,14 @@ def coordinate_prismatic(chain, out):
             out[c] = chain[c, 3, 3] != 0.0
 
 
-@njit(inline="always", **_OPTIONS)
+@njit(**_OPTIONS)
 def _coupled_walk(chain, q, T_out, J_out, frames_out, mode):
     """The walk of :func:`_chain_walk` for the coupled layout (mimic joints).
+
+    Not inlined, unlike the other shared kernels: inlined, its body was compiled again into
+    every kernel that walks a chain (a cold first solve took 44 s instead of 27 s), for the
+    rarer layout. Its compiled copies are alike to the bit (no fast-math), which the
+    kernel-order test of the solvers checks on a chain with a mimic joint.
 
     Joint i moves by ``multiplier_i * q[index_i] + offset_i``; its Jacobian column is added,
     times the multiplier, to column ``index_i``.
