@@ -42,6 +42,7 @@ from numba import njit
 from kinverse.solve.analytic._algebra import wrap
 from kinverse.solve.analytic._check import check, errors, rigid
 from kinverse.solve.analytic._limits import in_limits
+from kinverse.solve.analytic._parallel import parallel_axes
 from kinverse.solve.analytic._plan import (
     ACCEPT_ORIENTATION,
     ACCEPT_POSITION,
@@ -68,7 +69,7 @@ from kinverse.solve.analytic._plan import (
     STATUS_UNREACHABLE,
     TWO_PI,
 )
-from kinverse.solve.analytic._structures import parallel_axes, spherical_wrist
+from kinverse.solve.analytic._structures import spherical_wrist
 
 
 @njit(**OPTIONS)
