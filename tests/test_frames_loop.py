@@ -5,8 +5,6 @@ and the serial loop on ``model.chain(frame)`` (one frame gives the same run)."""
 
 from __future__ import annotations
 
-import importlib.metadata
-
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -19,7 +17,6 @@ from kinverse import (
     InputError,
     JacobianTranspose,
     Level,
-    Model,
     PseudoInverse,
     SolverError,
     Task,
@@ -34,23 +31,6 @@ pin = pytest.importorskip("pinocchio")
 
 HANDS = ("left_gripper", "right_gripper")
 ORIENTATION = Task.select(["rx", "ry", "rz"])
-
-
-def _robot_file(tail: str) -> str:
-    try:
-        dist = importlib.metadata.distribution("example-robot-data")
-    except importlib.metadata.PackageNotFoundError:
-        pytest.skip("example-robot-data is not installed")
-    for f in dist.files or ():
-        if str(f).endswith(tail):
-            return str(dist.locate_file(f))
-    pytest.skip(f"{tail} is not in example-robot-data")
-
-
-@pytest.fixture(scope="module")
-def baxter():
-    path = _robot_file("baxter_description/urdf/baxter.urdf")
-    return path, Model.from_urdf(path)
 
 
 def _pinocchio_positions(path, model, Q, frames):

@@ -3,37 +3,17 @@ judged by pinocchio's forward kinematics of the same URDF, plus joint subsets an
 
 from __future__ import annotations
 
-import importlib.metadata
-
 import numpy as np
 import pytest
 
 import kinverse
-from kinverse import InputError, Model, SolverError, Task, robots
+from kinverse import InputError, SolverError, Task, robots
 from kinverse.solve.multi import solve_frames, solve_frames_batch
 
 pin = pytest.importorskip("pinocchio")
 
 
-def _robot_file(tail: str) -> str:
-    try:
-        dist = importlib.metadata.distribution("example-robot-data")
-    except importlib.metadata.PackageNotFoundError:
-        pytest.skip("example-robot-data is not installed")
-    for f in dist.files or ():
-        if str(f).endswith(tail):
-            return str(dist.locate_file(f))
-    pytest.skip(f"{tail} is not in example-robot-data")
-
-
-BAXTER = "baxter_description/urdf/baxter.urdf"
 HANDS = ("left_gripper", "right_gripper")
-
-
-@pytest.fixture(scope="module")
-def baxter():
-    path = _robot_file(BAXTER)
-    return path, Model.from_urdf(path)
 
 
 def _pinocchio_poses(path, model, q, frames):
@@ -68,10 +48,9 @@ def test_two_hands_reach_fk_targets_as_pinocchio_sees_them(baxter, rng):
             assert np.abs(T_pin[:3, :3] - T_d[:3, :3]).max() < 1e-4
 
 
-def test_humanoid_hands_and_feet_share_the_torso(rng):
+def test_humanoid_hands_and_feet_share_the_torso(talos_file, talos, rng):
     """talos: four frames, the hands sharing the torso joints; pinocchio judges the result."""
-    path = _robot_file("talos_data/robots/talos_reduced.urdf")
-    model = Model.from_urdf(path)
+    path, model = talos_file, talos
     frames = ["gripper_left_base_link", "gripper_right_base_link", "left_sole_link", "right_sole_link"]
     for _ in range(3):
         T = model.fk(_random_q(model, rng), frames)

@@ -5,35 +5,16 @@ upright second."""
 
 from __future__ import annotations
 
-import importlib.metadata
-
 import numpy as np
 import pytest
 
-from kinverse import InputError, Model, SolverError, Task, trajectories
+from kinverse import InputError, SolverError, Task, trajectories
 from kinverse.clik.multi import frame_targets
 from kinverse.clik.priority import Level, converge_frames, prioritized_velocity, priority_step, track_frames
-
-
-def _robot_file(tail: str) -> str:
-    try:
-        dist = importlib.metadata.distribution("example-robot-data")
-    except importlib.metadata.PackageNotFoundError:
-        pytest.skip("example-robot-data is not installed")
-    for f in dist.files or ():
-        if str(f).endswith(tail):
-            return str(dist.locate_file(f))
-    pytest.skip(f"{tail} is not in example-robot-data")
-
 
 HANDS = ("gripper_left_base_link", "gripper_right_base_link")
 TORSO = "torso_2_link"
 UPRIGHT = Task.select(["rx", "ry"])  # roll and pitch of the torso; yaw free
-
-
-@pytest.fixture(scope="module")
-def talos():
-    return Model.from_urdf(_robot_file("talos_data/robots/talos_reduced.urdf"))
 
 
 # ------------------------------------------------------------------------- the hierarchy itself

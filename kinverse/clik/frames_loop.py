@@ -15,8 +15,9 @@ loop (:mod:`kinverse.clik.loop`). Every correction of a lower level lies in the 
 levels above it, so it never disturbs them (:mod:`kinverse.clik.hierarchy`, ``docs/priority.md``).
 Coordinates that move no target frame, or that the caller locks, keep their start values.
 
-The multi-frame step runs the law's Python step (:meth:`~kinverse.clik.laws.Law.joint_velocity`)
-on the stacked task; the compiled loop serves one serial chain.
+The step itself is :class:`kinverse.clik.stacked.StackedStep`: the stacked rows come from the
+compiled kernels (the tree's poses and Jacobians, the pose error) unless a level has an axis task,
+and the law runs its :meth:`~kinverse.clik.laws.Law.joint_velocity` on them.
 """
 
 from __future__ import annotations
@@ -28,9 +29,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from kinverse._validate import positive_int, positive_scalar, real_array
+from kinverse._validate import positive_int, positive_scalar
 from kinverse.clik.frames_result import FramesTrackResult, record
-from kinverse.clik.hierarchy import Plan, as_levels, pinv_projector, plan_levels
+from kinverse.clik.hierarchy import Plan, as_levels, plan_levels, sample_steps, step_twists
 from kinverse.clik.laws.base import Law, as_law
 from kinverse.clik.laws.null_space import JointLimitAvoidance
 from kinverse.clik.multi import (
@@ -43,6 +44,7 @@ from kinverse.clik.multi import (
     refuse_targets_for_robot,
 )
 from kinverse.clik.policies import check_policies
+from kinverse.clik.stacked import Level, StackedStep, level_rows
 from kinverse.clik.tasks import Task
 from kinverse.clik.trajectories import Trajectory
 from kinverse.exceptions import InputError, SolverError
@@ -51,8 +53,6 @@ __all__ = ["FramesLoop", "converge", "is_model", "per_frame", "refuse_subset_for
            "track"]
 
 FloatArray = NDArray[np.float64]
-#: Relative cut-off of the projectors' singular values.
-_RCOND = 1e-10
 #: [rad] or [m] per step: below this, lower levels that are not met count as settled (converge).
 SETTLED = 1e-9
 Stop = Callable[[FloatArray, list[FloatArray], FloatArray], tuple[bool, bool]]
@@ -76,6 +76,8 @@ class FramesLoop:
         velocity_limits: ``"scale"``, ``"clip"`` or None (the model's velocity limits).
         free: Names of the coordinates that may move (default: all that move a target frame).
         locked: Coordinates held: names, or ``{name: value}``.
+        compiled: False stacks every level through each task's Python ``linearize`` (the
+            reference the compiled rows are tested against; :func:`kinverse.clik.stacked.level_rows`).
 
     Raises:
         SolverError: as :class:`kinverse.ClosedLoop`, and for a task that is not a dict.
@@ -84,7 +86,7 @@ class FramesLoop:
     def __init__(self, model: Any, controller: Law, task: Mapping[str, Task] | None = None, dt: float = 1e-3,
                  limits: str = "clamp", limit_gain: float = 100.0, velocity_limits: str | None = None, *,
                  free: Sequence[str] | None = None,
-                 locked: Mapping[str, float] | Sequence[str] | None = None) -> None:
+                 locked: Mapping[str, float] | Sequence[str] | None = None, compiled: bool = True) -> None:
         self.model = check_model(model)
         self.controller = controller
         if task is not None and not isinstance(task, Mapping):
@@ -100,7 +102,11 @@ class FramesLoop:
             term = JointLimitAvoidance(model, positive_scalar(limit_gain, "limit_gain", error=SolverError))
             law = law.with_null_space(term)
         self.law = law
-        self._last: tuple[object, object, list[Plan], JointSubset] | None = None
+        self._compiled = bool(compiled)
+        self._rows_compiled = self._compiled
+        # The last step's (key, levels, plans, subset, stepper) and, for a plain dict, its frames and shapes.
+        self._last: tuple[object, object, list[Plan], JointSubset, StackedStep] | None = None
+        self._plain: tuple[tuple[str, ...], tuple[Any, ...]] | None = None
 
     def __repr__(self) -> str:
         return (f"ClosedLoop(model={self.model.name!r}, controller={self.controller!r}, dt={self.dt}, "
@@ -108,8 +114,22 @@ class FramesLoop:
 
     @property
     def compiled(self) -> bool:
-        """False: the multi-frame step runs the law's Python step."""
-        return False
+        """Whether the last step or run stacked the compiled task rows (:func:`kinverse.clik.stacked.level_rows`).
+
+        False when a level has an axis task or the loop was built with ``compiled=False``; the
+        law runs its Python step on the stacked rows either way.
+        """
+        return self._rows_compiled
+
+    def stepper(self, plans: list[Plan], free: NDArray[np.bool_]) -> StackedStep:
+        """The step of these levels with these free coordinates (:class:`kinverse.clik.stacked.StackedStep`)."""
+        levels, compiled = [], True
+        for plan in plans:
+            rows, fast = level_rows(self.model, plan.goal, self._compiled)
+            levels.append(Level(rows, plan.gain, plan.damping))
+            compiled &= fast
+        self._rows_compiled = compiled
+        return StackedStep(self.model, self.law, levels, free, self.dt, self.limits, self.velocity_limits)
 
     @property
     def robot(self) -> Any:
@@ -132,11 +152,13 @@ class FramesLoop:
         model = self.model
         if subset is None:
             subset = joint_subset(model, np.concatenate([p.goal.index for p in plans]), self.free, self.locked)
-        q = np.array(model.check_q(q0, name), dtype=float)
-        if q.shape != (model.dof,):
-            raise InputError(f"{name} must have shape ({model.dof},), got {q.shape}")
-        q = subset.apply(model, q)
-        if self.limits != "ignore":
+        if not (type(q0) is np.ndarray and q0.dtype == np.float64 and q0.shape == (model.dof,)
+                and np.isfinite(q0).all()):
+            q0 = np.array(model.check_q(q0, name), dtype=float)
+            if q0.shape != (model.dof,):
+                raise InputError(f"{name} must have shape ({model.dof},), got {q0.shape}")
+        q = subset.apply(model, q0)
+        if self.limits != "ignore" and ((q < model.lower) | (q > model.upper)).any():
             out = np.flatnonzero((q < model.lower) | (q > model.upper))
             if out.size:
                 raise InputError(f"{name} is outside the joint limits at joints {[model.joint_names[i] for i in out]} "
@@ -148,50 +170,6 @@ class FramesLoop:
             raise SolverError(f"velocity_limits={self.velocity_limits!r} needs a velocity limit on every free joint; "
                               f"model {model.name!r} has none for {missing}")
         return q, free
-
-    def velocity(self, plans: list[Plan], k: int, q: FloatArray, free: NDArray[np.bool_]
-                 ) -> tuple[FloatArray, list[FloatArray], FloatArray]:
-        """(q̇ (n,) before the policies, each level's stacked error, the law's applied gains) at sample k."""
-        model, law = self.model, self.law
-        e, J, xdot = plans[0].stacked(model, q, k)
-        J[:, ~free] = 0.0  # a locked joint does not move the task
-        qdot = law.joint_velocity(q, J, e, xdot)
-        if type(qdot) is not np.ndarray or qdot.dtype != np.float64:
-            qdot = real_array(qdot, f"the joint velocity of {law!r}", error=SolverError, finite=False)
-        if qdot.shape != (model.dof,):
-            raise SolverError(f"{law!r}.joint_velocity must return ({model.dof},) values, got shape {qdot.shape}"[:300])
-        qdot = np.where(free, qdot, 0.0)
-        errors = [e]
-        if len(plans) > 1:
-            cols = np.flatnonzero(free)
-            N = np.eye(cols.size) - pinv_projector(J[:, cols], 0.0, _RCOND)[1]
-            qd = qdot[cols]
-            for plan in plans[1:]:
-                e_i, J_i, xdot_i = plan.stacked(model, q, k)
-                Jc = J_i[:, cols]
-                inverse, projector = pinv_projector(Jc @ N, plan.damping, _RCOND)
-                qd = qd + inverse @ (xdot_i + plan.gain * e_i - Jc @ qd)
-                N = N - projector
-                errors.append(e_i)
-            qdot[cols] = qd
-        return qdot, errors, np.asarray(law.applied_gains(J), dtype=float)
-
-    def advance(self, q: FloatArray, qdot: FloatArray, dt: float) -> tuple[FloatArray, FloatArray]:
-        """(q̇, q_next) after the velocity policy, the Euler step and the joint-limit policy."""
-        model = self.model
-        if self.velocity_limits is not None:
-            vmax = model.velocity_limits
-            if self.velocity_limits == "scale":
-                over = np.abs(qdot) > vmax
-                if np.any(over):
-                    qdot = qdot * float(np.min(vmax[over] / np.abs(qdot[over])))
-            else:
-                qdot = np.clip(qdot, -vmax, vmax)
-        q_next = q + dt * qdot
-        if self.limits != "ignore":
-            q_next = np.clip(q_next, model.lower, model.upper)
-            qdot = (q_next - q) / dt
-        return qdot, q_next
 
     def step(self, q: ArrayLike, targets: object, twist_d: object = None) -> tuple[FloatArray, FloatArray]:
         """One step: q̇_k toward this instant's targets, and q_{k+1} = q_k + T q̇_k (policies applied).
@@ -211,38 +189,56 @@ class FramesLoop:
         The targets are checked fully on the first step and whenever their frames, shapes,
         tasks, gains or dampings change; otherwise only their shapes and finiteness (speed).
         """
-        plans, subset = self._step_plans(targets)
-        given: Any = [twist_d] if isinstance(twist_d, Mapping) or twist_d is None else twist_d
-        if isinstance(given, (str, bytes)) or not isinstance(given, Sequence) or len(given) > len(plans):
-            raise InputError(f"twist_d must be {{frame: twist (6,)}} or one such dict per level ({len(plans)}), "
-                             f"got {type(twist_d).__name__}")
-        for i, level in enumerate(given):
-            if level is None:
-                continue
-            if not isinstance(level, Mapping):
-                raise InputError(f"twist_d[{i}] must be a dict {{frame: twist (6,)}}, got {type(level).__name__}")
-            frames = plans[i].goal.frames
-            for frame, twist in level.items():
-                if frame not in frames:
-                    raise InputError(f"twist_d names {frame!r}, which has no target in level {i} (frames {list(frames)})")
-                plans[i].twists[0, frames.index(frame)] = real_array(twist, f"twist_d[{frame!r}]", (6,))
-        q_now, free = self.start(plans, q, "q", subset)
-        qdot, _, _ = self.velocity(plans, 0, q_now, free)
-        return self.advance(q_now, qdot, self.dt)
+        plans, subset, stack = self._step_plans(targets)
+        twists = step_twists(plans, twist_d)
+        q_now, _ = self.start(plans, q, "q", subset)
+        qdot, _, _ = stack.velocity(q_now, [plan.poses[0] for plan in plans], twists)
+        return stack.advance(q_now, qdot, self.dt)
 
-    def _step_plans(self, targets: object) -> tuple[list[Plan], JointSubset]:
-        """The checked levels of a step and their joint subset.
+    def step_of(self, targets: object) -> StackedStep:
+        """The step toward one level of targets of these frames, shapes and tasks, for a caller's own loop.
+
+        ``step(q, poses (k, 4, 4))`` returns ``(qdot, q_next)`` as :meth:`step` does, without its
+        checks: q must be float64 (n,) inside the limits, and the poses are the frames' in the
+        order of ``targets`` (a position target's rotation is ignored).
+
+        Raises:
+            InputError: for bad or several levels of targets (as :meth:`step`).
+        """
+        plans, _, stack = self._step_plans(targets)
+        if len(plans) != 1:
+            raise InputError(f"step_of takes one level of targets, got {len(plans)}")
+        return stack
+
+    def _step_plans(self, targets: object) -> tuple[list[Plan], JointSubset, StackedStep]:
+        """The checked levels of a step, their joint subset and their step.
 
         A step with the frames, target shapes, tasks, gains and dampings of the previous one
         reuses its checks and only writes the new targets in, checked for shape and finite
         values (as the serial step checks T_d: no rigidity test, for speed).
         """
+        last, plain = self._last, self._plain
+        if last is not None and plain is not None and type(targets) is dict and tuple(targets) == plain[0]:
+            # The same plain dict of frames as the last step: write the values in.
+            poses = last[2][0].poses[0]
+            shapes = plain[1]
+            for t, value in enumerate(targets.values()):
+                arr = value if type(value) is np.ndarray else np.asarray(value, dtype=float)
+                if arr.shape != shapes[t]:
+                    break
+                if shapes[t] == (4, 4):
+                    poses[t] = arr
+                else:
+                    poses[t, :3, 3] = arr
+            else:
+                if not np.isfinite(poses).all():
+                    raise InputError("step got NaN or infinite values in the targets")
+                return last[2], last[3], last[4]
         levels = as_levels(targets) if not isinstance(targets, (Trajectory, str, bytes)) else None
         key = None if levels is None else tuple(
             (tuple(lv.targets), tuple(np.shape(v) if not isinstance(v, Trajectory) else None
                                       for v in lv.targets.values()), lv.gain, lv.damping,
              None if lv.tasks is None else tuple((f, id(t)) for f, t in lv.tasks.items())) for lv in levels)
-        last = self._last
         if key is not None and last is not None and last[0] == key:
             plans = last[2]
             for plan, level in zip(plans, levels or ()):
@@ -252,17 +248,22 @@ class FramesLoop:
                         plan.poses[0, t] = value
                     else:
                         plan.poses[0, t, :3, 3] = value
-                plan.twists[0] = 0.0
                 if not np.all(np.isfinite(plan.poses)):
                     raise InputError("step got NaN or infinite values in the targets")
-            return plans, last[3]
+            return plans, last[3], last[4]
+        self._last = self._plain = None
         plans, times = self.plans(targets)
         if times is not None:
             raise InputError("step takes fixed targets for this instant (poses or positions), not trajectories")
         subset = joint_subset(self.model, np.concatenate([p.goal.index for p in plans]), self.free, self.locked)
+        free = np.zeros(self.model.dof, dtype=bool)
+        free[subset.free] = True
+        stack = self.stepper(plans, free)
         # The levels are kept so that the ids of their tasks in the key stay theirs.
-        self._last = (key, levels, plans, subset)
-        return plans, subset
+        self._last = (key, levels, plans, subset, stack)
+        if type(targets) is dict and key is not None:
+            self._plain = (key[0][0], key[0][1])
+        return plans, subset, stack
 
     def run(self, plans: list[Plan], q0: ArrayLike, dts: FloatArray, rows: int, bound: float | Callable[[float], float],
             stop: Stop | None, budget: float | None = None, start_time: float = 0.0) -> dict[str, Any]:
@@ -272,14 +273,19 @@ class FramesLoop:
         ‖e‖ of all levels stacked that gives the bound on that norm;
         ``stop(q, errors, qdot)`` returns (done, first level met) for converge.
         """
-        model = self.model
+        model, law = self.model, self.law
         q, free = self.start(plans, q0)
+        stack = self.stepper(plans, free)
         Q, QD, G = [], [], []
         E: list[list[FloatArray]] = [[] for _ in plans]
         status, diverged_at, met = "ran", None, False
         relative = callable(bound)
+        last = [plan.poses.shape[0] - 1 for plan in plans]
         for k in range(rows):
-            qdot, errors, gains = self.velocity(plans, k, q, free)
+            at = [min(k, j) for j in last]
+            qdot, errors, J = stack.velocity(q, [p.poses[i] for p, i in zip(plans, at)],
+                                             [p.twists[i] for p, i in zip(plans, at)])
+            gains = np.asarray(law.applied_gains(J), dtype=float)
             # A relative bound (converge) reads every level: a met first level grows a little while the
             # levels below move in its null space (second order), which is no divergence.
             norm = float(np.sqrt(sum(e @ e for e in (errors if relative else errors[:1]))))
@@ -288,7 +294,7 @@ class FramesLoop:
             if not (norm <= bound) or not np.all(np.isfinite(qdot)):  # type: ignore[operator]
                 status, diverged_at = "diverged", k
                 break
-            qdot, q_next = self.advance(q, qdot, float(dts[min(k, dts.size - 1)]))
+            qdot, q_next = stack.advance(q, qdot, float(dts[min(k, dts.size - 1)]))
             Q.append(q)
             QD.append(qdot)
             G.append(gains)
@@ -316,27 +322,10 @@ class FramesLoop:
                       self.law.singular_threshold, self.velocity_limits)
 
 
-def _steps(times: FloatArray, dt: float | None, what: str) -> tuple[FloatArray, float]:
-    """Per-sample steps (N,) [s] and the mean step, as the serial loop reads a trajectory's times."""
-    N = times.size
-    if dt is None:
-        if N < 2:
-            raise SolverError("a single-sample trajectory needs an explicit dt")
-        d = np.diff(times)
-        return np.append(d, d[-1]), float(d.mean())
-    dt = positive_scalar(dt, "sampling time dt [s]", error=SolverError)
-    if N > 1:
-        d = np.diff(times)
-        if not np.allclose(d, dt, rtol=1e-9, atol=0.0):
-            raise SolverError(f"dt = {dt} s differs from the step of {what} (from {d.min()} to {d.max()} s); the loop "
-                              "samples the trajectories at their own times: build them with this dt, or pass dt=None")
-    return np.full(N, dt), dt
-
-
 def track(model: Any, targets: object, q0: ArrayLike, controller: Law, dt: float | None = None,
           task: Mapping[str, Task] | None = None, limits: str = "clamp", divergence: float = 1.0,
           limit_gain: float = 100.0, velocity_limits: str | None = None, *, free: Sequence[str] | None = None,
-          locked: Mapping[str, float] | Sequence[str] | None = None) -> FramesTrackResult:
+          locked: Mapping[str, float] | Sequence[str] | None = None, compiled: bool = True) -> FramesTrackResult:
     """:func:`kinverse.track` on a Model: a trajectory per frame (fixed targets may be mixed in).
 
     Every trajectory must have the same times; ``divergence`` bounds the first level's ‖e‖.
@@ -347,12 +336,12 @@ def track(model: Any, targets: object, q0: ArrayLike, controller: Law, dt: float
         SolverError: for bad dt, policies, tasks or gains.
     """
     loop = FramesLoop(model, controller, task, 1.0 if dt is None else dt, limits, limit_gain, velocity_limits,
-                      free=free, locked=locked)
+                      free=free, locked=locked, compiled=compiled)
     plans, times = loop.plans(targets)
     if times is None:
         raise InputError("track follows trajectories: give at least one frame a kinverse Trajectory "
                          "(converge drives fixed targets)")
-    dts, mean_dt = _steps(times, dt, "the trajectories")
+    dts, mean_dt = sample_steps(times, dt, "the trajectories")
     bound = positive_scalar(divergence, "divergence bound", error=SolverError)
     out = loop.run(plans, q0, dts, times.size, bound, None)
     status = "diverged" if out["status"] == "diverged" else "completed"
@@ -364,7 +353,7 @@ def converge(model: Any, targets: object, q0: ArrayLike, controller: Law, dt: fl
              time_budget: float | None = None, limits: str = "clamp", divergence: float = 10.0,
              limit_gain: float = 100.0, velocity_limits: str | None = None, *, free: Sequence[str] | None = None,
              locked: Mapping[str, float] | Sequence[str] | None = None,
-             stop: Stop | None = None) -> FramesTrackResult:
+             stop: Stop | None = None, compiled: bool = True) -> FramesTrackResult:
     """:func:`kinverse.converge` on a Model: fixed targets per frame.
 
     The run stops when the first level's ‖e‖ <= tolerance and every lower level's is too, or
@@ -383,7 +372,8 @@ def converge(model: Any, targets: object, q0: ArrayLike, controller: Law, dt: fl
     iterations = positive_int(max_iterations, "max_iterations", error=SolverError)
     budget = None if time_budget is None else positive_scalar(time_budget, "time_budget [s]", error=SolverError)
     start_time = time.perf_counter()
-    loop = FramesLoop(model, controller, task, dt, limits, limit_gain, velocity_limits, free=free, locked=locked)
+    loop = FramesLoop(model, controller, task, dt, limits, limit_gain, velocity_limits, free=free, locked=locked,
+                      compiled=compiled)
     plans, times = loop.plans(targets)
     if times is not None:
         raise InputError("converge takes fixed targets (poses or positions); track follows trajectories")

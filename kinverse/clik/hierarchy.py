@@ -41,7 +41,8 @@ from kinverse.clik.tasks import Task
 from kinverse.clik.trajectories import Trajectory
 from kinverse.exceptions import InputError, SolverError
 
-__all__ = ["Level", "Plan", "as_levels", "pinv_projector", "plan_levels", "prioritized_velocity"]
+__all__ = ["Level", "Plan", "as_levels", "pinv_projector", "plan_levels", "prioritized_velocity", "sample_steps",
+           "step_twists"]
 
 FloatArray = NDArray[np.float64]
 
@@ -239,3 +240,54 @@ def plan_levels(model: Any, levels: list[Level], tasks: Mapping[str, Task] | Non
         damping = positive_scalar(level.damping, f"levels[{i}].damping", error=SolverError, allow_zero=True)
         plans.append(Plan(goal, poses, twists, gain, damping))
     return plans, None if times is None else np.asarray(times, dtype=float)
+
+
+def step_twists(plans: list[Plan], twist_d: object) -> list[FloatArray | None]:
+    """Per level, the desired twists (k_i, 6) of a step written into its plan's first sample, or None.
+
+    Args:
+        plans: The step's levels.
+        twist_d: ``{frame: twist (6,) [m/s; rad/s]}`` (the first level), one such dict (or None)
+            per level, or None (zero twists).
+
+    Raises:
+        InputError: for twists of frames without a target in their level, or of bad shapes.
+    """
+    twists: list[FloatArray | None] = [None] * len(plans)
+    if twist_d is None:
+        return twists
+    given: Any = [twist_d] if isinstance(twist_d, Mapping) else twist_d
+    if isinstance(given, (str, bytes)) or not isinstance(given, Sequence) or len(given) > len(plans):
+        raise InputError(f"twist_d must be {{frame: twist (6,)}} or one such dict per level ({len(plans)}), "
+                         f"got {type(twist_d).__name__}")
+    for i, level in enumerate(given):
+        if level is None:
+            continue
+        if not isinstance(level, Mapping):
+            raise InputError(f"twist_d[{i}] must be a dict {{frame: twist (6,)}}, got {type(level).__name__}")
+        frames = plans[i].goal.frames
+        twist = plans[i].twists[0]
+        twist[:] = 0.0
+        for frame, value in level.items():
+            if frame not in frames:
+                raise InputError(f"twist_d names {frame!r}, which has no target in level {i} (frames {list(frames)})")
+            twist[frames.index(frame)] = real_array(value, f"twist_d[{frame!r}]", (6,))
+        twists[i] = twist
+    return twists
+
+
+def sample_steps(times: FloatArray, dt: float | None, what: str) -> tuple[FloatArray, float]:
+    """Per-sample steps (N,) [s] and the mean step, as the serial loop reads a trajectory's times."""
+    N = times.size
+    if dt is None:
+        if N < 2:
+            raise SolverError("a single-sample trajectory needs an explicit dt")
+        d = np.diff(times)
+        return np.append(d, d[-1]), float(d.mean())
+    dt = positive_scalar(dt, "sampling time dt [s]", error=SolverError)
+    if N > 1:
+        d = np.diff(times)
+        if not np.allclose(d, dt, rtol=1e-9, atol=0.0):
+            raise SolverError(f"dt = {dt} s differs from the step of {what} (from {d.min()} to {d.max()} s); the loop "
+                              "samples the trajectories at their own times: build them with this dt, or pass dt=None")
+    return np.full(N, dt), dt

@@ -33,7 +33,6 @@ from numpy.typing import ArrayLike, NDArray
 from kinverse._validate import as_pose, real_array, real_scalar
 from kinverse.clik.tasks import Task
 from kinverse.exceptions import InputError, SolverError
-from kinverse.model._kernels import pose_error
 from kinverse.transforms import so3_log_batch
 
 __all__ = ["FrameTargets", "JointSubset", "check_model", "frame_targets", "is_model", "joint_subset",
@@ -122,7 +121,6 @@ class FrameTargets:
     tasks: tuple[Task, ...]
     index: NDArray[np.intp]
     kernel_tasks: FloatArray = field(init=False, repr=False)
-    _rows: tuple[NDArray[np.intp], NDArray[np.intp], FloatArray] | None = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         kernel = np.empty((len(self.tasks), 7))
@@ -131,15 +129,8 @@ class FrameTargets:
             kernel[i, 6] = -1.0 if task.axis is None else float(task.axis)
         for a in (self.poses, self.index):
             a.setflags(write=False)
-        # Derived fields of a frozen dataclass. Row tasks only: each stacked row's frame, pose
-        # row and weight, so that stacked() selects every row at once (the rows of Task.linearize).
+        # A derived field of a frozen dataclass.
         object.__setattr__(self, "kernel_tasks", kernel)
-        rows = None
-        if all(task.axis is None for task in self.tasks):
-            rows = (np.array([i for i, task in enumerate(self.tasks) for _ in task.rows], dtype=np.intp),
-                    np.array([r for task in self.tasks for r in task.rows], dtype=np.intp),
-                    np.array([task.weights[r] for task in self.tasks for r in task.rows]))
-        object.__setattr__(self, "_rows", rows)
 
     def __len__(self) -> int:
         return len(self.frames)
@@ -151,7 +142,11 @@ class FrameTargets:
 
     def stacked(self, model: Any, q: ArrayLike, twists: FloatArray | None = None, poses: FloatArray | None = None
                 ) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """The stacked task error, task Jacobian and desired task velocity at q.
+        """The stacked task error, task Jacobian and desired task velocity at q, through each task's linearize.
+
+        The general (Python) path: every task kind, axis tasks included. The loops take the rows
+        of row tasks from the compiled kernels instead (:class:`kinverse.clik.stacked.TaskRows`,
+        the same values).
 
         Args:
             model: The model the targets were checked against.
@@ -166,13 +161,6 @@ class FrameTargets:
         """
         goal = self.poses if poses is None else poses
         T, Jf = model.fk_jacobian(q, list(self.frames))
-        if self._rows is not None:  # row tasks: the compiled pose error of each frame, every row at once
-            frame, row, w = self._rows
-            full = np.empty((len(self.frames), 6))
-            for i in range(len(self.frames)):
-                pose_error(np.ascontiguousarray(goal[i]), T[i], full[i])
-            xdot = np.zeros(w.size) if twists is None else np.asarray(twists)[frame, row] * w
-            return full[frame, row] * w, Jf[frame, row] * w[:, None], xdot
         parts = [task.linearize(goal[i], T[i], Jf[i], None if twists is None else twists[i])
                  for i, task in enumerate(self.tasks)]
         return (np.concatenate([p[0] for p in parts]), np.vstack([p[1] for p in parts]),

@@ -6,10 +6,11 @@ see a robot only through a plant:
 - :class:`ChainPlant`: a :class:`~kinverse.Robot` whose tool follows one target, stepped by
   :class:`kinverse.ClosedLoop` (compiled);
 - :class:`FramesPlant`: a :class:`~kinverse.Model` (a URDF or MJCF tree) whose selected frames
-  follow one target each, all at once: the frames' tasks are stacked (the multi-frame task of
-  :mod:`kinverse.clik.multi`: errors e (m,), Jacobian J (m, n), desired velocity) and the chosen
-  law turns them into one joint velocity, q <- clamp(q + T q̇) within the limits. Mimic joints
-  follow their sources, since the model's coordinates are its independent joints.
+  follow one target each, all at once: the step is the library's multi-frame step
+  (:class:`kinverse.clik.stacked.StackedStep`, what :class:`kinverse.ClosedLoop` runs on a Model):
+  the frames' compiled task rows stacked (errors e (m,), Jacobian J (m, n)), the chosen law turns
+  them into one joint velocity, q <- clamp(q + T q̇) within the limits. Mimic joints follow their
+  sources, since the model's coordinates are its independent joints.
 
 The law is the registry's (:mod:`kinverse.clik.laws`, the names of ``solve(method=)`` and the
 CLI's ``--controller``): :func:`law_for` makes it from the panel's settings, so a law a user
@@ -28,11 +29,13 @@ from numpy.typing import ArrayLike, NDArray
 from kinverse._validate import positive_scalar
 from kinverse.clik import laws
 from kinverse.clik.closed_loop import ClosedLoop
+from kinverse.clik.frames_loop import FramesLoop
+from kinverse.clik.multi import frame_targets
 from kinverse.clik.stability import gain_bound
+from kinverse.clik.stacked import TaskRows
 from kinverse.clik.tasks import Task
 from kinverse.exceptions import InputError, KinverseError, SolverError
 from kinverse.kinematics import column_norms, singularity_report
-from kinverse.model._kernels import pose_error
 from kinverse.model.robot import Robot
 from kinverse.model.tree import Model
 from kinverse.solve import solve
@@ -233,7 +236,7 @@ class FramesPlant:
                  for k in range(len(model.links)) if model.links[k, 1] >= 0}
         self.prismatic = np.array([kinds.get(i) == 2.0 for i in range(model.dof)], dtype=bool)
         self.home = np.array(model.home, dtype=float)
-        self._frame_list = list(self.frames)
+        self._rows: dict[str, TaskRows] = {}
 
     def check_q(self, q: ArrayLike, name: str = "q") -> FloatArray:
         """q (n,) as floats, or an InputError naming it ``name``."""
@@ -246,33 +249,37 @@ class FramesPlant:
         """The frames' poses (k, 4, 4) at q."""
         return self.model.fk(q, list(self.frames))
 
-    def stacked(self, q: FloatArray, targets: FloatArray, task: str) -> tuple[FloatArray, FloatArray]:
-        """The stacked error e (m,) and Jacobian J (m, n) of every frame's task at q.
+    def _goal(self, task: str) -> dict[str, Any]:
+        """Targets of every frame at home, as the library takes them for this task kind."""
+        poses = self.poses(self.home)
+        return dict(zip(self.frames, poses if task == "pose" else poses[:, :3, 3]))
 
-        The same rows as :meth:`kinverse.clik.multi.FrameTargets.stacked` with unit weights
-        (position: p_d - p; pose: and log(R_d R^T)), from one compiled pass over the tree and
-        the compiled pose error, without re-checking the arrays at every step (the targets
-        were checked when they were set).
+    def stacked(self, q: FloatArray, targets: FloatArray, task: str) -> tuple[FloatArray, FloatArray]:
+        """The stacked error e (m,) and Jacobian J (m, n) of every frame's task at q toward ``targets`` (k, 4, 4).
+
+        The library's compiled rows (:class:`kinverse.clik.stacked.TaskRows`) with unit weights
+        (position: p_d - p; pose: and log(R_d R^T)); the targets are not re-checked (they were
+        when they were set).
         """
-        T, Jf = self.model.fk_jacobian(q, self._frame_list)
-        full = np.empty((len(self.frames), 6))
-        for i in range(len(self.frames)):
-            pose_error(targets[i], T[i], full[i])
-        rows = 3 if task == "position" else 6
-        return full[:, :rows].reshape(-1), Jf[:, :rows].reshape(-1, self.model.dof)
+        rows = self._rows.get(task)
+        if rows is None:
+            made = Task.position() if task == "position" else Task.pose()
+            rows = self._rows[task] = TaskRows(self.model, frame_targets(self.model, self._goal(task),
+                                                                          {f: made for f in self.frames}))
+        e, J, _ = rows(q, targets)
+        return e, J
 
     def stepper(self, settings: LoopSettings) -> Stepper:
-        """One period of the stacked task under the registered law: q <- clamp(q + T q̇)."""
-        law = law_for(settings)
-        dt, task = settings.dt, settings.task
-        lower, upper = self.lower, self.upper
-        xdot = np.zeros(len(self.frames) * (3 if task == "position" else 6))
+        """One period of the library's multi-frame step under the registered law: q <- clamp(q + T q̇).
 
-        def step(q: FloatArray, targets: FloatArray) -> FloatArray:
-            e, J = self.stacked(q, targets, task)
-            qdot = np.asarray(law.joint_velocity(q, J, e, xdot), dtype=float)
-            return np.clip(q + dt * qdot, lower, upper)
-        return step
+        The step of :class:`kinverse.ClosedLoop` on the model (:meth:`FramesLoop.step_of`),
+        without its per-step checks: q is the loop's own (inside the limits) and the targets
+        (k, 4, 4) were checked when they were set.
+        """
+        made = Task.position() if settings.task == "position" else Task.pose()
+        loop = FramesLoop(self.model, law_for(settings), {f: made for f in self.frames}, dt=settings.dt)
+        step = loop.step_of(self._goal(settings.task))
+        return lambda q, targets: step(q, targets)[1]
 
     def measure(self, q: FloatArray, targets: FloatArray, settings: LoopSettings
                 ) -> tuple[FloatArray, FloatArray, FloatArray]:
