@@ -3,7 +3,10 @@
 
 1. Overrun: ``solve(..., time_budget=1e-3)`` on unreachable targets (the budget always
    binds), for each method, and ``converge(..., time_budget=1e-3)`` for each controller;
-   overrun = wall time of the call - budget, from ``perf_counter`` around the call.
+   overrun = wall time of the call - budget, from ``perf_counter`` around the call. A failed
+   solve's ``directions`` report is worked out on its first read: the rows "then reading
+   ``.directions``" time the call and that read together, what the call itself took when it
+   worked the report out before returning.
 2. Memory: in a fresh subprocess per size, Panda pose targets f(q) for q uniform within
    the limits (``default_rng(5)``), ``solve_batch(robot, targets, seed=1, time_budget=5e-3)``;
    peak traced allocations during the call (``tracemalloc``) and the process's peak RSS
@@ -64,17 +67,21 @@ def overruns(calls: int) -> list[dict]:
     rows = []
     # The closed forms run no iteration a budget could bind (and the Panda has none).
     for method in (m for m in METHODS if m != "analytic"):
-        solve(robot, far, method=method, time_budget=1e-3)  # warm-up (compilation, caches)
-        over = []
+        solve(robot, far, method=method, time_budget=1e-3).directions  # warm-up (compilation, caches)
+        over, read = [], []
         for i in range(calls):
             target = far.copy()
             target[2, 3] = 0.5 + i / calls
             start = time.perf_counter()
             r = solve(robot, target, method=method, time_budget=1e-3, max_iterations=10**9,
                       max_restarts=10**6, seed=i)
-            over.append(time.perf_counter() - start - 1e-3)
+            returned = time.perf_counter()
+            assert r.directions is not None  # worked out on this first read
+            over.append(returned - start - 1e-3)
+            read.append(time.perf_counter() - start - 1e-3)
             assert r.reason == "time_budget", r.reason
         rows.append({"call": f"solve method={method}", **_stats(over)})
+        rows.append({"call": f"solve method={method}, then reading `.directions`", **_stats(read)})
     for name, law in (("JacobianTranspose(0.1)", JacobianTranspose(0.1)), ("PseudoInverse(0.5)", PseudoInverse(0.5)),
                       ("DampedLeastSquares(0.5)", DampedLeastSquares(0.5))):
         converge(robot, far, robot.home, law, time_budget=1e-3, max_iterations=10**7, divergence=1e6)
@@ -127,6 +134,10 @@ def main() -> int:
     emit("|---|---|---|---|---|")
     for r in overruns(calls):
         emit(f"| {r['call']} | {r['calls']} | {r['median_ms']:.3f} | {r['p99_ms']:.3f} | {r['max_ms']:.3f} |")
+    emit()
+    emit("A failed solve works its `directions` report out on the first read of it: each row \"then reading "
+         "`.directions`\" is the same calls timed up to the end of that read, which is what the call itself "
+         "took when it worked the report out before returning.")
     emit()
     emit("## Memory of solve_batch (Panda, pose targets, time_budget 5 ms per target)")
     emit()

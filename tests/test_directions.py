@@ -91,3 +91,56 @@ def test_failed_rows_of_a_batch_carry_the_directions_solve_gives(position_only):
     assert (last.directions is None) == batch.success[-1]
     with pytest.raises(IndexError):
         batch[len(batch)]
+
+
+def test_a_failed_solve_returns_before_working_out_its_directions_and_every_reader_sees_them(monkeypatch):
+    import copy
+    import dataclasses
+    import pickle
+
+    from kinverse.solve import directions as module
+
+    ur5 = robots.load("ur5")
+    arm = ur5.lock({5: 0.0})
+    T_d = ur5.fk(np.array([0.1, -1.2, 1.4, -1.6, -1.5, 0.7]))
+    real = module.task_directions
+    calls = []
+    monkeypatch.setattr(module, "task_directions", lambda *a: calls.append(a) or real(*a))
+    results = [solve(arm, T_d, max_restarts=5, seed=s) for s in range(5)]
+    assert not any(r.success for r in results)
+    assert calls == []  # the solves returned without the report
+    r = results[0]
+    d = r.directions
+    assert len(calls) == 1 and r.directions is d  # worked out once, then kept
+    expected = real(arm, r.q, T_d)  # the report of the result's own q, worked out apart
+    assert d.rank == expected.rank == 5
+    np.testing.assert_array_equal(d.error, expected.error)
+    np.testing.assert_array_equal(d.unreachable, expected.unreachable)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        r.directions = None  # type: ignore[misc]
+    # Each reader works the report out: repr, asdict, replace, copy and pickle.
+    assert "directions=TaskDirections(rows=(0, 1, 2, 3, 4, 5), rank=5" in repr(results[1])
+    assert dataclasses.asdict(results[2])["directions"]["rank"] == 5
+    assert dataclasses.replace(results[3], time=0.0).directions.rank == 5
+    assert copy.deepcopy(results[4]).directions.rank == 5
+    fresh = solve(arm, T_d, max_restarts=5, seed=9)
+    back = pickle.loads(pickle.dumps(fresh))
+    assert type(back.__dict__["directions"]) is module.TaskDirections  # the report, not the robot
+    np.testing.assert_array_equal(back.directions.error, fresh.directions.error)
+    assert solve(ur5, T_d).directions is None  # a success still has none
+
+
+def test_a_failed_batch_row_works_out_its_directions_when_read(monkeypatch):
+    from kinverse import solve_batch
+    from kinverse.solve import directions as module
+
+    ur5 = robots.load("ur5")
+    arm = ur5.lock({5: 0.0})
+    T_d = ur5.fk(np.array([0.1, -1.2, 1.4, -1.6, -1.5, 0.7]))
+    batch = solve_batch(arm, T_d[None], max_restarts=5)
+    real = module.task_directions
+    calls = []
+    monkeypatch.setattr(module, "task_directions", lambda *a: calls.append(a) or real(*a))
+    row = batch[0]
+    assert calls == [] and not row.success
+    assert row.directions.rank == 5 and len(calls) == 1

@@ -6,7 +6,8 @@ reduce. The task Jacobian J (the task's rows of [linear; angular], m x n) at q s
 its left singular vectors with non-zero singular value span the directions the joints can
 move the tool in (``achieved``: any error left along them is a local minimum or a limit),
 the others the directions they cannot (``unreachable``). The error at q is split along both.
-:func:`kinverse.solve` attaches this report to a result that did not converge.
+:func:`kinverse.solve` attaches this report to a result that did not converge, worked out when
+it is first read (:class:`DirectionsLater`), so that a failed solve returns at its budget.
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ from kinverse.exceptions import InputError
 from kinverse.model.robot import Robot
 from kinverse.transforms import so3_log
 
-__all__ = ["TaskDirections", "task_directions"]
+__all__ = ["DirectionsLater", "TaskDirections", "task_directions"]
 
 FloatArray = NDArray[np.float64]
 
@@ -131,3 +132,25 @@ def task_directions(robot: Robot, q: ArrayLike, target: ArrayLike, task: Task | 
         a.setflags(write=False)
     return TaskDirections(tuple(rows), rank, out[0], out[1], out[2], out[3],
                           float(np.linalg.norm(along[:rank])), float(np.linalg.norm(along[rank:])))
+
+
+class DirectionsLater:
+    """The arguments of :func:`task_directions`, kept by a failed result until its ``directions``
+    is first read (:attr:`kinverse.solve.results.SolveResult.directions`): the SVD and the
+    forward kinematics then run once, after the solve has returned.
+
+    Args:
+        robot: The robot.
+        q: The result's configuration (n,), read-only.
+        target: The target pose (4, 4), a copy no caller changes.
+        task: The task (of rows).
+    """
+
+    __slots__ = ("q", "robot", "target", "task")
+
+    def __init__(self, robot: Robot, q: FloatArray, target: FloatArray, task: Task) -> None:
+        self.robot, self.q, self.target, self.task = robot, q, target, task
+
+    def __call__(self) -> TaskDirections:
+        """The report :func:`task_directions` gives for the kept arguments."""
+        return task_directions(self.robot, self.q, self.target, self.task)

@@ -4,13 +4,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any, overload
 
 import numpy as np
 from numpy.typing import NDArray
 
 from kinverse.clik.tasks import Task
-from kinverse.solve.directions import TaskDirections, task_directions
+from kinverse.solve.directions import DirectionsLater, TaskDirections
 
 if TYPE_CHECKING:
     from kinverse.model.robot import Robot
@@ -21,6 +21,32 @@ FloatArray = NDArray[np.float64]
 
 #: Reason names, indexed by the codes of :attr:`BatchResult.reason`.
 REASONS = ("converged", "unreachable", "joint_limits", "iteration_budget", "time_budget", "max_jump")
+
+
+class _Directions:
+    """The ``directions`` field of :class:`SolveResult`, worked out on its first read.
+
+    A failed solve stores a :class:`~kinverse.solve.directions.DirectionsLater` (what the
+    report needs) instead of the report, so that it returns at its budget; the first read
+    works the report out and keeps it in place of the arguments. Every reader (the attribute,
+    ``repr``, ``dataclasses.asdict``, ``replace``, pickling) sees the report.
+    """
+
+    @overload
+    def __get__(self, obj: None, owner: type) -> None: ...
+    @overload
+    def __get__(self, obj: SolveResult, owner: type) -> TaskDirections | None: ...
+
+    def __get__(self, obj: SolveResult | None, owner: type) -> TaskDirections | None:
+        if obj is None:
+            return None  # the field's default
+        value = obj.__dict__["directions"]
+        if type(value) is DirectionsLater:
+            value = obj.__dict__["directions"] = value()
+        return value  # type: ignore[no-any-return]
+
+    def __set__(self, obj: SolveResult, value: TaskDirections | DirectionsLater | None) -> None:
+        obj.__dict__["directions"] = value  # only the dataclass's __init__ gets here: the class is frozen
 
 
 @dataclass(frozen=True, eq=False)
@@ -49,7 +75,8 @@ class SolveResult:
         directions: For a result that did not converge (and a task of rows), which task
             directions the joints can and cannot move at q and the error left along each
             (:class:`kinverse.solve.directions.TaskDirections`): a 5-joint arm on a full pose
-            shows rank 5 and one unreachable direction. None for a success.
+            shows rank 5 and one unreachable direction. None for a success. Worked out when
+            first read (the solve returns without the SVD it takes), then kept.
     """
 
     q: FloatArray
@@ -62,7 +89,12 @@ class SolveResult:
     reason: str
     method: str
     task: Task
-    directions: TaskDirections | None = None
+    directions: TaskDirections | None = _Directions()  # type: ignore[assignment]
+
+    def __getstate__(self) -> dict[str, Any]:
+        """The fields, with the directions worked out: a pickle holds the report, not the robot."""
+        self.directions  # noqa: B018 (the read works the report out)
+        return self.__dict__
 
 
 _new = object.__new__
@@ -159,9 +191,9 @@ class BatchResult:
         if not success and self.robot is not None and self.failed_targets is not None \
                 and self.task.axis is None:
             k = int(np.searchsorted(self._failed_rows, i))  # row i's place among the failed rows
-            directions = task_directions(self.robot, q, self.failed_targets[k], self.task)
+            directions = DirectionsLater(self.robot, q, self.failed_targets[k], self.task)
         return SolveResult(q, success, float(self.position_error[i]),
                            float(self.orientation_error[i]), int(self.iterations[i]),
                            int(self.restarts[i]), float(self.time[i]), REASONS[self.reason[i]],
-                           self.method, self.task, directions)
+                           self.method, self.task, directions)  # type: ignore[arg-type]
 

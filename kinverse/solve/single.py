@@ -29,7 +29,7 @@ from kinverse.solve._clik import solve_clik
 from kinverse.solve._restarts import MAX_JUMP, TIME_BUDGET
 from kinverse.solve.analytic._solve import solve_analytic, solve_analytic_within
 from kinverse.solve.analytic._solver import solve_lean
-from kinverse.solve.directions import task_directions
+from kinverse.solve.directions import DirectionsLater
 from kinverse.solve.multi import solve_frames
 from kinverse.solve.results import REASONS, SolveResult
 from kinverse.solve.settings import JointLimitMode, Method, SolverSettings, settings_for
@@ -172,10 +172,11 @@ _MAX_ITERATIONS, _MAX_RESTARTS, _JOINT_LIMITS, _SEED = (solve.__kwdefaults__[k] 
 
 
 def _explained(robot: Robot, T_d: FloatArray, result: SolveResult) -> SolveResult:
-    """A failed result with the task directions its q can and cannot move (:mod:`~kinverse.solve.directions`)."""
+    """A failed result with the task directions its q can and cannot move (:mod:`~kinverse.solve.directions`),
+    worked out when first read: the result is returned without them."""
     if result.success or result.task.axis is not None:
         return result
-    return replace(result, directions=task_directions(robot, result.q, T_d, result.task))
+    return replace(result, directions=DirectionsLater(robot, result.q, T_d, result.task))  # type: ignore[arg-type]
 
 
 def _solve_within(robot: Robot, target: ArrayLike, T_d: FloatArray, q0: ArrayLike | None, q_ref: FloatArray,
