@@ -67,7 +67,7 @@ def overruns(calls: int) -> list[dict]:
     rows = []
     # The closed forms run no iteration a budget could bind (and the Panda has none).
     for method in (m for m in METHODS if m != "analytic"):
-        solve(robot, far, method=method, time_budget=1e-3).directions  # warm-up (compilation, caches)
+        assert solve(robot, far, method=method, time_budget=1e-3).directions is not None  # warm-up (compilation)
         over, read = [], []
         for i in range(calls):
             target = far.copy()
