@@ -7,8 +7,10 @@ Run from the repository root (needs example-robot-data for Baxter):
 1. The serial calls (``converge``, ``ClosedLoop.step`` on Panda) against the checks the
    multi-frame branch added at the top of ``track``/``converge`` (timed alone: the serial
    path is otherwise the same code; ``ClosedLoop.step``'s fast path has no added check).
-2. A multi-frame step on Baxter's two hands (``ClosedLoop(model, law).step`` and ``track`` per
-   sample), next to the compiled serial step on one hand's chain.
+2. A multi-frame step on Baxter's two hands and talos's two hands (``ClosedLoop(model, law).step``
+   and ``track`` per sample) on the compiled task rows (``kinverse.clik.stacked``), next to the
+   same loop on the Python rows (``FramesLoop(..., compiled=False)``: every task's ``linearize``,
+   the path an axis task takes) and the compiled serial step on one hand's chain.
 
 Writes ``benchmarks/results/frames_loop.md``.
 """
@@ -59,29 +61,33 @@ def main() -> None:
     rows.append(("an empty call, for reference [us]", _best_us(lambda: None, 200000)))
 
     dist = importlib.metadata.distribution("example-robot-data")
-    path = next(str(dist.locate_file(f)) for f in dist.files or ()
-                if str(f).endswith("baxter_description/urdf/baxter.urdf"))
-    baxter = kv.Model.from_urdf(path)
-    hands = ["left_gripper", "right_gripper"]
-    Th = baxter.fk(baxter.home, hands)
-    targets = {f: Th[i] for i, f in enumerate(hands)}
-    multi = kv.ClosedLoop(baxter, law, dt=1e-3)
-    multi.step(baxter.home, targets)
-    rows.append(("multi-frame ClosedLoop.step, Baxter two hands, pose [us]",
-                 _best_us(lambda: multi.step(baxter.home, targets), 300)))
-    ends = Th.copy()
-    ends[:, :3, 3] += 0.05
-    lines = {f: trajectories.line(Th[i], ends[i], 0.2, 0.001) for i, f in enumerate(hands)}
-    run = kv.track(baxter, lines, baxter.home, kv.PseudoInverse(40.0))
-    rows.append(("multi-frame track, Baxter two hands, per sample [us]",
-                 _best_us(lambda: kv.track(baxter, lines, baxter.home, kv.PseudoInverse(40.0)), 1, 3)
-                 / run.steps))
-    chain = baxter.chain(hands[0])
-    cols = [baxter.joint_names.index(j) for j in chain.joint_names]
-    one = kv.ClosedLoop(chain, law, pose, dt=1e-3)
-    one.step(baxter.home[cols], Th[0])
-    rows.append(("serial ClosedLoop.step, one Baxter hand's chain, pose (compiled) [us]",
-                 _best_us(lambda: one.step(baxter.home[cols], Th[0]), 20000)))
+    files = {"baxter": ("baxter_description/urdf/baxter.urdf", ("left_gripper", "right_gripper")),
+             "talos": ("talos_data/robots/talos_reduced.urdf", ("gripper_left_base_link", "gripper_right_base_link"))}
+    for name, (tail, hands) in files.items():
+        path = next(str(dist.locate_file(f)) for f in dist.files or () if str(f).endswith(tail))
+        model = kv.Model.from_urdf(path)
+        home = np.clip(np.array(model.home, dtype=float), model.lower, model.upper)
+        Th = model.fk(home, list(hands))
+        targets = {f: Th[i] for i, f in enumerate(hands)}
+        ends = Th.copy()
+        ends[:, :3, 3] += 0.05
+        lines = {f: trajectories.line(Th[i], ends[i], 0.2, 0.001) for i, f in enumerate(hands)}
+        for compiled in (True, False):
+            rowsname = "compiled rows" if compiled else "Python rows"
+            multi = frames_loop.FramesLoop(model, law, dt=1e-3, compiled=compiled)
+            multi.step(home, targets)
+            rows.append((f"multi-frame ClosedLoop.step, {name} two hands, pose, {rowsname} [us]",
+                         _best_us(lambda m=multi, q=home, t=targets: m.step(q, t), 1000)))
+            run = frames_loop.track(model, lines, home, kv.PseudoInverse(40.0), compiled=compiled)
+            rows.append((f"multi-frame track, {name} two hands, per sample, {rowsname} [us]",
+                         _best_us(lambda m=model, q=home, lines=lines, c=compiled: frames_loop.track(
+                             m, lines, q, kv.PseudoInverse(40.0), compiled=c), 1, 3) / run.steps))
+        chain = model.chain(hands[0])
+        cols = [model.joint_names.index(j) for j in chain.joint_names]
+        one = kv.ClosedLoop(chain, law, pose, dt=1e-3)
+        one.step(home[cols], Th[0])
+        rows.append((f"serial ClosedLoop.step, one {name} hand's chain, pose (compiled) [us]",
+                     _best_us(lambda o=one, q=home[cols], T=Th[0]: o.step(q, T), 20000)))
 
     lines_md = ["# Several frames in the loop", "", *machine_lines(),
                 f"Command: `python {' '.join(sys.argv)}`", "", "| what | time |", "|---|---|"]

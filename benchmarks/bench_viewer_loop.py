@@ -5,10 +5,13 @@ Run from the repository root (needs example-robot-data for Baxter and Talos):
     python benchmarks/bench_viewer_loop.py
 
 The viewer steps every target frame at once at T = 1 ms in real time, so a step must cost
-well under a millisecond on a shared machine. Side by side, in one run: the viewer's step
-(``kinverse.viewer.plant.FramesPlant.stepper``) and ``kinverse.ClosedLoop(model, law).step``
-with the same law, tasks and targets (the same motion: ``tests/test_viewer.py`` holds them
-equal step for step), and the compiled serial step on Panda for scale. Best of 7 repeats.
+well under a millisecond on a shared machine. The viewer's step
+(``kinverse.viewer.plant.FramesPlant.stepper``) is the library's multi-frame step on compiled
+task rows (``kinverse.clik.stacked.StackedStep``) without the per-step checks. Side by side, in
+one run: that step, ``kinverse.ClosedLoop(model, law).step`` with the same law, tasks and
+targets given as a dict (the checked step: ``tests/test_viewer.py`` holds them equal step for
+step), the same on the Python rows (``FramesLoop(..., compiled=False)``), and the compiled
+serial step on Panda for scale. Best of 7 repeats.
 
 Writes ``benchmarks/results/viewer_loop.md``.
 """
@@ -25,6 +28,7 @@ from _machine import machine_lines
 
 import kinverse as kv
 from kinverse.clik import laws
+from kinverse.clik.frames_loop import FramesLoop
 from kinverse.viewer.plant import ChainPlant, FramesPlant, LoopSettings, law_for
 from kinverse.viewer.tree_frames import default_frames
 
@@ -40,7 +44,7 @@ def _best_us(fn, number: int, repeat: int = 7) -> float:
 def main() -> None:
     lines = ["# The viewer's multi-frame step", "", f"Command: `python {' '.join(sys.argv)}`", "",
              *machine_lines(),
-             "| robot | frames | law | viewer step [us] | ClosedLoop(model).step [us] | ratio |",
+             "| robot | frames | law | viewer step [us] | ClosedLoop(model).step [us] | Python rows step [us] |",
              "|---|---|---|---|---|---|"]
     for name, rest in ROBOTS.items():
         path = SHARE / rest
@@ -56,12 +60,15 @@ def main() -> None:
         for law in laws.names():
             settings = LoopSettings(law=law)
             step = plant.stepper(settings)
-            loop = kv.ClosedLoop(model, law_for(settings), {f: kv.Task.position() for f in frames}, dt=settings.dt)
+            tasks = {f: kv.Task.position() for f in frames}
+            loop = kv.ClosedLoop(model, law_for(settings), tasks, dt=settings.dt)
+            python = FramesLoop(model, law_for(settings), tasks, dt=settings.dt, compiled=False)
             q = np.array(model.home, dtype=float)
-            step(q, targets), loop.step(q, goal)
-            ours = _best_us(lambda s=step, q=q, t=targets: s(q, t), 200)
-            theirs = _best_us(lambda lp=loop, q=q, g=goal: lp.step(q, g), 200)
-            lines.append(f"| {name} | {len(frames)} | {law} | {ours:.1f} | {theirs:.1f} | {theirs / ours:.1f}x |")
+            step(q, targets), loop.step(q, goal), python.step(q, goal)
+            ours = _best_us(lambda s=step, q=q, t=targets: s(q, t), 500)
+            theirs = _best_us(lambda lp=loop, q=q, g=goal: lp.step(q, g), 500)
+            slow = _best_us(lambda lp=python, q=q, g=goal: lp.step(q, g), 500)
+            lines.append(f"| {name} | {len(frames)} | {law} | {ours:.1f} | {theirs:.1f} | {slow:.1f} |")
             print(lines[-1], flush=True)
     panda = kv.robots.load("panda")
     chain = ChainPlant(panda)
