@@ -692,3 +692,10 @@ def test_an_interrupted_track_keeps_the_old_run(capsys, tmp_path, monkeypatch):
     assert {p.name: p.read_bytes() for p in folder.iterdir()} == before
     assert check_outputs(folder) == ["q.csv", "error.png", "joints.png", "conditioning.png", "arm.png",
                                      "summary.json"]
+
+
+def test_track_a_law_the_loop_refuses_leaves_no_folder(capsys, tmp_path):
+    out = tmp_path / "o"
+    code, _, err = run(capsys, "track", "dexter", *LINE, "--controller", "dls", "--limits", "null_space", "--out", out)
+    assert_one_line_error(code, err, "null-space term")
+    assert not out.exists()  # the loop is built before its folder is made

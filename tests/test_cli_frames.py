@@ -310,6 +310,37 @@ def test_bad_track_frames_input(capsys, tmp_path, argv, fragment):
     assert not (tmp_path / "x").exists()
 
 
+def _no_run(*args, **kwargs):
+    raise AssertionError("the run started before its output folder was checked")
+
+
+@pytest.mark.parametrize("several", [False, True])
+@pytest.mark.parametrize("case", ["earlier run", "a file", "under a file"])
+def test_track_frames_checks_its_output_folder_before_the_run(capsys, tmp_path, monkeypatch, several, case):
+    from kinverse.cli import _track_frames
+    from kinverse.cli import track as track_command
+
+    # One frame of a tree runs on its chain (kinverse.cli.track), several as one task (_track_frames).
+    monkeypatch.setattr(_track_frames if several else track_command, "track", _no_run)
+    out = tmp_path / "out"
+    if case == "earlier run":
+        out.mkdir()
+        (out / "q.csv").write_text("an earlier run\n")
+    elif case == "a file":
+        out.write_text("not a folder\n")
+    else:
+        (tmp_path / "file").write_text("")
+        out = tmp_path / "file" / "out"
+    frames = ["--frame", "left_gripper", *(["--frame", "right_gripper"] if several else [])]
+    line = one_line_error(capsys, "track", _baxter(), *frames, "--line", 0.6, 0.3, 0.3, 0.6, 0.4, 0.3,
+                          "--q0", *["0"] * 17, "--no-plots", "--out", out)
+    fragment = {"earlier run": "--force", "a file": "cannot create", "under a file": "cannot create"}[case]
+    assert fragment in line
+    if case == "earlier run":
+        assert sorted(p.name for p in out.iterdir()) == ["q.csv"]
+        assert (out / "q.csv").read_text() == "an earlier run\n"
+
+
 def test_mjcf_without_mujoco_is_a_kinverse_error(capsys, monkeypatch):
     path = _pusher()
     monkeypatch.setitem(sys.modules, "mujoco", None)  # import mujoco now raises ImportError

@@ -8,6 +8,7 @@ from __future__ import annotations
 import argparse
 import csv
 import pathlib
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -16,6 +17,7 @@ from kinverse import plotting
 from kinverse._outputs import OutputSet
 from kinverse.cli import _common as common
 from kinverse.clik import laws, trajectories
+from kinverse.clik.closed_loop import ClosedLoop
 from kinverse.clik.frames_result import FramesTrackResult
 from kinverse.clik.loop import track
 from kinverse.clik.pathfile import path_poses, resample
@@ -24,7 +26,7 @@ from kinverse.exceptions import InputError
 from kinverse.model.tree import Model
 from kinverse.solve.multi import solve_frames
 
-__all__ = ["FRAMES_FILES", "controller", "run_frames", "task_of", "trajectory_of"]
+__all__ = ["FRAMES_FILES", "checked_outputs", "controller", "run_frames", "task_of", "trajectory_of"]
 
 Path = tuple[np.ndarray, np.ndarray, np.ndarray | None]
 
@@ -69,6 +71,31 @@ def task_of(args: argparse.Namespace) -> Task:
     if args.rows is not None:
         return Task.select(args.rows)
     return Task.position() if args.task == "position" else Task.pose()
+
+
+def checked_outputs(args: argparse.Namespace, subject: Any, law: Any, task: Any, plots: Sequence[str]) -> OutputSet:
+    """The files of a run, their folder checked before the run starts.
+
+    The files are q.csv, summary.json, ``plots`` (unless ``--no-plots``) and run.gif (with
+    ``--gif``). The loop of the run is built first: :class:`~kinverse.ClosedLoop` refuses a law,
+    limit policy or task as :func:`kinverse.track` would, so input the run would refuse leaves
+    no folder behind. Then the folder is created and checked: writable, and holding no earlier
+    run's files unless ``--force``.
+
+    Args:
+        args: The parsed arguments (``--out``, ``--force``, ``--no-plots``, ``--gif``, ``--dt``, ``--limits``).
+        subject: The robot, or the model of a run on several frames.
+        law: The control law.
+        task: The task, or ``{frame: Task}`` on a model.
+        plots: The plot files this kind of run writes.
+
+    Raises:
+        SolverError: for a law, policy or task the loop refuses.
+        InputError: for a folder that cannot be created or written, or an earlier run's files without ``--force``.
+    """
+    ClosedLoop(subject, law, task, args.dt, args.limits)
+    names = ["q.csv", "summary.json", *([] if args.no_plots else plots), *(["run.gif"] if args.gif else [])]
+    return OutputSet(args.out, names, force=args.force)
 
 
 def _start(model: Model, frame: str, pose: np.ndarray, task: Task) -> np.ndarray:
@@ -129,13 +156,12 @@ def run_frames(args: argparse.Namespace, model: Model, frames: list[str], path: 
     q0 = q0_given if q0_given is not None else _start(model, frames[0], trajectory.poses[0], task)
     others: Any = model.fk(q0, frames[1:]) if len(frames) > 1 else []
     held = {f: (T if task.has_orientation else T[:3, 3]) for f, T in zip(frames[1:], others)}
-    result = track(model, {frames[0]: trajectory, **held}, q0, law, dt=args.dt, task={f: task for f in frames},
-                   limits=args.limits)
+    tasks = {f: task for f in frames}
+    # Only now, with every input known good, is the output folder checked: before the run.
+    outputs = checked_outputs(args, model, law, tasks, FRAMES_FILES[2:])
+    result = track(model, {frames[0]: trajectory, **held}, q0, law, dt=args.dt, task=tasks, limits=args.limits)
     if result.steps == 0:
         raise InputError("the run diverged at its first step: check --q0 and the path")
-    # The folder after the run (seconds here): the loop checks its law and policies as it starts.
-    names = list(FRAMES_FILES[:2] if args.no_plots else FRAMES_FILES) + (["run.gif"] if args.gif else [])
-    outputs = OutputSet(args.out, names, force=args.force)
     error = _errors(result, task)
     desired = np.asarray(result.desired_poses[0])[..., :3, 3]
     final = error[-1]
@@ -152,7 +178,6 @@ def run_frames(args: argparse.Namespace, model: Model, frames: list[str], path: 
         "frame_errors": {f: {"final": float(final[k]), "max": float(error[:, k].max())} for k, f in enumerate(frames)},
         "joint_names": list(model.joint_names), "q0": q0.tolist(), "q_final": np.asarray(result.q[-1]).tolist(),
         "events": events,
-        "files": [str(outputs.folder / name) for name in names],
     }
     with outputs:
         outputs.write("q.csv", lambda tmp: _write_q_csv(tmp, model, result, desired, error))
@@ -164,6 +189,8 @@ def run_frames(args: argparse.Namespace, model: Model, frames: list[str], path: 
             if args.gif:
                 outputs.write("run.gif", lambda tmp: plotting.save_animation(
                     model, result.t, result.q, tmp, desired=desired[:, 0], frame=frames[0], show_progress=None))
+        summary["files"] = [str(outputs.folder / name)  # as kinverse track on one chain lists them
+                            for name in [*outputs.names[:-1], "summary.json", outputs.names[-1]]]
         outputs.write("summary.json", lambda tmp: pathlib.Path(tmp).write_text(common.to_json(summary) + "\n"))
     if args.json:
         common.print_json(summary)

@@ -16,9 +16,15 @@ from typing import Any
 import numpy as np
 
 from kinverse import plotting
-from kinverse._outputs import OutputSet
 from kinverse.cli import _common as common
-from kinverse.cli._track_frames import FRAMES_FILES, controller, run_frames, task_of, trajectory_of
+from kinverse.cli._track_frames import (
+    FRAMES_FILES,
+    checked_outputs,
+    controller,
+    run_frames,
+    task_of,
+    trajectory_of,
+)
 from kinverse.clik import laws
 from kinverse.clik.loop import track
 from kinverse.clik.pathfile import read_path_file
@@ -81,13 +87,8 @@ def register(sub: Any) -> None:
     p.add_argument("--gif", action="store_true", help="also write an animation run.gif")
 
 
-def _files(args: argparse.Namespace) -> list[str]:
-    names = ["q.csv", "summary.json"]
-    if not args.no_plots:
-        names += ["error.png", "joints.png", "conditioning.png", "arm.png"]
-    if args.gif:
-        names.append("run.gif")
-    return names
+#: The plots of a run on one chain.
+PLOTS = ("error.png", "joints.png", "conditioning.png", "arm.png")
 
 
 def _write_q_csv(path: str, robot: Robot, result: Any) -> None:
@@ -164,8 +165,8 @@ def run(args: argparse.Namespace) -> int:
     trajectory = trajectory_of(args, robot.fk(start)[:3, :3], path)
     q0 = q0_given if q0_given is not None else \
         common.start_configuration(robot, trajectory.poses[0], task, "the path's first point")
-    # Only now, with every input known good, is the output folder checked.
-    outputs = OutputSet(args.out, _files(args), force=args.force)
+    # Only now, with every input known good, is the output folder checked: before the run.
+    outputs = checked_outputs(args, robot, law, task, PLOTS)
     result = track(robot, trajectory, q0, law, dt=args.dt, task=task, limits=args.limits)
     error = np.asarray(result.error_norm, dtype=float)
     if error.size == 0:
