@@ -84,6 +84,20 @@ def test_batch_rows_equal_single_solves_and_seed_is_deterministic(baxter, rng):
     assert np.array_equal(public.q, batch.q)
 
 
+def test_a_frames_batch_reads_its_rows_as_every_batch_does(baxter, rng):
+    _, model = baxter
+    T = model.fk(_random_q(model, rng, 3), list(HANDS))
+    T[1, 0, :3, 3] += [5.0, 0.0, 0.0]  # row 1: the left hand out of reach
+    batch = solve_frames_batch(model, {"left_gripper": T[:, 0], "right_gripper": T[:, 1]}, seed=3, max_restarts=2)
+    assert len(batch) == 3 and batch.success_rate == pytest.approx(batch.success.mean())
+    for i in range(3):
+        single = solve_frames(model, {"left_gripper": T[i, 0], "right_gripper": T[i, 1]}, seed=3 + i, max_restarts=2)
+        assert batch.reason_names[i] == single.reason and np.array_equal(batch.q[i], single.q)
+        assert batch.iterations[i] == single.iterations
+        np.testing.assert_array_equal(batch.position_errors[i], single.position_errors)
+    assert batch.reason_names[1] == "unreachable"
+
+
 def test_success_rate_from_random_seeds(baxter, rng):
     """The benchmark runs thousands (benchmarks/bench_multi.py); here a small sample, all solved."""
     _, model = baxter

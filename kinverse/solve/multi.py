@@ -28,17 +28,19 @@ from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from kinverse.clik.multi import check_model
 from kinverse.clik.tasks import Task
 from kinverse.solve import _multi_lm as K
 from kinverse.solve._checks import check_seed
-from kinverse.solve._multi_setup import batch_targets, prepare
+from kinverse.solve._multi_setup import Problem, batch_targets, prepare
 from kinverse.solve._pool import batch_seeds, pool_shape
 from kinverse.solve.multi_results import FramesBatchResult, FramesResult
 
 __all__ = ["FramesBatchResult", "FramesResult", "solve_frames", "solve_frames_batch"]
+
+FloatArray = NDArray[np.float64]
 
 
 def solve_frames(
@@ -95,11 +97,8 @@ def solve_frames(
     problem = prepare(model, targets, q0, tasks, free, locked, (position_tolerance, orientation_tolerance,
                       max_iterations, max_restarts, attempt_iterations, time_budget), method, joint_limits, max_jump,
                       poses_checked=False)
-    key = check_seed(seed)
-    q_out = np.empty((1, model.dof))
-    errors = np.empty((1, len(problem.goal), 2))
-    stats = np.empty((1, K.N_STATS))
-    problem.run(np.array(problem.goal.poses)[np.newaxis], np.full(1, key, dtype=np.uint64), q_out, errors, stats)
+    seeds = np.full(1, check_seed(seed), dtype=np.uint64)
+    q_out, errors, stats = _solve_rows(problem, np.array(problem.goal.poses)[np.newaxis], seeds, 1, 1)
     return problem.result(q_out[0], errors[0], stats[0], time.perf_counter() - start)
 
 
@@ -163,21 +162,7 @@ def solve_frames_batch(
     N = stacked.shape[0]
     seed_array = batch_seeds(seeds, seed, N)
     workers, chunk_size = pool_shape(workers, chunk_size, N)
-    q_out = np.empty((N, model.dof))
-    errors = np.empty((N, len(problem.goal), 2))
-    stats = np.empty((N, K.N_STATS))
-
-    def run(lo: int) -> None:
-        hi = min(N, lo + chunk_size)
-        problem.run(stacked[lo:hi], seed_array[lo:hi], q_out[lo:hi], errors[lo:hi], stats[lo:hi])
-
-    if workers == 1 or N <= chunk_size:
-        for lo in range(0, N, chunk_size):
-            run(lo)
-    else:
-        with ThreadPoolExecutor(max_workers=workers) as pool:
-            for f in [pool.submit(run, lo) for lo in range(0, N, chunk_size)]:
-                f.result()
+    q_out, errors, stats = _solve_rows(problem, stacked, seed_array, workers, chunk_size)
     reason = stats[:, K.S_REASON].astype(np.int8)
     fields = {"q": q_out, "success": reason == K.CONVERGED,
               "position_errors": np.ascontiguousarray(errors[:, :, 0]),
@@ -189,3 +174,30 @@ def solve_frames_batch(
         a.setflags(write=False)
     return FramesBatchResult(**fields, elapsed=time.perf_counter() - start, frames=problem.goal.frames,
                              tasks=problem.goal.tasks, free=problem.subset.names(model))
+
+
+def _solve_rows(problem: Problem, poses: FloatArray, seeds: NDArray[np.uint64], workers: int,
+                chunk_size: int) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Solve every row of ``poses`` (N, k, 4, 4) with its seed, in chunks on ``workers`` threads.
+
+    Returns:
+        (q, errors, stats): coordinates (N, n), each frame's position and orientation errors
+        (N, k, 2) [m, rad], and the kernel's stats rows (N, ``N_STATS``).
+    """
+    N = poses.shape[0]
+    q_out = np.empty((N, problem.model.dof))
+    errors = np.empty((N, len(problem.goal), 2))
+    stats = np.empty((N, K.N_STATS))
+
+    def run(lo: int) -> None:
+        hi = min(N, lo + chunk_size)
+        problem.run(poses[lo:hi], seeds[lo:hi], q_out[lo:hi], errors[lo:hi], stats[lo:hi])
+
+    if workers == 1 or N <= chunk_size:
+        for lo in range(0, N, chunk_size):
+            run(lo)
+    else:
+        with ThreadPoolExecutor(max_workers=workers) as pool:
+            for f in [pool.submit(run, lo) for lo in range(0, N, chunk_size)]:
+                f.result()
+    return q_out, errors, stats

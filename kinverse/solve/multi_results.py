@@ -8,6 +8,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from kinverse.clik.tasks import Task
+from kinverse.solve.results import BatchRows
 
 __all__ = ["FramesBatchResult", "FramesResult"]
 
@@ -62,8 +63,10 @@ class FramesResult:
 
 
 @dataclass(frozen=True, eq=False)
-class FramesBatchResult:
+class FramesBatchResult(BatchRows):
     """Outcomes of :func:`solve_frames_batch`, one row per target set; arrays are read-only.
+
+    ``len``, ``reason_names`` and ``success_rate`` as for every batch (:class:`~kinverse.solve.results.BatchRows`).
 
     Attributes:
         q: (N, n).  success: (N,).  position_errors, orientation_errors: (N, k) [m], [rad].
@@ -85,11 +88,3 @@ class FramesBatchResult:
     frames: tuple[str, ...]
     tasks: tuple[Task, ...]
     free: tuple[str, ...]
-
-    def __len__(self) -> int:
-        return int(self.success.shape[0])
-
-    @property
-    def success_rate(self) -> float:
-        """Fraction of rows solved, in [0, 1] (1.0 for an empty batch)."""
-        return float(self.success.mean()) if len(self) else 1.0

@@ -15,7 +15,7 @@ from kinverse.solve.directions import DirectionsLater, TaskDirections
 if TYPE_CHECKING:
     from kinverse.model.robot import Robot
 
-__all__ = ["REASONS", "BatchResult", "SolveResult", "quick_result"]
+__all__ = ["REASONS", "BatchResult", "BatchRows", "SolveResult", "quick_result"]
 
 FloatArray = NDArray[np.float64]
 
@@ -121,8 +121,30 @@ def quick_result(q: FloatArray, success: bool, position_error: float, orientatio
     return result
 
 
+class BatchRows:
+    """What every batch result has, one row per target (:class:`BatchResult`, and
+    :class:`~kinverse.solve.multi_results.FramesBatchResult` for several frames): its length,
+    reasons by name and success rate, read from its ``success`` (N,) and ``reason`` (N,) fields."""
+
+    success: NDArray[np.bool_]
+    reason: NDArray[np.int8]
+
+    def __len__(self) -> int:
+        return int(self.success.shape[0])
+
+    @property
+    def reason_names(self) -> tuple[str, ...]:
+        """The reason of each row as a name from :data:`REASONS`."""
+        return tuple(REASONS[c] for c in self.reason)
+
+    @property
+    def success_rate(self) -> float:
+        """Fraction of rows solved, in [0, 1] (1.0 for an empty batch)."""
+        return float(self.success.mean()) if len(self) else 1.0
+
+
 @dataclass(frozen=True, eq=False)
-class BatchResult:
+class BatchResult(BatchRows):
     """Outcomes of :func:`solve_batch`, one row per target; arrays are read-only.
 
     Attributes:
@@ -160,22 +182,9 @@ class BatchResult:
     robot: Robot | None = field(default=None, repr=False)
     failed_targets: FloatArray | None = field(default=None, repr=False)
 
-    def __len__(self) -> int:
-        return int(self.success.shape[0])
-
     @cached_property
     def _failed_rows(self) -> NDArray[np.intp]:
         return np.flatnonzero(~self.success)
-
-    @property
-    def reason_names(self) -> tuple[str, ...]:
-        """The reason of each target as a name from :data:`REASONS`."""
-        return tuple(REASONS[c] for c in self.reason)
-
-    @property
-    def success_rate(self) -> float:
-        """Fraction of targets solved, in [0, 1] (1.0 for an empty batch)."""
-        return float(self.success.mean()) if len(self) else 1.0
 
     def __getitem__(self, i: int) -> SolveResult:
         """Row i as a :class:`SolveResult` (its ``time`` is the solver time of that row).
