@@ -6,7 +6,8 @@ task. Measured:
 
 1. each stage in this process, best of ``--repeats``: ``read_path_file``, ``path_poses``,
    ``resample``, ``trajectories.sampled``; and the same stages as kinverse did them before
-   they were vectorized (per-sample loops, the reference code is below) on a 10^5-row
+   they were vectorized (per-sample loops, the references in ``tests/pathfile_reference.py``
+   that the tests hold the vectorized code to) on a 10^5-row
    prefix (the loops are linear in N: the 10^6 figure is 10x that);
 2. the whole command, ``kinverse track panda --path FILE --dt 1e-3 --no-plots``, in a fresh
    process after one warm-up run on a 2,000-row prefix (numba's on-disk cache filled): wall
@@ -33,8 +34,10 @@ import numpy as np
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
+sys.path.insert(0, str(HERE.parent / "tests"))  # the per-sample reference loops the tests also use
 
 from _machine import machine_lines  # noqa: E402
+from pathfile_reference import resample_per_sample, rotation_rates_per_sample  # noqa: E402
 
 
 def _write_path(path: Path, rows: int) -> None:
@@ -42,36 +45,6 @@ def _write_path(path: Path, rows: int) -> None:
     a = 2 * np.pi * t / t[-1]
     xyz = np.column_stack([0.45 + 0.1 * np.cos(a), 0.1 * np.sin(a), 0.45 + 0.0 * a])
     np.savetxt(path, np.column_stack([t, xyz]), fmt="%.6f", delimiter=",", header="t,x,y,z", comments="")
-
-
-def _old_resample(t, poses, dt):
-    """resample() before vectorization: one so3_exp per output sample, one so3_log per segment."""
-    from kinverse.transforms import so3_exp, so3_log
-
-    span = float(t[-1] - t[0])
-    count = int(np.floor(span / dt + 1e-9)) + 1
-    times = t[0] + dt * np.arange(count)
-    out = np.tile(np.eye(4), (times.size, 1, 1))
-    for axis in range(3):
-        out[:, axis, 3] = np.interp(times, t, poses[:, axis, 3])
-    segment = np.clip(np.searchsorted(t, times, side="right") - 1, 0, t.size - 2)
-    s = (times - t[segment]) / (t[segment + 1] - t[segment])
-    logs = [so3_log(poses[k, :3, :3].T @ poses[k + 1, :3, :3]) for k in range(t.size - 1)]
-    for i, (k, sk) in enumerate(zip(segment, s)):
-        out[i, :3, :3] = poses[k, :3, :3] @ so3_exp(sk * logs[k])
-    return times - t[0], out
-
-
-def _old_rates(t, R):
-    """sampled()'s angular rates before vectorization: one so3_log per sample."""
-    from kinverse.transforms import so3_log
-
-    N = t.size
-    w = np.zeros((N, 3))
-    for k in range(N):
-        a, b = max(k - 1, 0), min(k + 1, N - 1)
-        w[k] = so3_log(R[b] @ R[a].T) / (t[b] - t[a])
-    return w
 
 
 def _best(call, repeats):
@@ -107,10 +80,10 @@ def old_stages(path: Path, prefix: int) -> list[tuple[str, float]]:
     poses = np.tile(np.eye(4), (t.size, 1, 1))
     poses[:, :3, 3] = xyz
     start = time.perf_counter()
-    times, out = _old_resample(t, poses, 1e-3)
+    times, out = resample_per_sample(t, poses, 1e-3)
     resample_s = time.perf_counter() - start
     start = time.perf_counter()
-    _old_rates(times, out[:, :3, :3])
+    rotation_rates_per_sample(times, out[:, :3, :3])
     rates_s = time.perf_counter() - start
     return [("resample (per-sample loop)", resample_s), ("sampled rates (per-sample loop)", rates_s)]
 

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from pathfile_reference import resample_per_sample
 
 from kinverse import InputError
 from kinverse.clik import pathfile
@@ -96,24 +97,6 @@ def test_fast_and_careful_csv_readers_agree(tmp_path):
 
 
 # ---------------------------------------------------------------------- vectorized resampling
-def _resample_per_sample(t, poses, dt):
-    """The per-sample loop resample() used before it was vectorized (the reference)."""
-    span = float(t[-1] - t[0])
-    count = int(np.floor(span / dt + 1e-9)) + 1
-    times = t[0] + dt * np.arange(count)
-    if times[-1] < t[-1] - 1e-9 * max(1.0, span):
-        times = np.append(times, t[-1])
-    out = np.tile(np.eye(4), (times.size, 1, 1))
-    for axis in range(3):
-        out[:, axis, 3] = np.interp(times, t, poses[:, axis, 3])
-    segment = np.clip(np.searchsorted(t, times, side="right") - 1, 0, t.size - 2)
-    s = (times - t[segment]) / (t[segment + 1] - t[segment])
-    logs = [so3_log(poses[k, :3, :3].T @ poses[k + 1, :3, :3]) for k in range(t.size - 1)]
-    for i, (k, sk) in enumerate(zip(segment, s)):
-        out[i, :3, :3] = poses[k, :3, :3] @ so3_exp(sk * logs[k])
-    return times - t[0], out
-
-
 def test_resample_equals_the_per_sample_loop():
     rng = np.random.default_rng(11)
     t = np.cumsum(rng.uniform(0.05, 0.3, 40))
@@ -123,7 +106,7 @@ def test_resample_equals_the_per_sample_loop():
     poses = np.stack([transform(so3_exp(a * w / np.linalg.norm(w)), rng.uniform(-1, 1, 3))
                       for a, w in zip(angles, axes)])
     times, out = pathfile.resample(t, poses, 0.01)
-    ref_times, ref = _resample_per_sample(t, poses, 0.01)
+    ref_times, ref = resample_per_sample(t, poses, 0.01)
     assert np.array_equal(times, ref_times)
     np.testing.assert_allclose(out, ref, rtol=0, atol=1e-12)
 

@@ -7,6 +7,7 @@ import pytest
 from helpers import random_q
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from pathfile_reference import rotation_rates_per_sample
 
 from kinverse import robots
 from kinverse import trajectories as tr
@@ -175,16 +176,6 @@ def test_bad_constructor_input(call):
 
 
 # ---------------------------------------------------------------------- batched SO(3), vectorized rates
-def _rotation_rates_per_sample(t, R):
-    """The per-sample loop sampled() used before it was vectorized (the reference)."""
-    N = t.size
-    w = np.zeros((N, 3))
-    for k in range(N):
-        a, b = max(k - 1, 0), min(k + 1, N - 1)
-        w[k] = so3_log(R[b] @ R[a].T) / (t[b] - t[a])
-    return w
-
-
 def _rotations_with_edge_angles(rng, n):
     axes = rng.normal(size=(n, 3))
     axes /= np.linalg.norm(axes, axis=1, keepdims=True)
@@ -208,7 +199,7 @@ def test_sampled_rates_equal_the_per_sample_loop():
     poses = np.tile(np.eye(4), (60, 1, 1))
     poses[:, :3, :3] = np.stack([so3_exp(v) for v in np.cumsum(rng.normal(0, 0.4, (60, 3)), axis=0)])
     traj = tr.sampled(t, poses)
-    np.testing.assert_allclose(traj.twists[:, 3:], _rotation_rates_per_sample(t, poses[:, :3, :3]),
+    np.testing.assert_allclose(traj.twists[:, 3:], rotation_rates_per_sample(t, poses[:, :3, :3]),
                                rtol=0, atol=1e-12)
 
 
