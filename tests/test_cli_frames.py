@@ -257,6 +257,7 @@ def test_track_several_frames_holds_the_others(capsys, tmp_path, law, tolerance,
     np.testing.assert_allclose(poses[:, 1, :3, 3], np.tile(s.fk(q0, "right_gripper")[:3, 3], (len(q), 1)), atol=1e-6)
     files = ["arm.png", "error.png", "manifest.json", "q.csv", "summary.json"] + (["run.gif"] if gif else [])
     assert sorted(p.name for p in out.iterdir()) == sorted(files)
+    assert sorted(os.path.basename(f) for f in data["files"]) == sorted(files)  # as a one-chain run lists them
 
 
 # ---------------------------------------------------------------------------- bad input

@@ -26,7 +26,8 @@ from kinverse.exceptions import InputError
 from kinverse.model.tree import Model
 from kinverse.solve.multi import solve_frames
 
-__all__ = ["FRAMES_FILES", "checked_outputs", "controller", "run_frames", "task_of", "trajectory_of"]
+__all__ = ["FRAMES_FILES", "checked_outputs", "controller", "event_rows", "report", "run_frames", "task_of",
+           "trajectory_of", "write_plots", "write_summary"]
 
 Path = tuple[np.ndarray, np.ndarray, np.ndarray | None]
 
@@ -98,6 +99,58 @@ def checked_outputs(args: argparse.Namespace, subject: Any, law: Any, task: Any,
     return OutputSet(args.out, names, force=args.force)
 
 
+def write_plots(outputs: OutputSet, figures: dict[str, Any]) -> None:
+    """Each figure as ``KEY.png`` in the run's files."""
+    for key, fig in figures.items():
+        def save(tmp: str, f: Any = fig) -> None:
+            plotting.save_figure(f, tmp)
+        outputs.write(f"{key}.png", save)
+
+
+def write_summary(outputs: OutputSet, summary: dict[str, Any]) -> None:
+    """summary.json, the last file of the run: its ``files`` are those written, itself and the manifest."""
+    summary["files"] = [str(outputs.folder / name) for name in [*outputs.names[:-1], "summary.json", outputs.names[-1]]]
+    outputs.write("summary.json", lambda tmp: pathlib.Path(tmp).write_text(common.to_json(summary) + "\n"))
+
+
+def event_rows(events: Sequence[Any], joint_names: Sequence[str]) -> list[dict[str, Any]]:
+    """The run's events for summary.json: step, kind and the joint's name (None for none)."""
+    return [{"step": e.step, "kind": e.kind, "joint": None if e.joint < 0 else joint_names[e.joint]} for e in events]
+
+
+def report(args: argparse.Namespace, outputs: OutputSet, summary: dict[str, Any], ran: str,
+           errors: Sequence[str]) -> int:
+    """Print a written run (its summary as JSON with ``--json``); 0 within tolerance, 1 diverged or outside it.
+
+    Args:
+        args: The parsed arguments.
+        outputs: The run's files, written.
+        summary: What summary.json holds.
+        ran: What ran with which law, e.g. ``"panda tracked with dls"``.
+        errors: The lines that give the errors.
+    """
+    success = bool(summary["success"])
+    if args.json:
+        common.print_json(summary)
+        return 0 if success else 1
+    diverged = summary["diverged_at"] is not None
+    verdict = "diverged" if diverged else ("within tolerance" if success else "outside tolerance")
+    print(f"{ran} (gain {args.gain:g}, dt {args.dt:g} s): {verdict}")
+    print(f"  {summary['steps']} steps, status {summary['status']}"
+          + (f", diverged at step {summary['diverged_at']}" if diverged else ""))
+    for line in errors:
+        print(line)
+    events = summary["events"]
+    for event in events[:10]:
+        print(f"  event: step {event['step']}: {event['kind']}"
+              + ("" if event["joint"] is None else f" {event['joint']}"))
+    if len(events) > 10:
+        print(f"  ... {len(events) - 10} more events in summary.json")
+    print(f"  wrote {len(summary['files'])} files to {outputs.folder}/: "
+          + ", ".join(pathlib.Path(f).name for f in summary["files"]))
+    return 0 if success else 1
+
+
 def _start(model: Model, frame: str, pose: np.ndarray, task: Task) -> np.ndarray:
     """A configuration with ``frame`` at the path's first pose (the others wherever that puts them)."""
     target = pose if task.has_orientation else pose[:3, 3]
@@ -167,8 +220,6 @@ def run_frames(args: argparse.Namespace, model: Model, frames: list[str], path: 
     final = error[-1]
     diverged = result.diverged_at is not None
     success = bool(not diverged and np.all(final <= args.tolerance))
-    events = [{"step": e.step, "kind": e.kind, "joint": None if e.joint < 0 else model.joint_names[e.joint]}
-              for e in result.events]
     summary = {
         "robot": model.name, "frames": frames, "controller": args.controller or "transpose-robust",
         "gain": args.gain, "dt": args.dt, "task": task.name, "rows": list(task.rows), "steps": result.steps,
@@ -177,36 +228,17 @@ def run_frames(args: argparse.Namespace, model: Model, frames: list[str], path: 
         "rms_error": float(np.sqrt(np.mean(error**2))), "tolerance": args.tolerance, "success": success,
         "frame_errors": {f: {"final": float(final[k]), "max": float(error[:, k].max())} for k, f in enumerate(frames)},
         "joint_names": list(model.joint_names), "q0": q0.tolist(), "q_final": np.asarray(result.q[-1]).tolist(),
-        "events": events,
+        "events": event_rows(result.events, model.joint_names),
     }
     with outputs:
         outputs.write("q.csv", lambda tmp: _write_q_csv(tmp, model, result, desired, error))
         if not args.no_plots:
-            for key, fig in _figures(model, result, desired, error, args.tolerance).items():
-                def save(tmp: str, f: Any = fig) -> None:
-                    plotting.save_figure(f, tmp)
-                outputs.write(f"{key}.png", save)
+            write_plots(outputs, _figures(model, result, desired, error, args.tolerance))
             if args.gif:
                 outputs.write("run.gif", lambda tmp: plotting.save_animation(
                     model, result.t, result.q, tmp, desired=desired[:, 0], frame=frames[0], show_progress=None))
-        summary["files"] = [str(outputs.folder / name)  # as kinverse track on one chain lists them
-                            for name in [*outputs.names[:-1], "summary.json", outputs.names[-1]]]
-        outputs.write("summary.json", lambda tmp: pathlib.Path(tmp).write_text(common.to_json(summary) + "\n"))
-    if args.json:
-        common.print_json(summary)
-        return 0 if success else 1
-    verdict = "diverged" if diverged else ("within tolerance" if success else "outside tolerance")
-    print(f"{model.name}: {frames[0]} tracked" + (f", {', '.join(frames[1:])} held" if len(frames) > 1 else "")
-          + f", with {summary['controller']} "
-          f"(gain {args.gain:g}, dt {args.dt:g} s): {verdict}")
-    print(f"  {result.steps} steps, status {result.status}"
-          + (f", diverged at step {result.diverged_at}" if diverged else ""))
-    for k, f in enumerate(frames):
-        print(f"  {f}: error final {final[k]:.3e}, max {error[:, k].max():.3e} (tolerance {args.tolerance:g})")
-    for event in events[:10]:
-        print(f"  event: step {event['step']}: {event['kind']}" + (f" {event['joint']}" if event["joint"] else ""))
-    if len(events) > 10:
-        print(f"  ... {len(events) - 10} more events in summary.json")
-    print(f"  wrote {len(summary['files'])} files to {outputs.folder}/: "
-          + ", ".join(pathlib.Path(f).name for f in summary["files"]))
-    return 0 if success else 1
+        write_summary(outputs, summary)
+    held_text = f", {', '.join(frames[1:])} held" if len(frames) > 1 else ""
+    return report(args, outputs, summary, f"{model.name}: {frames[0]} tracked{held_text}, with {summary['controller']}",
+                  [f"  {f}: error final {final[k]:.3e}, max {error[:, k].max():.3e} (tolerance {args.tolerance:g})"
+                   for k, f in enumerate(frames)])

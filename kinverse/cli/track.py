@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import argparse
 import csv
-import pathlib
 from typing import Any
 
 import numpy as np
@@ -21,9 +20,13 @@ from kinverse.cli._track_frames import (
     FRAMES_FILES,
     checked_outputs,
     controller,
+    event_rows,
+    report,
     run_frames,
     task_of,
     trajectory_of,
+    write_plots,
+    write_summary,
 )
 from kinverse.clik import laws
 from kinverse.clik.loop import track
@@ -108,11 +111,6 @@ def _write_q_csv(path: str, robot: Robot, result: Any) -> None:
             handle.write("".join(map(row.__mod__, map(tuple, block))))
 
 
-def _event_text(event: Any, robot: Robot) -> str:
-    joint = "" if event.joint < 0 else f" {robot.joint_names[event.joint]}"
-    return f"step {event.step}: {event.kind}{joint}"
-
-
 def _task(args: argparse.Namespace, robot: Robot) -> Any:
     task = task_of(args)
     try:
@@ -185,14 +183,10 @@ def run(args: argparse.Namespace) -> int:
                 figures["arm"] = plotting.plot_model(
                     model, q_last, frames, desired=result.desired_poses, actual=robot.fk(result.q),
                     title=f"{model.name} at t = {float(result.t[-1]):.3g} s").figure
-            for key, fig in figures.items():
-                def save(tmp: str, f: Any = fig) -> None:
-                    plotting.save_figure(f, tmp)
-                outputs.write(f"{key}.png", save)
+            write_plots(outputs, figures)
             if args.gif:
                 outputs.write("run.gif", lambda tmp: plotting.save_animation(
                     robot, result.t, result.q, tmp, desired=result.desired_poses, show_progress=None))
-        files = [*outputs.names[:-1], "summary.json", outputs.names[-1]]  # summary.json comes next
         summary = {
             "robot": robot.name,
             **({"frame": frames[0], "joint_names": list(robot.joint_names)} if frames else {}),
@@ -211,24 +205,9 @@ def run(args: argparse.Namespace) -> int:
             "success": success,
             "q0": np.asarray(q0).tolist(),
             "q_final": np.asarray(result.q[-1]).tolist(),
-            "events": [{"step": e.step, "kind": e.kind,
-                        "joint": None if e.joint < 0 else robot.joint_names[e.joint]} for e in result.events],
-            "files": [str(outputs.folder / name) for name in files],
+            "events": event_rows(result.events, robot.joint_names),
         }
-        outputs.write("summary.json", lambda tmp: pathlib.Path(tmp).write_text(common.to_json(summary) + "\n"))
-    if args.json:
-        common.print_json(summary)
-        return 0 if success else 1
-    verdict = "diverged" if diverged else ("within tolerance" if success else "outside tolerance")
-    print(f"{robot.name}{f' {frames[0]!r}' if frames else ''} tracked with {summary['controller']} (gain {args.gain:g}, dt {args.dt:g} s): {verdict}")
-    print(f"  {summary['steps']} steps, status {summary['status']}"
-          + (f", diverged at step {summary['diverged_at']}" if diverged else ""))
-    print(f"  error: final {final_error:.3e} m, max {summary['max_error']:.3e} m, "
-          f"rms {summary['rms_error']:.3e} m (tolerance {args.tolerance:g} m)")
-    for event in result.events[:10]:
-        print(f"  event: {_event_text(event, robot)}")
-    if len(result.events) > 10:
-        print(f"  ... {len(result.events) - 10} more events in summary.json")
-    print(f"  wrote {len(summary['files'])} files to {outputs.folder}/: "
-          + ", ".join(pathlib.Path(f).name for f in summary["files"]))
-    return 0 if success else 1
+        write_summary(outputs, summary)
+    return report(args, outputs, summary, f"{robot.name}{f' {frames[0]!r}' if frames else ''} tracked with "
+                  f"{summary['controller']}", [f"  error: final {final_error:.3e} m, max {summary['max_error']:.3e} m, "
+                                               f"rms {summary['rms_error']:.3e} m (tolerance {args.tolerance:g} m)"])
