@@ -603,8 +603,8 @@ def test_the_tree_loop_steps_the_library_multi_frame_task(task: str) -> None:
 
 
 def test_the_tree_loop_moves_as_the_library_closed_loop_on_a_model() -> None:
-    """Every registered law: the viewer's fast multi-frame step follows kinverse.ClosedLoop on the
-    Model (the library's multi-frame loop, about ten times dearer per step) step for step."""
+    """Every registered law: the viewer's step (the library's step without its checks, FramesLoop.step_of)
+    follows the checked kinverse.ClosedLoop on the Model step for step."""
     from kinverse.clik import laws
     from kinverse.viewer.plant import FramesPlant, law_for
 
