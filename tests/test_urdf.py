@@ -234,7 +234,7 @@ def _joint(name, kind, parent, child, mimic=None, axis="0 0 1"):
 def test_the_solvers_read_each_coordinates_kind_from_the_packed_chain(joints, tip, kinds):
     """The kernels' per-coordinate prismatic mask (restart windows, whole-turn folding) equals the
     robot's, also in the coupled layout, where the packed joint rows are not the coordinates."""
-    from kinverse.model._kernels import coordinate_prismatic
+    from kinverse.model._layout import coordinate_prismatic
 
     links = "".join(f'<link name="{n}"/>' for n in "abcdef")
     robot = Robot.from_urdf(urdf(links + "".join(_joint(*j) for j in joints)), base_link="a", tip_link=tip)

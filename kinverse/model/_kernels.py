@@ -1,26 +1,27 @@
 """Compiled kernels of forward kinematics and the geometric Jacobian.
 
 Private: the public entry points are the methods of :class:`kinverse.Robot`. The chain
-arrives packed in one array ``chain``, because each array argument costs numba's
-dispatcher about 0.1 us. Two layouts, told apart by ``chain[0, 3, 3]``:
+arrives packed (``chain``), because each array argument costs numba's dispatcher about
+0.1 us. Two layouts, told apart by their numba type when a kernel compiles (the small
+overloads :func:`joints_of`, :func:`joint_values`, :func:`joint_jacobian`,
+:func:`fold_jacobian`, :func:`chain_dof` and :func:`coordinate_prismatic` are resolved
+then), so that a kernel compiled for a plain chain holds no code of the coupled one (which
+had made every plain walk about 12 % slower, and every kernel longer to compile):
 
-- *plain* (every joint is its own coordinate), shape (n + 2, 4, 4): ``chain[i]`` for i < n is
-  joint i's origin with its last row replaced by (axis x, axis y, axis z, 1.0 if prismatic
-  else 0.0); ``chain[n]`` is the base and ``chain[n + 1]`` the tool transform.
-- *coupled* (some joints mimic others), shape (2 m + 2, 4, 4) for m moving joints: rows
-  i < m as above with the flag 2.0 (revolute) or 3.0 (prismatic); row m + i holds joint i's
-  coupling ``value = multiplier * q[index] + offset`` as ``[0, 0] = index``,
-  ``[0, 1] = multiplier``, ``[0, 2] = offset``, and ``[1, 0]`` = n, the number of
-  coordinates; row m + c, c < n, also holds ``[2, 0]`` = 1.0 if coordinate c is prismatic
-  (:func:`coordinate_prismatic`); ``chain[2 m]`` is the base and ``chain[2 m + 1]`` the tool. A coupled joint's
-  motion enters column ``index`` of the Jacobian, scaled by its multiplier.
+- *plain* (every joint is its own coordinate), one array of shape (n + 2, 4, 4): ``chain[i]``
+  for i < n is joint i's origin with its last row replaced by (axis x, axis y, axis z, 1.0 if
+  prismatic else 0.0); ``chain[n]`` is the base and ``chain[n + 1]`` the tool transform.
+- *coupled* (some joints mimic others), a tuple ``(joints, coupling, kinds)`` for m moving
+  joints and n coordinates: ``joints`` (m + 2, 4, 4) is the plain layout of the moving joints;
+  ``coupling`` (m, 3) holds each joint's ``value = multiplier * q[index] + offset`` as
+  (index, multiplier, offset); ``kinds`` (n,) is 1.0 where coordinate c is prismatic. A
+  coupled joint's motion enters column ``index`` of the Jacobian, scaled by its multiplier.
 
 Every kernel is compiled with ``nogil`` (batches can run on threads) and ``cache``. The ones
 other kernels call (``fk``, ``fk_jacobian``, ``rotate``, ``pose_error``, ``rotation_log``,
 ``all_finite``) are inlined into their callers, here and in other modules: numba links a call
 to another compiled function to whichever copy of it the process loaded first, and two copies
-may differ in the last bit, which made solver results depend on what had run before (the
-coupled walk, the rarer layout, is the one exception: see :func:`_coupled_walk`). An
+may differ in the last bit, which made solver results depend on what had run before. An
 inlined copy lives in its caller's cache, which numba checks against the caller's file only;
 :mod:`kinverse._numba_cache` stamps each cache with the files its code comes from as well.
 The kernels Python calls with one configuration are in :mod:`kinverse.model._single`.
@@ -35,6 +36,8 @@ import math
 
 import numpy as np
 from numba import njit
+
+from kinverse.model._layout import chain_dof, fold_jacobian, joint_jacobian, joint_values, joints_of
 
 _OPTIONS = {"cache": True, "nogil": True, "fastmath": False, "error_model": "numpy"}
 
@@ -185,123 +188,11 @@ def _chain_walk(chain, q, T_out, J_out, frames_out, mode):
 
 
 @njit(inline="always", **_OPTIONS)
-def chain_dof(chain):
-    """Number of coordinates n of a packed chain, either layout."""
-    if chain[0, 3, 3] >= 2.0:
-        return int(chain[(chain.shape[0] - 2) // 2, 1, 0])
-    return chain.shape[0] - 2
-
-
-@njit(inline="always", **_OPTIONS)
-def coordinate_prismatic(chain, out):
-    """Fill ``out`` (n,) with whether each coordinate of a packed chain is prismatic, either layout.
-
-    Plain layout: coordinate i is joint i (its flag ``chain[i, 3, 3]``). Coupled layout: the
-    flags of rows i < m are joints', not coordinates' (a coordinate may be a joint off the
-    chain), so the kind of coordinate c is kept at ``chain[m + c, 2, 0]`` (n <= m).
-    """
-    if chain[0, 3, 3] >= 2.0:
-        m = (chain.shape[0] - 2) // 2
-        for c in range(out.shape[0]):
-            out[c] = chain[m + c, 2, 0] != 0.0
-    else:
-        for c in range(out.shape[0]):
-            out[c] = chain[c, 3, 3] != 0.0
-
-
-@njit(**_OPTIONS)
-def _coupled_walk(chain, q, T_out, J_out, frames_out, mode):
-    """The walk of :func:`_chain_walk` for the coupled layout (mimic joints).
-
-    Not inlined, unlike the other shared kernels: inlined, its body was compiled again into
-    every kernel that walks a chain (a cold first solve took 44 s instead of 27 s), for the
-    rarer layout. Its compiled copies are alike to the bit (no fast-math), which the
-    kernel-order test of the solvers checks on a chain with a mimic joint.
-
-    Joint i moves by ``multiplier_i * q[index_i] + offset_i``; its Jacobian column is added,
-    times the multiplier, to column ``index_i``.
-    """
-    m = (chain.shape[0] - 2) // 2
-    base = chain[2 * m]
-    tool = chain[2 * m + 1]
-    R, A, p = np.empty((3, 3)), np.empty((3, 3)), np.empty(3)
-    for r in range(3):
-        p[r] = base[r, 3]
-        for c in range(3):
-            R[r, c] = base[r, c]
-    points = np.empty((m, 6))
-    for i in range(m):
-        o = chain[i]
-        coupling = chain[m + i]
-        value = coupling[0, 1] * q[int(coupling[0, 0])] + coupling[0, 2]
-        ux, uy, uz = o[3, 0], o[3, 1], o[3, 2]
-        for r in range(3):
-            for c in range(3):
-                A[r, c] = R[r, 0] * o[0, c] + R[r, 1] * o[1, c] + R[r, 2] * o[2, c]
-            points[i, r] = p[r] + R[r, 0] * o[0, 3] + R[r, 1] * o[1, 3] + R[r, 2] * o[2, 3]
-            points[i, 3 + r] = A[r, 0] * ux + A[r, 1] * uy + A[r, 2] * uz
-        if o[3, 3] == 3.0:
-            for r in range(3):
-                p[r] = points[i, r] + points[i, 3 + r] * value
-                for c in range(3):
-                    R[r, c] = A[r, c]
-        else:
-            R[0, 0], R[0, 1], R[0, 2], R[1, 0], R[1, 1], R[1, 2], R[2, 0], R[2, 1], R[2, 2] = rotate(
-                A[0, 0], A[0, 1], A[0, 2], A[1, 0], A[1, 1], A[1, 2], A[2, 0], A[2, 1], A[2, 2],
-                ux, uy, uz, math.cos(value), math.sin(value))
-            for r in range(3):
-                p[r] = points[i, r]
-        if mode == 2:
-            f = frames_out[i]
-            for r in range(3):
-                f[r, 3] = p[r]
-                f[3, r] = 0.0
-                for c in range(3):
-                    f[r, c] = R[r, c]
-            f[3, 3] = 1.0
-    for r in range(3):
-        for c in range(4):
-            T_out[r, c] = R[r, 0] * tool[0, c] + R[r, 1] * tool[1, c] + R[r, 2] * tool[2, c]
-        T_out[r, 3] += p[r]
-        T_out[3, r] = 0.0
-    T_out[3, 3] = 1.0
-    if mode == 1:
-        for r in range(6):
-            for c in range(J_out.shape[1]):
-                J_out[r, c] = 0.0
-        ex, ey, ez = T_out[0, 3], T_out[1, 3], T_out[2, 3]
-        for i in range(m):
-            k = int(chain[m + i, 0, 0])
-            f = chain[m + i, 0, 1]
-            zx, zy, zz = points[i, 3], points[i, 4], points[i, 5]
-            if chain[i, 3, 3] == 3.0:
-                J_out[0, k] += f * zx
-                J_out[1, k] += f * zy
-                J_out[2, k] += f * zz
-            else:
-                dx, dy, dz = ex - points[i, 0], ey - points[i, 1], ez - points[i, 2]
-                J_out[0, k] += f * (zy * dz - zz * dy)
-                J_out[1, k] += f * (zz * dx - zx * dz)
-                J_out[2, k] += f * (zx * dy - zy * dx)
-                J_out[3, k] += f * zx
-                J_out[4, k] += f * zy
-                J_out[5, k] += f * zz
-
-
-@njit(inline="always", **_OPTIONS)
-def _walk(chain, q, T_out, J_out, frames_out, mode):
-    if chain[0, 3, 3] >= 2.0:
-        _coupled_walk(chain, q, T_out, J_out, frames_out, mode)
-    else:
-        _chain_walk(chain, q, T_out, J_out, frames_out, mode)
-
-
-@njit(inline="always", **_OPTIONS)
 def fk(chain, q, T_out):
     """Tool pose into T_out (4, 4); False when q has the wrong length or NaN or infinity."""
     if q.shape[0] != chain_dof(chain) or not all_finite(q):
         return False
-    _walk(chain, q, T_out, T_out, T_out[np.newaxis], 0)
+    _chain_walk(joints_of(chain), joint_values(chain, q), T_out, T_out, T_out[np.newaxis], 0)
     return True
 
 
@@ -310,7 +201,9 @@ def fk_jacobian(chain, q, T_out, J_out):
     """Tool pose into T_out (4, 4) and Jacobian into J_out (6, n); False on a bad q."""
     if q.shape[0] != chain_dof(chain) or J_out.shape[1] != q.shape[0] or not all_finite(q):
         return False
-    _walk(chain, q, T_out, J_out, T_out[np.newaxis], 1)
+    J_joints = joint_jacobian(chain, J_out)
+    _chain_walk(joints_of(chain), joint_values(chain, q), T_out, J_joints, T_out[np.newaxis], 1)
+    fold_jacobian(chain, J_joints, J_out)
     return True
 
 
@@ -319,7 +212,7 @@ def frames(chain, q, T_out, frames_out):
     """Joint frames after each joint's motion into frames_out (m, 4, 4), tool pose into T_out."""
     if q.shape[0] != chain_dof(chain) or not all_finite(q):
         return False
-    _walk(chain, q, T_out, T_out, frames_out, 2)
+    _chain_walk(joints_of(chain), joint_values(chain, q), T_out, T_out, frames_out, 2)
     return True
 
 
@@ -327,9 +220,8 @@ def frames(chain, q, T_out, frames_out):
 def fk_batch(chain, Q, T_out):
     """Tool poses (N, 4, 4) for configurations Q (N, n); index of the first bad row or -1."""
     for k in range(Q.shape[0]):
-        if not all_finite(Q[k]):
+        if not fk(chain, Q[k], T_out[k]):
             return k
-        _walk(chain, Q[k], T_out[k], T_out[k], T_out[k:k + 1], 0)
     return -1
 
 
@@ -337,9 +229,8 @@ def fk_batch(chain, Q, T_out):
 def fk_jacobian_batch(chain, Q, T_out, J_out):
     """Tool poses (N, 4, 4) and Jacobians (N, 6, n); index of the first bad row or -1."""
     for k in range(Q.shape[0]):
-        if not all_finite(Q[k]):
+        if not fk_jacobian(chain, Q[k], T_out[k], J_out[k]):
             return k
-        _walk(chain, Q[k], T_out[k], J_out[k], T_out[k:k + 1], 1)
     return -1
 
 

@@ -14,9 +14,11 @@ from numpy.typing import NDArray
 
 from kinverse.model.joints import Joint
 
-__all__ = ["CompiledChain", "compile_chain"]
+__all__ = ["CompiledChain", "PackedChain", "compile_chain"]
 
 FloatArray = NDArray[np.float64]
+#: A chain as the kernels take it: one array (plain) or (joints, coupling, kinds) (mimic joints).
+PackedChain = FloatArray | tuple[FloatArray, FloatArray, FloatArray]
 
 
 @dataclass(frozen=True, eq=False)
@@ -24,9 +26,10 @@ class CompiledChain:
     """The flat form of a serial chain (read-only except where stated).
 
     Attributes:
-        packed: The chain for the kernels, (n + 2, 4, 4) or (2 m + 2, 4, 4) with mimic
-            joints (layout in :mod:`kinverse.model._kernels`). Left writable because numba
-            dispatches read-only arrays more slowly; never write it.
+        packed: The chain for the kernels: an array (n + 2, 4, 4), or with mimic joints the
+            tuple (joints (m + 2, 4, 4), coupling (m, 3), kinds (n,)) (layouts in
+            :mod:`kinverse.model._kernels`). Left writable because numba dispatches
+            read-only arrays more slowly; never write it.
         limits: Position limits (2, n) of the coordinates, rows (lower, upper); writable for
             the same reason, never written.
         origins: Origins (m, 4, 4) of the m moving joints, base to tool.
@@ -37,7 +40,7 @@ class CompiledChain:
         coupled: Whether any joint mimics another (the coupled layout).
     """
 
-    packed: FloatArray
+    packed: PackedChain
     limits: FloatArray
     origins: FloatArray
     axes: FloatArray
@@ -45,6 +48,11 @@ class CompiledChain:
     multiplier: FloatArray
     offset: FloatArray
     coupled: bool
+
+    @property
+    def packed_arrays(self) -> tuple[FloatArray, ...]:
+        """The arrays of ``packed`` (one, or three with mimic joints), for hashing and copying."""
+        return self.packed if isinstance(self.packed, tuple) else (self.packed,)
 
 
 def compile_chain(joints: tuple[Joint, ...], coordinate: list[int], multiplier: list[float],
@@ -73,19 +81,16 @@ def compile_chain(joints: tuple[Joint, ...], coordinate: list[int], multiplier: 
     shift = np.array(offset, dtype=float)
     coupled = not (m == dof and np.array_equal(index, np.arange(m)) and np.all(factor == 1.0)
                    and np.all(shift == 0.0))
-    rows = 2 * m + 2 if coupled else m + 2
-    packed = np.zeros((rows, 4, 4))
-    packed[:m] = origins
-    packed[:m, 3, :3] = axes
-    packed[:m, 3, 3] = prismatic + (2.0 if coupled else 0.0)
+    joints_array = np.zeros((m + 2, 4, 4))
+    joints_array[:m] = origins
+    joints_array[:m, 3, :3] = axes
+    joints_array[:m, 3, 3] = prismatic
+    joints_array[m] = base
+    joints_array[m + 1] = tool
+    packed: PackedChain = joints_array
     if coupled:
-        packed[m:2 * m, 0, 0] = index
-        packed[m:2 * m, 0, 1] = factor
-        packed[m:2 * m, 0, 2] = shift
-        packed[m:2 * m, 1, 0] = dof
-        packed[m:m + dof, 2, 0] = np.asarray(prismatic_coordinates, dtype=float)  # the kinds of q
-    packed[-2] = base
-    packed[-1] = tool
+        coupling = np.ascontiguousarray(np.stack([index.astype(float), factor, shift], axis=1))
+        packed = (joints_array, coupling, np.array(prismatic_coordinates, dtype=float))
     limits = np.stack([lower, upper]).astype(float)
     for arr in (origins, axes, index, factor, shift):
         arr.setflags(write=False)

@@ -30,7 +30,7 @@ from kinverse._validate import real_array, real_scalar
 from kinverse.exceptions import InputError, ModelError
 from kinverse.model import _kernels, _single
 from kinverse.model._chain import fold, home_configuration, joint_tuple, lock_values, read_only
-from kinverse.model.compiled import CompiledChain, compile_chain
+from kinverse.model.compiled import CompiledChain, PackedChain, compile_chain
 from kinverse.model.description import Description, resolve_couplings
 from kinverse.model.dh import DHRow, dh_joints
 from kinverse.model.joints import MAX_OFFSET, Joint, JointKind, Mimic, rigid
@@ -81,7 +81,7 @@ class Robot:
     coordinates: tuple[Joint, ...] = field(init=False, repr=False)
     locked: tuple[tuple[str, float], ...] = field(init=False, repr=False)
     compiled: CompiledChain = field(init=False, repr=False)
-    packed: FloatArray = field(init=False, repr=False)
+    packed: PackedChain = field(init=False, repr=False)
     _j_shape: tuple[int, int] = field(init=False, repr=False)
     _fk_one: Callable[..., bool] = field(init=False, repr=False)
     _fk_jacobian_one: Callable[..., bool] = field(init=False, repr=False)

@@ -42,7 +42,7 @@ OWN_ENTRIES = frozenset({"zarr.json", MARKER, LOCK, *ARRAYS})
 # ---------------------------------------------------------------------- identity
 def fingerprint(robot: Robot) -> str:
     h = hashlib.sha256()
-    for arr in (robot._packed, robot.lower, robot.upper, robot.home):  # type: ignore[attr-defined]
+    for arr in (*robot.compiled.packed_arrays, robot.lower, robot.upper, robot.home):
         h.update(np.ascontiguousarray(arr, dtype=float).tobytes())
     h.update(",".join(robot.joint_names).encode())
     return h.hexdigest()[:32]

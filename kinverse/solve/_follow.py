@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from kinverse.model._kernels import coordinate_prismatic
+from kinverse.model._layout import coordinate_prismatic
 from kinverse.solve._lm import N_STATS, S_REASON, solve_one
 from kinverse.solve._restarts import CONVERGED
 from kinverse.solve._restarts import OPTIONS as _OPTIONS

@@ -40,7 +40,8 @@ import math
 import numpy as np
 from numba import njit
 
-from kinverse.model._kernels import coordinate_prismatic, fk_jacobian
+from kinverse.model._kernels import fk_jacobian
+from kinverse.model._layout import coordinate_prismatic
 from kinverse.solve._restarts import (
     CONTINUE,
     CONVERGED,
