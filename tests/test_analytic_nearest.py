@@ -10,6 +10,10 @@ from __future__ import annotations
 
 import dataclasses
 import gc
+import subprocess
+import sys
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -119,14 +123,58 @@ def test_inputs_of_other_types_are_converted():
     T = puma.fk(q)
     q0 = q + 0.01
     expected = kinverse.solve(puma, T, q0, method="analytic").q
+    from_home = kinverse.solve(puma, T, method="analytic").q
     frozen = q0.copy()
     frozen.setflags(write=False)
+    frozen_T = T.copy()
+    frozen_T.setflags(write=False)
     ik = analytic.solver(puma)
     for target, start in ((T.tolist(), q0.tolist()), (T.astype(np.float32).astype(np.float64), frozen),
-                          (np.asfortranarray(T), np.repeat(q0, 2)[::2]), (T, np.array(q0, dtype=np.float32))):
+                          (np.asfortranarray(T), np.repeat(q0, 2)[::2]), (T, np.array(q0, dtype=np.float32)),
+                          (frozen_T, q0), (T[np.newaxis][0], None)):
         for call in (lambda a, b: kinverse.solve(puma, a, b, method="analytic"), ik):
             r = call(target, start)
-            assert r.success and np.abs(r.q - expected).max() < 1e-6
+            assert r.success and np.abs(r.q - (from_home if start is None else expected)).max() < 1e-6
+
+
+def test_each_result_keeps_its_own_q():
+    """A result's q is a read-only row the kernel wrote once: later calls (more blocks of rows,
+    other robots, other threads at the same time) never write it, and no two results share one."""
+    puma, ur5 = robots.load("puma560"), robots.load("ur5")
+    rng = np.random.default_rng(9)
+    cases = [(robot, robot.fk(q)) for robot in (puma, ur5) for q in random_q(robot, rng, 150)]
+    ik = {id(robot): analytic.solver(robot) for robot in (puma, ur5)}
+    results = []
+    for robot, T in cases:
+        results += [kinverse.solve(robot, T, method="analytic"), ik[id(robot)](T)]
+    kept = [r.q.copy() for r in results]
+    for robot, T in cases:
+        kinverse.solve(robot, T, rng.uniform(robot.lower, robot.upper) * 0.5, method="analytic")
+    for r, q in zip(results, kept):
+        assert np.array_equal(r.q, q) and not r.q.flags.writeable
+    with pytest.raises(ValueError):
+        results[0].q[0] = 1.0
+
+    def work(i):
+        robot, T = cases[i % len(cases)]
+        return ik[id(robot)](T).q
+
+    with ThreadPoolExecutor(4) as pool:
+        qs = list(pool.map(work, range(3000)))
+    for i, q in enumerate(qs):
+        robot, T = cases[i % len(cases)]
+        assert np.abs(robot.fk(q) - T).max() < 1e-9
+    every = qs + [r.q for r in results]
+    assert len({q.__array_interface__["data"][0] for q in every}) == len(every)
+
+
+@pytest.mark.parametrize("statement", ["import kinverse.solve.analytic._kernels",
+                                       "from kinverse.solve.analytic import _kernels",
+                                       "import kinverse.solve.analytic._solver"])
+def test_the_kernels_import_first_in_a_fresh_process(statement):
+    done = subprocess.run([sys.executable, "-c", statement], capture_output=True, text=True, timeout=600,
+                          cwd=Path(__file__).resolve().parent.parent)
+    assert done.returncode == 0, done.stderr
 
 
 def _bad_targets():

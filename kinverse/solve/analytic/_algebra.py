@@ -112,39 +112,68 @@ def trig_solve(A, B, C, tol):
 
 
 @njit(**INLINE)
-def trig_solve_cs(A, B, C, tol):
-    """:func:`trig_solve` with each root's cosine and sine, found without sin or cos.
+def trig_solve_raw(A, B, C, tol):
+    """:func:`trig_solve` as each root's cosine and sine, without the arctangents.
 
-    Returns (count, theta_1, cos_1, sin_1, theta_2, cos_2, sin_2); count -1 means every
-    angle (the angles are then 0). With (A, B) = r (cos phi, sin phi) and C / r = cos d the
-    roots are phi +- d, whose cosines and sines follow from the sum formulas; each angle then
-    costs one arctangent, in (-pi, pi].
+    Returns (count, cos_1, sin_1, cos_2, sin_2); count -1 means every angle (cosines 1,
+    sines 0). With (A, B) = r (cos phi, sin phi) and C / r = cos d the roots are phi +- d,
+    whose cosines and sines follow from the sum formulas; root i is ``atan2(sin_i, cos_i)``
+    in (-pi, pi], taken only for the roots that are needed (:func:`trig_solve_cs`).
     """
     r = math.sqrt(A * A + B * B)
     if r <= tol:
-        return (-1 if abs(C) <= tol else 0), 0.0, 1.0, 0.0, 0.0, 1.0, 0.0
+        return (-1 if abs(C) <= tol else 0), 1.0, 0.0, 1.0, 0.0
     if abs(C) > r + tol:
-        return 0, 0.0, 1.0, 0.0, 0.0, 1.0, 0.0
+        return 0, 1.0, 0.0, 1.0, 0.0
     cp, sp = A / r, B / r
     k = max(-1.0, min(1.0, C / r))
     sd = math.sqrt(max(0.0, (1.0 - k) * (1.0 + k)))
-    c1, s1 = cp * k - sp * sd, sp * k + cp * sd  # phi + d
-    c2, s2 = cp * k + sp * sd, sp * k - cp * sd  # phi - d
+    return 2, cp * k - sp * sd, sp * k + cp * sd, cp * k + sp * sd, sp * k - cp * sd  # phi + d, phi - d
+
+
+@njit(**INLINE)
+def trig_solve_cs(A, B, C, tol):
+    """:func:`trig_solve_raw` with the angles: (count, theta_1, cos_1, sin_1, theta_2, cos_2, sin_2);
+    count -1 means every angle (the angles are then 0)."""
+    n, c1, s1, c2, s2 = trig_solve_raw(A, B, C, tol)
+    if n != 2:
+        return n, 0.0, c1, s1, 0.0, c2, s2
     return 2, math.atan2(s1, c1), c1, s1, math.atan2(s2, c2), c2, s2
+
+
+@njit(**INLINE)
+def subproblem1_raw(w, u, v, tol):
+    """:func:`subproblem1` without the arctangent: (free, cos, sin, y, x), the angle being
+    ``atan2(y, x)`` (0 when free, or when v has no part normal to w)."""
+    up = sub(u, scaled(w, dot(w, u)))
+    vp = sub(v, scaled(w, dot(w, v)))
+    if math.sqrt(dot(up, up)) <= tol:
+        return True, 1.0, 0.0, 0.0, 1.0
+    y, x = dot(w, cross(up, vp)), dot(up, vp)
+    r = math.sqrt(x * x + y * y)
+    if r == 0.0:  # v has no part normal to w: any angle, this one is 0
+        return False, 1.0, 0.0, 0.0, 0.0
+    return False, x / r, y / r, y, x
 
 
 @njit(**INLINE)
 def subproblem1_cs(w, u, v, tol):
     """:func:`subproblem1` with the angle's cosine and sine: (free, angle, cos, sin)."""
-    up = sub(u, scaled(w, dot(w, u)))
-    vp = sub(v, scaled(w, dot(w, v)))
-    if math.sqrt(dot(up, up)) <= tol:
-        return True, 0.0, 1.0, 0.0
-    y, x = dot(w, cross(up, vp)), dot(up, vp)
-    r = math.sqrt(x * x + y * y)
-    if r == 0.0:  # v has no part normal to w: any angle, this one is 0
-        return False, 0.0, 1.0, 0.0
-    return False, math.atan2(y, x), x / r, y / r
+    free, c, s, y, x = subproblem1_raw(w, u, v, tol)
+    return free, math.atan2(y, x), c, s
+
+
+@njit(**INLINE)
+def angle(value, y, x):
+    """``value``, or when it is NaN (an angle not taken yet) ``atan2(y, x)``."""
+    return value if value == value else math.atan2(y, x)
+
+
+@njit(**INLINE)
+def turn_bound(c, s, cr, sr):
+    """A lower bound of (v - r)^2 over the 2 pi shifts of v, from the cosines and sines of v and
+    r: 2 (1 - cos(v - r)) <= (v - r)^2, less a margin for rounding."""
+    return 2.0 * (1.0 - (c * cr + s * sr)) - 1e-12
 
 
 @njit(**INLINE)

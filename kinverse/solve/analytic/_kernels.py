@@ -63,6 +63,7 @@ from kinverse.solve.analytic._plan import (
     POLISH_ORIENTATION,
     POLISH_POSITION,
     STATUS_BAD_REFERENCE,
+    STATUS_BAD_SHAPE,
     STATUS_BAD_TARGET,
     STATUS_JOINT_LIMITS,
     STATUS_OK,
@@ -164,6 +165,16 @@ def nearest(plan, T, q0, q):
     q[:] = q0
     ep, eo = errors(plan, T, q)
     return STATUS_UNREACHABLE, ep, eo
+
+
+@njit(**OPTIONS)
+def nearest_into(plan, T, q0, rows, k):
+    """:func:`nearest` into row k of ``rows`` (m, 6), after checking the shapes: what one call of
+    ``analytic.solver`` runs (the row is the result's q; see ``_solver``). STATUS_BAD_SHAPE
+    (nothing written) for a T that is not (4, 4), a q0 that is not (6,) or a k outside rows."""
+    if T.shape[0] != 4 or T.shape[1] != 4 or q0.shape[0] != 6 or not 0 <= k < rows.shape[0]:
+        return STATUS_BAD_SHAPE, 0.0, 0.0
+    return nearest(plan, T, q0, rows[k])
 
 
 @njit(**OPTIONS)

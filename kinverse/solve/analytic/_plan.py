@@ -62,6 +62,7 @@ STATUS_UNREACHABLE = 1
 STATUS_JOINT_LIMITS = 2
 STATUS_BAD_TARGET = 3
 STATUS_BAD_REFERENCE = 4  # MODE_NEAREST: the reference is not finite or not within the limits
+STATUS_BAD_SHAPE = 5  # nearest_into: a target that is not (4, 4), a reference that is not (6,)
 
 #: Degenerate-flag bits: which joint's value is free (infinitely many solutions).
 FLAG_SHOULDER = 1  # joint 1: the wrist point lies on axis 1

@@ -20,7 +20,7 @@ from kinverse.solve import _lm
 from kinverse.solve.analytic import _plan as P
 from kinverse.solve.analytic._geometry import geometry
 from kinverse.solve.analytic._sets import _errors, _run, analyze
-from kinverse.solve.analytic._solver import _prepared, solve_one
+from kinverse.solve.analytic._solver import _prepared, solve_fast
 from kinverse.solve.results import REASONS, SolveResult
 from kinverse.solve.settings import SolverSettings
 
@@ -52,7 +52,7 @@ def _reasons(meta: FloatArray, out: FloatArray, settings: SolverSettings) -> NDA
 def solve_analytic(robot: Robot, T_d: FloatArray, q_start: FloatArray, task: Task, settings: SolverSettings,
                    start: float) -> SolveResult:
     """One target: the closed-form solution nearest ``q_start`` as a :class:`SolveResult`
-    (:func:`~kinverse.solve.analytic._solver.solve_one`, after the settings and the task).
+    (:func:`~kinverse.solve.analytic._solver.solve_fast`, after the settings and the task).
 
     ``T_d`` (4, 4) and ``q_start`` (6,) are float arrays whose shapes are checked; the kernel
     checks their values (a rigid transform; finite and within the limits), and the full checks
@@ -62,10 +62,10 @@ def solve_analytic(robot: Robot, T_d: FloatArray, q_start: FloatArray, task: Tas
         InputError: for a target that is not a rigid transform, or a q0 outside the limits.
         SolverError: for a robot without a supported structure or a task other than the full pose.
     """
-    plan, home = _prepared(robot)
+    prep = _prepared(robot)
     check_task(task)
-    return solve_one(robot, plan, home, T_d, q_start, settings.position_tolerance, settings.orientation_tolerance,
-                     task, start)
+    return solve_fast(prep, robot, T_d, q_start, settings.position_tolerance, settings.orientation_tolerance, task,
+                      start)
 
 
 def solve_analytic_within(robot: Robot, T_d: FloatArray, q_ref: FloatArray, jump: FloatArray, task: Task,

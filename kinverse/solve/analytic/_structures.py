@@ -21,6 +21,7 @@ from numba import njit
 
 from kinverse.solve.analytic._algebra import (
     add,
+    angle,
     apply,
     cross,
     dot,
@@ -30,11 +31,12 @@ from kinverse.solve.analytic._algebra import (
     rotate_cs,
     scaled,
     sub,
-    subproblem1_cs,
+    subproblem1_raw,
     tmul,
     trig_roots,
     trig_solve,
-    trig_solve_cs,
+    trig_solve_raw,
+    turn_bound,
     vec,
 )
 from kinverse.solve.analytic._limits import emit, share
@@ -142,8 +144,8 @@ def arm_q3(plan, pd, prismatic3, out):
 
 @njit(**INLINE)
 def arm_q3_closed(plan, pd):
-    """:func:`arm_q3` for a revolute joint 3 when axes 1 and 2 intersect or are parallel:
-    (count, q3, cos, sin, q3', cos', sin') without sine or cosine."""
+    """:func:`arm_q3` for a revolute joint 3 when axes 1 and 2 intersect or are parallel, as
+    cosines and sines: (count, cos, sin, cos', sin'); each angle is atan2(sin, cos)."""
     scale = plan[PL_SCALE]
     w1, w2, w3 = vec(plan, PL_W), vec(plan, PL_W + 3), vec(plan, PL_W + 6)
     p3, c, o2, a1 = vec(plan, PL_P + 6), vec(plan, PL_C), vec(plan, PL_O2), vec(plan, PL_A1)
@@ -151,13 +153,12 @@ def arm_q3_closed(plan, pd):
     u, r = sub(c, p3), sub(p3, o2)
     if plan[PL_CASE] == CASE_INTERSECTING:
         A, B, C = rot_dot(w3, u, r)
-        n, t1, c1, s1, t2, c2, s2 = trig_solve_cs(2 * A, 2 * B, dot(e, e) - dot(u, u) - dot(r, r) - 2 * C,
-                                                  DEGENERATE * scale * scale)
+        n, c1, s1, c2, s2 = trig_solve_raw(2 * A, 2 * B, dot(e, e) - dot(u, u) - dot(r, r) - 2 * C,
+                                           DEGENERATE * scale * scale)
     else:
         A, B, C = rot_dot(w3, u, w2)
-        n, t1, c1, s1, t2, c2, s2 = trig_solve_cs(A, B, dot(w1, e) * plan[PL_W1Z] - C - dot(w2, r),
-                                                  DEGENERATE * scale)
-    return max(n, 0), t1, c1, s1, t2, c2, s2
+        n, c1, s1, c2, s2 = trig_solve_raw(A, B, dot(w1, e) * plan[PL_W1Z] - C - dot(w2, r), DEGENERATE * scale)
+    return max(n, 0), c1, s1, c2, s2
 
 
 @njit(**INLINE)
@@ -183,13 +184,19 @@ def _order4(d0, d1, d2, d3):
     return (i0, i1, i2, i3)
 
 
-_NO_ARM = (0.0, 0.0, 1.0, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0, 0.0, math.inf)
+_NAN = math.nan
+#: An arm branch (see :func:`_arm`): valid, then (angle, cos, sin, y, x) for joints 1, 2 and 3,
+#: then the bound.
+_NO_ARM = (0.0, _NAN, 1.0, 0.0, 0.0, 1.0, _NAN, 1.0, 0.0, 0.0, 1.0, _NAN, 1.0, 0.0, 0.0, 1.0, math.inf)
 
 
 @njit(**INLINE)
-def _arm(plan, qr, nearest, i3, branch, n3, roots, cosines, sines, pd, on_axis1):
-    """Arm branch (i3, branch): ((valid, q1, c1, s1, q2, c2, s2, q3, c3, s3, d), flags) with d the
-    squared distance of joints 1-3 to qr within the limits (nearest mode; inf outside them)."""
+def _arm(plan, qr, nearest, i3, branch, n3, roots, cosines, sines, pd, on_axis1, cr, sr):
+    """Arm branch (i3, branch): ((valid, then (angle, cos, sin, y, x) for joints 1, 2, 3, then
+    bound), flags). An angle is NaN when not taken yet: it is ``atan2(y, x)`` (the arctangents
+    of the branches that are passed over are never taken). In nearest mode ``bound`` is a lower
+    bound of the squared distance of joints 1-3 to qr (:func:`turn_bound`, from the cosines
+    ``cr`` and sines ``sr`` of qr)."""
     if i3 >= n3:
         return _NO_ARM, 0
     scale = plan[PL_SCALE]
@@ -231,23 +238,35 @@ def _arm(plan, qr, nearest, i3, branch, n3, roots, cosines, sines, pd, on_axis1)
     elif norm == 0.0:
         q2, c2, s2 = reference_cs(-math.atan2(Yi, Yr))
     else:
-        c2, s2 = (Zr * Yr + Zi * Yi) / norm, (Zi * Yr - Zr * Yi) / norm
-        q2 = math.atan2(s2, c2)
+        q2, c2, s2 = _NAN, (Zr * Yr + Zi * Yi) / norm, (Zi * Yr - Zr * Yi) / norm
     x = add(o2, rotate_cs(w2, c2, s2, yv))
-    free, q1, c1, s1 = subproblem1_cs(w1, sub(x, a1), e, tol_len)
+    free, c1, s1, y1, x1 = subproblem1_raw(w1, sub(x, a1), e, tol_len)
+    q1 = _NAN
     if free or on_axis1:
         q1, c1, s1 = reference_cs(qr[0])  # the centre is on axis 1: any q1
         flags |= FLAG_SHOULDER
-    d = share(plan, qr, 0, q1) + share(plan, qr, 1, q2) + share(plan, qr, 2, q3) if nearest else 0.0
-    return (1.0, q1, c1, s1, q2, c2, s2, q3, c3, s3, d), flags
+    bound = 0.0
+    if nearest:
+        bound = turn_bound(c1, s1, cr[0], sr[0]) + turn_bound(c2, s2, cr[1], sr[1])
+        bound += (q3 - qr[2]) ** 2 if prismatic3 else turn_bound(c3, s3, cr[2], sr[2])
+    return (1.0, q1, c1, s1, y1, x1, q2, c2, s2, s2, c2, q3, c3, s3, s3, c3, bound), flags
+
+
+@njit(**INLINE)
+def _cos_sin(qr, nearest):
+    """The cosines and sines of qr (6,), in nearest mode (else zeros)."""
+    if not nearest:
+        return (0.0, 0.0, 0.0, 0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    return ((math.cos(qr[0]), math.cos(qr[1]), math.cos(qr[2]), math.cos(qr[3]), math.cos(qr[4]), math.cos(qr[5])),
+            (math.sin(qr[0]), math.sin(qr[1]), math.sin(qr[2]), math.sin(qr[3]), math.sin(qr[4]), math.sin(qr[5])))
 
 
 @njit(**OPTIONS)
 def spherical_wrist(plan, T, qr, cand, nearest):
     """Candidates for a spherical wrist: arm (q1, q2, q3) from the wrist centre, then the wrist.
 
-    The (up to) four arm branches come first; nearest first in nearest mode, so that the
-    wrists of the others are mostly skipped.
+    The (up to) four arm branches come first; in nearest mode in the order of a lower bound of
+    their distance, so that the others (their wrists, their arctangents) are mostly skipped.
     """
     scale = plan[PL_SCALE]
     prismatic3 = plan[PL_PRISMATIC + 2] != 0.0
@@ -255,6 +274,7 @@ def spherical_wrist(plan, T, qr, cand, nearest):
     w2, w4, w5, w6 = vec(plan, PL_W + 3), vec(plan, PL_W + 9), vec(plan, PL_W + 12), vec(plan, PL_W + 15)
     case = plan[PL_CASE]
     pd = point(T, vec(plan, PL_CM))
+    cr, sr = _cos_sin(qr, nearest)
     if prismatic3 or case == CASE_GENERAL:
         found = np.empty(4)
         n3 = arm_q3(plan, pd, prismatic3, found)
@@ -264,26 +284,26 @@ def spherical_wrist(plan, T, qr, cand, nearest):
         cosines = (math.cos(found[0]), math.cos(found[1]), math.cos(found[2]), math.cos(found[3]))
         sines = (math.sin(found[0]), math.sin(found[1]), math.sin(found[2]), math.sin(found[3]))
     else:
-        n3, t1, c1, s1, t2, c2, s2 = arm_q3_closed(plan, pd)
-        roots, cosines, sines = (t1, t2, 0.0, 0.0), (c1, c2, 1.0, 1.0), (s1, s2, 0.0, 0.0)
+        n3, c1, s1, c2, s2 = arm_q3_closed(plan, pd)
+        roots, cosines, sines = (_NAN, _NAN, 0.0, 0.0), (c1, c2, 1.0, 1.0), (s1, s2, 0.0, 0.0)
     # The target itself says whether it is degenerate (the roots found from it would only
     # be within sqrt(eps) of the exact tangency): the centre on axis 1.
     e = sub(pd, vec(plan, PL_A1))
     radial = sub(e, scaled(w1, dot(w1, e)))
     on_axis1 = math.sqrt(dot(radial, radial)) <= DEGENERATE * scale
     if case == CASE_GENERAL:  # one branch per root of the quartic
-        arm0, f0 = _arm(plan, qr, nearest, 0, 0, n3, roots, cosines, sines, pd, on_axis1)
-        arm1, f1 = _arm(plan, qr, nearest, 1, 0, n3, roots, cosines, sines, pd, on_axis1)
-        arm2, f2 = _arm(plan, qr, nearest, 2, 0, n3, roots, cosines, sines, pd, on_axis1)
-        arm3, f3 = _arm(plan, qr, nearest, 3, 0, n3, roots, cosines, sines, pd, on_axis1)
+        arm0, f0 = _arm(plan, qr, nearest, 0, 0, n3, roots, cosines, sines, pd, on_axis1, cr, sr)
+        arm1, f1 = _arm(plan, qr, nearest, 1, 0, n3, roots, cosines, sines, pd, on_axis1, cr, sr)
+        arm2, f2 = _arm(plan, qr, nearest, 2, 0, n3, roots, cosines, sines, pd, on_axis1, cr, sr)
+        arm3, f3 = _arm(plan, qr, nearest, 3, 0, n3, roots, cosines, sines, pd, on_axis1, cr, sr)
     else:  # two branches (elbow) per root of joint 3
-        arm0, f0 = _arm(plan, qr, nearest, 0, 0, n3, roots, cosines, sines, pd, on_axis1)
-        arm1, f1 = _arm(plan, qr, nearest, 0, 1, n3, roots, cosines, sines, pd, on_axis1)
-        arm2, f2 = _arm(plan, qr, nearest, 1, 0, n3, roots, cosines, sines, pd, on_axis1)
-        arm3, f3 = _arm(plan, qr, nearest, 1, 1, n3, roots, cosines, sines, pd, on_axis1)
+        arm0, f0 = _arm(plan, qr, nearest, 0, 0, n3, roots, cosines, sines, pd, on_axis1, cr, sr)
+        arm1, f1 = _arm(plan, qr, nearest, 0, 1, n3, roots, cosines, sines, pd, on_axis1, cr, sr)
+        arm2, f2 = _arm(plan, qr, nearest, 1, 0, n3, roots, cosines, sines, pd, on_axis1, cr, sr)
+        arm3, f3 = _arm(plan, qr, nearest, 1, 1, n3, roots, cosines, sines, pd, on_axis1, cr, sr)
     arms = (arm0, arm1, arm2, arm3)
     flags = f0 | f1 | f2 | f3
-    order = _order4(arm0[10], arm1[10], arm2[10], arm3[10]) if nearest else (0, 1, 2, 3)
+    order = _order4(arm0[16], arm1[16], arm2[16], arm3[16]) if nearest else (0, 1, 2, 3)
     # The tool's axis 6 and its normal E6, in the world, as R_T R_M^T applied to them.
     a6 = apply(T, vec(plan, PL_W6M))
     b6 = apply(T, vec(plan, PL_E6M))
@@ -294,39 +314,53 @@ def spherical_wrist(plan, T, qr, cand, nearest):
     best = math.inf
     for k in range(4):
         arm = arms[order[k]]
-        if arm[0] == 0.0 or (nearest and arm[10] >= best):
-            continue  # no such branch, or no nearer than the best (or outside the limits)
-        q1, c1, s1, q2, c2, s2, q3, c3, s3 = arm[1], arm[2], arm[3], arm[4], arm[5], arm[6], arm[7], arm[8], arm[9]
+        if arm[0] == 0.0 or (nearest and arm[16] >= best):
+            continue  # no such branch, or no nearer than the best
+        c1, s1, c2, s2, c3, s3 = arm[2], arm[3], arm[7], arm[8], arm[12], arm[13]
+        q1, q2, q3 = angle(arm[1], arm[4], arm[5]), angle(arm[6], arm[9], arm[10]), angle(arm[11], arm[14], arm[15])
+        d3 = 0.0
+        if nearest:
+            d3 = share(plan, qr, 0, q1) + share(plan, qr, 1, q2) + share(plan, qr, 2, q3)
+            if d3 >= best:
+                continue  # no nearer than the best, or outside the limits
         # The wrist rotation R_w = (R_1 R_2 R_3)^T R_g applied to axis 6 and to E6.
         v = rotate_cs(w2, c2, -s2, rotate_cs(w1, c1, -s1, a6))
         ev = rotate_cs(w2, c2, -s2, rotate_cs(w1, c1, -s1, b6))
         if not prismatic3:
             v = rotate_cs(w3, c3, -s3, v)
             ev = rotate_cs(w3, c3, -s3, ev)
-        n5, t5a, c5a, s5a, t5b, c5b, s5b = trig_solve_cs(A5, B5, dot(w4, v) - C5, DEGENERATE)
+        n5, c5a, s5a, c5b, s5b = trig_solve_raw(A5, B5, dot(w4, v) - C5, DEGENERATE)
         if n5 == 0:
             continue
+        t5a, t5b = _NAN, _NAN
         vw = cross(w4, v)
         aligned = math.sqrt(dot(vw, vw)) <= DEGENERATE  # the target's axis 6 along axis 4
         if aligned and n5 > 0:
             # The two q5 roots merge at the extremum of A5 cos + B5 sin.
             sign = 1.0 if dot(w4, v) - C5 > 0.0 else -1.0
             c5a, s5a = sign * A5 / r5, sign * B5 / r5
-            t5a = math.atan2(s5a, c5a)
         if n5 < 0:
             t5a, c5a, s5a = reference_cs(qr[4])
-        elif nearest and not aligned and share(plan, qr, 4, t5b) < share(plan, qr, 4, t5a):
+        elif nearest and not aligned and turn_bound(c5b, s5b, cr[4], sr[4]) < turn_bound(c5a, s5a, cr[4], sr[4]):
             t5a, c5a, s5a, t5b, c5b, s5b = t5b, c5b, s5b, t5a, c5a, s5a
         for i5 in range(1 if n5 < 0 or aligned else 2):
-            q5, c5, s5 = (t5a, c5a, s5a) if i5 == 0 else (t5b, c5b, s5b)
-            if nearest and arm[10] + share(plan, qr, 4, q5) >= best:
+            t5, c5, s5 = (t5a, c5a, s5a) if i5 == 0 else (t5b, c5b, s5b)
+            d5 = d3 + turn_bound(c5, s5, cr[4], sr[4]) if nearest else 0.0
+            if nearest and d5 >= best:
                 continue
             v5 = rotate_cs(w5, c5, s5, w6)
-            free, q4, c4, s4 = subproblem1_cs(w4, v5, v, DEGENERATE)
+            free, c4, s4, y4, x4 = subproblem1_raw(w4, v5, v, DEGENERATE)
+            t4 = _NAN
             if free or aligned:
-                q4, c4, s4 = reference_cs(qr[3])  # axes 4 and 6 aligned: only q4 +- q6 is fixed
+                t4, c4, s4 = reference_cs(qr[3])  # axes 4 and 6 aligned: only q4 +- q6 is fixed
                 flags |= FLAG_WRIST
             ep = rotate_cs(w5, c5, -s5, rotate_cs(w4, c4, -s4, ev))
-            q6 = math.atan2(dot(w6, cross(e6, ep)), dot(e6, ep))
+            y6, x6 = dot(w6, cross(e6, ep)), dot(e6, ep)
+            if nearest:
+                r6 = math.sqrt(x6 * x6 + y6 * y6)
+                c6, s6 = (x6 / r6, y6 / r6) if r6 > 0.0 else (1.0, 0.0)
+                if d5 + turn_bound(c4, s4, cr[3], sr[3]) + turn_bound(c6, s6, cr[5], sr[5]) >= best:
+                    continue
+            q4, q5, q6 = angle(t4, y4, x4), angle(t5, s5, c5), math.atan2(y6, x6)
             count, best = emit(plan, qr, cand, count, best, nearest, q1, q2, q3, q4, q5, q6)
     return count, flags, best
