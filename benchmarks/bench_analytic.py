@@ -21,9 +21,12 @@ import sys
 import time
 
 import numpy as np
+from numba import njit
 
 import kinverse
 from kinverse import analytic, robots
+from kinverse.solve.analytic import _kernels, _solver
+from kinverse.solve.results import quick_result
 
 sys.path.insert(0, str(pathlib.Path(__file__).parent))
 from _machine import machine_lines  # noqa: E402
@@ -41,6 +44,32 @@ def per_call_times(fn, items) -> np.ndarray:
         fn(item)
         out[i] = clock() - start
     return out * 1e6
+
+
+@njit(nogil=True)
+def _noop(plan, T, q0, rows, k):
+    """A kernel of the entry's signature that does nothing but return (the floor's kernel)."""
+    return 0, 0.0, 0.0
+
+
+@njit(nogil=True)
+def _kernel_loop(plan, targets, q0, rows):
+    """The entry kernel over targets inside compiled code (its compute alone, no dispatch)."""
+    for k in range(targets.shape[0]):
+        _kernels.nearest_into(plan, targets[k], q0, rows, 0)
+    return 0
+
+
+def kernel_compute(prepared, targets, q0, repeats: int = ROUNDS) -> float:
+    """Median over repeats of the entry kernel's time per target [us] inside a compiled loop."""
+    rows = np.empty((1, 6))
+    _kernel_loop(prepared._prep.plan, targets[:2], q0, rows)
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        _kernel_loop(prepared._prep.plan, targets, q0, rows)
+        times.append((time.perf_counter() - start) / len(targets) * 1e6)
+    return float(np.median(times))
 
 
 def per_target_batch(fn, targets, repeats: int = ROUNDS) -> float:
@@ -69,6 +98,13 @@ def bench(name: str, n_targets: int) -> dict[str, object]:
     ready = lambda T: prepared(T, q0)  # noqa: E731
     for fn in (lm, closed, ready):  # compile / load the kernels
         fn(targets[0])
+    # The floor: the prepared call with a kernel that only returns; the kernel alone from
+    # Python (its dispatch included); the cheapest result.
+    _noop.compile(_solver._SIGNATURE)
+    entry, rows, k = _solver._entry, np.empty((64, 6)), 3
+    kernel = lambda T: entry(prepared._prep.plan, T, q0, rows, k)  # noqa: E731
+    result = lambda T: quick_result(q0, True, 0.0, 0.0, 0.0, "converged", "analytic", None)  # noqa: E731
+    floor_times, kernel_times, result_times = [], [], []
     analytic.all_solutions_batch(robot, targets[:2])
     kinverse.solve_batch(robot, targets[:2], q0, method="analytic", workers=1)
     lm_times, an_times, ready_times = [], [], []
@@ -77,6 +113,13 @@ def bench(name: str, n_targets: int) -> dict[str, object]:
         lm_times.append(per_call_times(lm, targets[chunk]))
         an_times.append(per_call_times(closed, targets[chunk]))
         ready_times.append(per_call_times(ready, targets[chunk]))
+        _solver._entry = _noop
+        try:
+            floor_times.append(per_call_times(ready, targets[chunk]))
+        finally:
+            _solver._entry = entry
+        kernel_times.append(per_call_times(kernel, targets[chunk]))
+        result_times.append(per_call_times(result, targets[chunk]))
     lm_t, an_t, ready_t = np.concatenate(lm_times), np.concatenate(an_times), np.concatenate(ready_times)
     agree = all(np.array_equal(prepared(T, q0).q, closed(T).q) for T in targets[: min(200, n_targets)])
     lm_ok = np.mean([kinverse.solve(robot, T, q0).success for T in targets[: min(200, n_targets)]])
@@ -98,6 +141,10 @@ def bench(name: str, n_targets: int) -> dict[str, object]:
         "solver p90": float(np.percentile(ready_t, 90)),
         "solver ratio": float(np.median(ready_t) / np.median(lm_t)),
         "solver agrees": agree,
+        "floor": float(np.median(np.concatenate(floor_times))),
+        "kernel from python": float(np.median(np.concatenate(kernel_times))),
+        "kernel compute": kernel_compute(prepared, targets, q0),
+        "result": float(np.median(np.concatenate(result_times))),
         "lm success": float(lm_ok),
         "analytic success": float(an_ok),
         "worst position error": float(worst),
@@ -139,14 +186,32 @@ def report(rows: list[dict[str, object]], command: str) -> str:
                      f"{r['worst position error']:.1e} | {'yes' if r['solver agrees'] else 'NO'} |")
     lines += [
         "",
-        "## Batched, per target (the target: all solutions in a few microseconds)",
+        "## Where the single call's time goes (medians, us)",
         "",
-        "| robot | solve_batch analytic us | solve_batch LM us | all classes us (within_limits=False) | "
-        "all classes within limits us | mean classes | targets with 8 classes |",
+        "The floor is the prepared `solver(robot)(T, q0)` with its kernel replaced by one of the same "
+        "signature that only returns: numba's dispatch of the five arguments and the Python around it "
+        "(the row of q, the result). The kernel from Python adds its compute to the dispatch; in a "
+        "compiled loop it is the compute alone. `quick_result` is the cheapest result object.",
+        "",
+        "| robot | solver() | floor: solver() with a kernel that only returns | floor / LM | kernel from Python | "
+        "kernel compute (compiled loop) | quick_result |",
         "|---|---|---|---|---|---|---|",
     ]
     for r in rows:
-        lines.append(f"| {r['robot']} | {r['batch nearest']:.2f} | {r['batch lm']:.2f} | {r['all classes']:.2f} | "
+        lines.append(f"| {r['robot']} | {r['solver median']:.2f} | {r['floor']:.2f} | "
+                     f"{r['floor'] / r['lm median']:.3f}x | {r['kernel from python']:.2f} | "
+                     f"{r['kernel compute']:.2f} | {r['result']:.2f} |")
+    lines += [
+        "",
+        "## Batched, per target (the target: all solutions in a few microseconds)",
+        "",
+        "| robot | solve_batch analytic us | solve_batch LM us | ratio | all classes us (within_limits=False) | "
+        "all classes within limits us | mean classes | targets with 8 classes |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        lines.append(f"| {r['robot']} | {r['batch nearest']:.2f} | {r['batch lm']:.2f} | "
+                     f"{r['batch nearest'] / r['batch lm']:.3f}x | {r['all classes']:.2f} | "
                      f"{r['all within limits']:.2f} | {r['mean classes']:.2f} | {100 * r['eight']:.1f}% |")
     return "\n".join(lines) + "\n"
 

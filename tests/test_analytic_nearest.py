@@ -20,7 +20,7 @@ import pytest
 
 import kinverse
 from kinverse import InputError, Robot, SolverError, analytic, robots
-from kinverse.solve.analytic import _solver
+from kinverse.solve.analytic import _algebra, _solver
 from kinverse.solve.results import SolveResult, quick_result
 from tests.helpers import random_q
 from tests.test_analytic import get
@@ -254,3 +254,15 @@ def test_quick_result_is_the_dataclass_result():
     with pytest.raises(dataclasses.FrozenInstanceError):
         a.success = False  # type: ignore[misc]
     assert dataclasses.replace(a, success=False).success is False
+
+
+def test_the_turn_bound_is_below_every_squared_distance():
+    """The pruning bound of the nearest search, against the wrapped difference of the angles."""
+    rng = np.random.default_rng(4)
+    v, r = rng.uniform(-20.0, 20.0, (2, 50000))
+    v[:100] = r[:100] + rng.choice([-2, 0, 1, 3], 100) * 2 * np.pi  # the same angle, other turns
+    v[100:200] = r[100:200] + np.pi  # opposite
+    bound = _algebra.turn_bound.py_func(np.cos(v), np.sin(v), np.cos(r), np.sin(r))
+    wrapped = np.abs((v - r + np.pi) % (2 * np.pi) - np.pi)
+    assert np.all(bound <= wrapped ** 2)
+    assert np.all(bound >= 0.5 * wrapped ** 2 - 1e-9)  # and not much weaker (0.54 of it at pi)

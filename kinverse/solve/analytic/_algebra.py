@@ -172,8 +172,10 @@ def angle(value, y, x):
 @njit(**INLINE)
 def turn_bound(c, s, cr, sr):
     """A lower bound of (v - r)^2 over the 2 pi shifts of v, from the cosines and sines of v and
-    r: 2 (1 - cos(v - r)) <= (v - r)^2, less a margin for rounding."""
-    return 2.0 * (1.0 - (c * cr + s * sr)) - 1e-12
+    r: with x = 1 - cos(v - r) in [0, 2], acos(1 - x)^2 >= 2 x + x^2 / 3 (equal to second order
+    at 0, 5.3 against pi^2 at 2), less a margin for rounding."""
+    x = 1.0 - (c * cr + s * sr)
+    return x * (2.0 + x * (1.0 / 3.0)) - 1e-12
 
 
 @njit(**INLINE)

@@ -13,6 +13,7 @@ from numba import njit
 
 from kinverse.solve.analytic._algebra import (
     add,
+    angle,
     apply,
     apply_t,
     cross,
@@ -21,12 +22,12 @@ from kinverse.solve.analytic._algebra import (
     rot_dot,
     rotate_cs,
     sub,
-    subproblem1,
-    subproblem1_cs,
-    trig_solve_cs,
+    subproblem1_raw,
+    trig_solve_raw,
+    turn_bound,
     vec,
 )
-from kinverse.solve.analytic._limits import emit, share
+from kinverse.solve.analytic._limits import emit
 from kinverse.solve.analytic._plan import (
     DEGENERATE,
     FLAG_ELBOW,
@@ -42,13 +43,20 @@ from kinverse.solve.analytic._plan import (
     PL_W6M,
     PL_X,
 )
-from kinverse.solve.analytic._structures import reference_cs
+from kinverse.solve.analytic._structures import cos_sin, reference_cs
+
+_NAN = math.nan
 
 
 # ---------------------------------------------------------------------- three parallel axes
 @njit(**OPTIONS)
 def parallel_axes(plan, T, qr, cand, nearest):
-    """Candidates for axes 2-4 parallel and axes 5, 6 meeting: q1, q5, q6, then the planar 2R."""
+    """Candidates for axes 2-4 parallel and axes 5, 6 meeting: q1, q5, q6, then the planar 2R.
+
+    In nearest mode each level is passed over when a lower bound of its distance to qr
+    (:func:`~kinverse.solve.analytic._algebra.turn_bound` of the joints so far) is no less
+    than the best so far; the arctangents are taken only for the candidates that remain.
+    """
     scale = plan[PL_SCALE]
     tol_len = DEGENERATE * scale
     w1, w, w5, w6 = vec(plan, PL_W), vec(plan, PL_W + 3), vec(plan, PL_W + 12), vec(plan, PL_W + 15)
@@ -58,58 +66,62 @@ def parallel_axes(plan, T, qr, cand, nearest):
     pw = point(T, vec(plan, PL_CM))
     a6 = apply(T, vec(plan, PL_W6M))
     tM = (plan[PL_M + 3], plan[PL_M + 7], plan[PL_M + 11])
+    cr, sr = cos_sin(qr, nearest)
     flags = 0
     count = 0
     best = math.inf
     # q1: the planar chain 2-4 keeps w . x, so w . E_1^-1 p_w = w . c.
     A, B, C = rot_dot(w1, sub(pw, p1), w)
-    n1, t1a, c1a, s1a, t1b, c1b, s1b = trig_solve_cs(A, B, dot(w, c) - dot(w, p1) - C, tol_len)
+    n1, c1a, s1a, c1b, s1b = trig_solve_raw(A, B, dot(w, c) - dot(w, p1) - C, tol_len)
     if n1 == 0:
         return 0, 0, best
     A5, B5, C5 = rot_dot(w5, w6, w)
     u3, r3 = sub(p4, p3), sub(p3, p2)
     A3, B3, C3 = rot_dot(w, u3, r3)
     k3 = dot(u3, u3) + dot(r3, r3) + 2 * C3
-    if nearest and n1 > 0 and share(plan, qr, 0, -t1b) < share(plan, qr, 0, -t1a):
-        t1a, c1a, s1a, t1b, c1b, s1b = t1b, c1b, s1b, t1a, c1a, s1a  # the nearer shoulder first
+    # The equation is in -q1: q1 = -atan2(s, c), of cosine c and sine -s.
+    if nearest and n1 > 0 and turn_bound(c1b, -s1b, cr[0], sr[0]) < turn_bound(c1a, -s1a, cr[0], sr[0]):
+        c1a, s1a, c1b, s1b = c1b, s1b, c1a, s1a  # the nearer shoulder first
     for i1 in range(1 if n1 < 0 else 2):
         if n1 < 0:
-            q1, c1, s1 = reference_cs(qr[0])
+            t1, c1, s1 = reference_cs(qr[0])
             flags |= FLAG_SHOULDER
         elif i1 == 0:
-            q1, c1, s1 = -t1a, c1a, -s1a  # the equation is in -q1
+            t1, c1, s1 = _NAN, c1a, -s1a
         else:
-            q1, c1, s1 = -t1b, c1b, -s1b
-        d1 = share(plan, qr, 0, q1) if nearest else 0.0
+            t1, c1, s1 = _NAN, c1b, -s1b
+        d1 = turn_bound(c1, s1, cr[0], sr[0]) if nearest else 0.0
         if d1 >= best:
             continue
         r1w = rotate_cs(w1, c1, s1, w)
         # q5: w . R_5 w6 = (R_1 w) . (R_g w6).
-        n5, t5a, c5a, s5a, t5b, c5b, s5b = trig_solve_cs(A5, B5, dot(r1w, a6) - C5, DEGENERATE)
+        n5, c5a, s5a, c5b, s5b = trig_solve_raw(A5, B5, dot(r1w, a6) - C5, DEGENERATE)
         if n5 == 0:
             continue
         u = apply_t(T, r1w)  # R_g^T R_1 w = R_M R_T^T R_1 w
         u = (plan[PL_M] * u[0] + plan[PL_M + 1] * u[1] + plan[PL_M + 2] * u[2],
              plan[PL_M + 4] * u[0] + plan[PL_M + 5] * u[1] + plan[PL_M + 6] * u[2],
              plan[PL_M + 8] * u[0] + plan[PL_M + 9] * u[1] + plan[PL_M + 10] * u[2])
-        if nearest and n5 > 0 and share(plan, qr, 4, t5b) < share(plan, qr, 4, t5a):
-            t5a, c5a, s5a, t5b, c5b, s5b = t5b, c5b, s5b, t5a, c5a, s5a  # the nearer wrist first
+        if nearest and n5 > 0 and turn_bound(c5b, s5b, cr[4], sr[4]) < turn_bound(c5a, s5a, cr[4], sr[4]):
+            c5a, s5a, c5b, s5b = c5b, s5b, c5a, s5a  # the nearer wrist first
         for i5 in range(1 if n5 < 0 else 2):
             if n5 < 0:
-                q5, c5, s5 = reference_cs(qr[4])
+                t5, c5, s5 = reference_cs(qr[4])
             elif i5 == 0:
-                q5, c5, s5 = t5a, c5a, s5a
+                t5, c5, s5 = _NAN, c5a, s5a
             else:
-                q5, c5, s5 = t5b, c5b, s5b
-            d5 = d1 + share(plan, qr, 4, q5) if nearest else 0.0
+                t5, c5, s5 = _NAN, c5b, s5b
+            d5 = d1 + turn_bound(c5, s5, cr[4], sr[4]) if nearest else 0.0
             if d5 >= best:
                 continue
             # q6: R_6 (R_g^T R_1 w) = R_5^T w.
-            free, q6, c6, s6 = subproblem1_cs(w6, u, rotate_cs(w5, c5, -s5, w), DEGENERATE)
+            free, c6, s6, y6, x6 = subproblem1_raw(w6, u, rotate_cs(w5, c5, -s5, w), DEGENERATE)
+            t6 = _NAN
             if free:
-                q6, c6, s6 = reference_cs(qr[5])  # axis 6 parallel to axes 2-4: only q6 + (q2 + q3 + q4) is fixed
+                t6, c6, s6 = reference_cs(qr[5])  # axis 6 parallel to axes 2-4: only q6 + (q2 + q3 + q4) is fixed
                 flags |= FLAG_WRIST
-            if nearest and d5 + share(plan, qr, 5, q6) >= best:
+            d6 = d5 + turn_bound(c6, s6, cr[5], sr[5]) if nearest else 0.0
+            if d6 >= best:
                 continue
             # G = E_1^-1 g E_6^-1 E_5^-1 = E_2 E_3 E_4, a planar motion: where it takes a
             # point on axis 4, and the angle it turns about w.
@@ -126,17 +138,29 @@ def parallel_axes(plan, T, qr, cand, nearest):
                   plan[PL_M + 1] * ev[0] + plan[PL_M + 5] * ev[1] + plan[PL_M + 9] * ev[2],
                   plan[PL_M + 2] * ev[0] + plan[PL_M + 6] * ev[1] + plan[PL_M + 10] * ev[2])
             ev = rotate_cs(w1, c1, -s1, apply(T, ev))
-            phi = math.atan2(dot(w, cross(e, ev)), dot(e, ev))
+            yp, xp = dot(w, cross(e, ev)), dot(e, ev)  # phi = atan2(yp, xp) = q2 + q3 + q4
+            rp = math.sqrt(xp * xp + yp * yp)
+            cp, sp = (xp / rp, yp / rp) if rp > 0.0 else (1.0, 0.0)
             # q3: |E_3 p4 - p2| = |y - p2| (the elbow), then q2 (subproblem 1), q4 the rest.
             yd = sub(y, p2)
-            n3, t3a, c3a, s3a, t3b, c3b, s3b = trig_solve_cs(2 * A3, 2 * B3, dot(yd, yd) - k3,
-                                                             DEGENERATE * scale * scale)
+            n3, c3a, s3a, c3b, s3b = trig_solve_raw(2 * A3, 2 * B3, dot(yd, yd) - k3, DEGENERATE * scale * scale)
             for i3 in range(max(n3, 0)):
-                q3, c3, s3 = (t3a, c3a, s3a) if i3 == 0 else (t3b, c3b, s3b)
+                c3, s3 = (c3a, s3a) if i3 == 0 else (c3b, s3b)
                 z3 = add(r3, rotate_cs(w, c3, s3, u3))
-                free, q2 = subproblem1(w, z3, yd, tol_len)
+                free, c2, s2, y2, x2 = subproblem1_raw(w, z3, yd, tol_len)
+                t2 = _NAN
                 if free:
-                    q2 = qr[1]
+                    t2, c2, s2 = reference_cs(qr[1])
                     flags |= FLAG_ELBOW
-                count, best = emit(plan, qr, cand, count, best, nearest, q1, q2, q3, phi - q2 - q3, q5, q6)
+                if nearest:
+                    c23, s23 = c2 * c3 - s2 * s3, s2 * c3 + c2 * s3
+                    c4, s4 = cp * c23 + sp * s23, sp * c23 - cp * s23  # q4 = phi - q2 - q3
+                    bound = (d6 + turn_bound(c3, s3, cr[2], sr[2]) + turn_bound(c2, s2, cr[1], sr[1])
+                             + turn_bound(c4, s4, cr[3], sr[3]))
+                    if bound >= best:
+                        continue
+                q1 = -math.atan2(s1a if i1 == 0 else s1b, c1a if i1 == 0 else c1b) if t1 != t1 else t1
+                q2, q3 = angle(t2, y2, x2), math.atan2(s3, c3)
+                count, best = emit(plan, qr, cand, count, best, nearest, q1, q2, q3, math.atan2(yp, xp) - q2 - q3,
+                                   angle(t5, s5, c5), angle(t6, y6, x6))
     return count, flags, best

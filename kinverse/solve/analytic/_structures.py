@@ -253,7 +253,7 @@ def _arm(plan, qr, nearest, i3, branch, n3, roots, cosines, sines, pd, on_axis1,
 
 
 @njit(**INLINE)
-def _cos_sin(qr, nearest):
+def cos_sin(qr, nearest):
     """The cosines and sines of qr (6,), in nearest mode (else zeros)."""
     if not nearest:
         return (0.0, 0.0, 0.0, 0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
@@ -274,7 +274,7 @@ def spherical_wrist(plan, T, qr, cand, nearest):
     w2, w4, w5, w6 = vec(plan, PL_W + 3), vec(plan, PL_W + 9), vec(plan, PL_W + 12), vec(plan, PL_W + 15)
     case = plan[PL_CASE]
     pd = point(T, vec(plan, PL_CM))
-    cr, sr = _cos_sin(qr, nearest)
+    cr, sr = cos_sin(qr, nearest)
     if prismatic3 or case == CASE_GENERAL:
         found = np.empty(4)
         n3 = arm_q3(plan, pd, prismatic3, found)
