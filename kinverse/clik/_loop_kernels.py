@@ -292,7 +292,8 @@ def _run(core, chain, cfg, T_d, twists, dts, Q, QD, G, E6, start, stop, toleranc
         if norm <= tolerance:
             return 0, k
         if k + 1 < Q.shape[0]:
-            Q[k + 1, :] = q_next
+            for i in range(n):  # a loop: a slice copy compiles numba's shape-error machinery
+                Q[k + 1, i] = q_next[i]
     return 1, stop
 
 

@@ -80,16 +80,10 @@ P_PROJECT = 7  # 1: project every step onto the limits; 0: free steps, limits ch
 P_DAMPING_SCALE = 8  # W_N = scale * E * I + W_bar (Sugihara: scale 1)
 P_ABANDON = 9  # E below which an attempt outside the limits is abandoned
 P_ROTATION_TOLERANCE = 10  # |R R^T - I| accepted in a target
-
 N_PARAMS = 11
 
 # stats indices
-S_POSITION_ERROR = 0
-S_ORIENTATION_ERROR = 1
-S_ITERATIONS = 2
-S_RESTARTS = 3
-S_REASON = 4
-S_TIME = 5
+S_POSITION_ERROR, S_ORIENTATION_ERROR, S_ITERATIONS, S_RESTARTS, S_REASON, S_TIME = 0, 1, 2, 3, 4, 5
 N_STATS = 6
 
 __all__ = ["CONVERGED", "draw_configuration", "first_bad_pose", "is_rigid", "solve_chunk", "solve_chunk_within",
@@ -149,14 +143,10 @@ def _attempt(chain, T_d, limits, task, params, prismatic, q, q_best, best, itera
     in_attempt = 0
     clamped = False
     # Free steps first (default): they may leave the box and come back, and revolute joints
-    # wrap by whole turns, which finds most solutions fastest. Once an attempt of a
-    # redundant arm meets the tolerances outside the limits, or nearly converges well
-    # outside them, it goes on from the nearest point within the limits with bounded steps
-    # (:func:`bounded_step`): on targets whose solutions lie on the stops (the self-motion
-    # leaves the box there) this finds the solution on the limit instead of abandoning the
-    # attempt, as the clip-once-and-reject rule did (70-90 % solved on such targets for
-    # humanoid and mobile-manipulator arms, 99.9-100 % with bounded steps; docs/solve.md).
-    # ``P_PROJECT`` uses bounded steps from the start.
+    # wrap by whole turns. Once a redundant arm's attempt meets the tolerances outside the
+    # limits, or nearly converges well outside them, it goes on with bounded steps from the
+    # nearest point within them (solutions on the stops; docs/solve.md). ``P_PROJECT`` bounds
+    # every step.
     bounded = params[P_PROJECT] != 0.0
     redundant = n > _task_rows(task)
     retried = False
@@ -247,13 +237,45 @@ def _polish(chain, T_d, limits, task, params, q, q_best, best, iterations, reaso
     budget_ns = params[P_TIME_BUDGET] * 1e9
     for j in range(n):
         q[j] = q_best[j]
+        qw[j] = q_best[j]
     mu = -1.0
     E = math.inf
-    evaluate = True
-    for _ in range(_POLISH_ITERATIONS):
-        if evaluate:
-            fk_jacobian(chain, q, T, J)
-            E = task_error(T_d, T, J, task, e, R, errs)
+    # One FK + Jacobian call site (each inlined copy of the walk costs compile time): qw is
+    # evaluated as a trial step, or as q itself at the start and after a rejected step.
+    trial = False
+    steps = 1
+    while True:
+        fk_jacobian(chain, qw, T, J)
+        E_at = task_error(T_d, T, J, task, e, R, errs)
+        if trial:
+            if E_at < E:
+                gain = E - E_at
+                for j in range(n):
+                    q[j] = qw[j]
+                E = E_at  # e, J and errs belong to the accepted point
+                mu *= 0.3
+                if E < best[0]:
+                    best[0] = E
+                    best[1] = errs[0]
+                    best[2] = errs[1]
+                    for j in range(n):
+                        q_best[j] = q[j]
+                if errs[0] <= tol_p and errs[1] <= tol_o:
+                    return CONVERGED, iterations
+                if gain <= 1e-12 * E or steps >= _POLISH_ITERATIONS:
+                    break
+                steps += 1
+            else:
+                mu *= 10.0
+                if mu > 1e12 or steps >= _POLISH_ITERATIONS:
+                    break
+                steps += 1
+                for j in range(n):
+                    qw[j] = q[j]
+                trial = False
+                continue
+        else:
+            E = E_at
             if mu < 0.0:
                 mu = params[P_DAMPING_SCALE] * E + params[P_DAMPING_BIAS]
         spent = budget_reason(iterations, max_iterations, start_ns, budget_ns)
@@ -266,30 +288,7 @@ def _polish(chain, T_d, limits, task, params, q, q_best, best, iterations, reaso
         for j in range(n):
             qw[j] = min(max(q[j] + dq[j], limits[0, j]), limits[1, j])
         iterations += 1
-        fk_jacobian(chain, qw, T, J)
-        E_trial = task_error(T_d, T, J, task, e, R, errs)
-        if E_trial < E:
-            gain = E - E_trial
-            for j in range(n):
-                q[j] = qw[j]
-            E = E_trial
-            evaluate = False  # e, J and errs already belong to the accepted point
-            mu *= 0.3
-            if E < best[0]:
-                best[0] = E
-                best[1] = errs[0]
-                best[2] = errs[1]
-                for j in range(n):
-                    q_best[j] = q[j]
-            if errs[0] <= tol_p and errs[1] <= tol_o:
-                return CONVERGED, iterations
-            if gain <= 1e-12 * E:
-                break
-        else:
-            evaluate = True
-            mu *= 10.0
-            if mu > 1e12:
-                break
+        trial = True
     return reason, iterations
 
 
@@ -304,7 +303,7 @@ def solve_one(chain, T_d, q_start, seed, limits, task, params, q_best, stats, pr
     best[0] = best[1] = best[2] = math.inf
     best_end = UNREACHABLE
     outside_limits = False
-    iterations = 0
+    iterations = np.int64(0)  # a literal 0 would compile _attempt twice (for Literal[int](0) and int64)
     attempt = 0
     while True:
         reason, end, iterations, improved, met_outside = _attempt(

@@ -133,7 +133,19 @@ def small_svd(J, U, S, V):
         for k in range(p):
             v += A[j, k] * A[j, k]
         norms[j] = math.sqrt(v)
-    order = np.argsort(-norms)
+    # Largest first: a stable insertion sort of -norms, NaN last (np.argsort's order for at
+    # most six values, without compiling numba's general sort).
+    order = np.empty(r, dtype=np.int64)
+    for i in range(r):
+        k = i
+        v = -norms[i]
+        while k > 0:
+            w = -norms[order[k - 1]]
+            if not (v < w or (w != w and v == v)):
+                break
+            order[k] = order[k - 1]
+            k -= 1
+        order[k] = i
     for jj in range(r):
         j = order[jj]
         sj = norms[j]
