@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 from test_cli import run, run_json
 
+import kinverse
 from kinverse import Model, robots
 
 PUSHER_TAIL = os.path.join("envs", "mujoco", "assets", "pusher.xml")
@@ -261,6 +262,30 @@ def test_track_several_frames_holds_the_others(capsys, tmp_path, law, tolerance,
 
 
 # ---------------------------------------------------------------------------- bad input
+def test_track_frames_starts_far_from_the_limits(capsys, tmp_path):
+    """Without --q0 the start is, on the frame's chain, of 8 starts the one farthest from the limits
+    (as for one chain), the other joints at home: from the first solution found from home, this
+    circle clamps left_s0 at its limit and the gripper falls 5 cm behind under the pseudo-inverse."""
+    from kinverse.solve.starts import limit_margin
+    s = Subject("urdf")
+    out = tmp_path / "circle"
+    code, data = run_json(capsys, "track", s.arg, "--frame", "left_gripper", "--frame", "right_gripper",
+                          "--circle", 0.7, 0.3, 0.3, 0.05, "--controller", "pinv", "--duration", 2, "--task", "pose",
+                          "--out", out, "--no-plots")
+    assert code == 0 and data["success"]
+    assert data["frame_errors"]["left_gripper"]["max"] < 1e-3
+    assert not any(e["kind"] in ("limit", "clamped") for e in data["events"])
+    q0 = np.array(data["q0"])
+    chain = s.model.chain("left_gripper")
+    on_chain = [s.model.joint_names.index(name) for name in chain.joint_names]
+    off = np.setdiff1d(np.arange(s.model.dof), on_chain)
+    np.testing.assert_array_equal(q0[off], s.model.home[off])
+    first = kinverse.solve(s.model, {"left_gripper": s.fk(q0, "left_gripper")}, s.model.home, seed=0,
+                           time_budget=2.0, max_restarts=50)
+    assert first.success
+    assert limit_margin(chain, q0[on_chain]) > limit_margin(chain, np.asarray(first.q)[on_chain])
+
+
 def test_unknown_frame_lists_near_matches(subject, capsys):
     line = one_line_error(capsys, "fk", subject.arg, "--frame", subject.frames[0] + "x", *["0"] * subject.dof)
     assert f"did you mean {subject.frames[0]!r}" in line

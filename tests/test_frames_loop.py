@@ -101,11 +101,25 @@ def test_two_hands_track_two_lines(baxter, law):
     assert e[-1] < 0.5 * e[0] + 1e-9 and np.all(np.diff(e) <= 1e-12)
 
 
+def test_a_trajectory_without_a_task_tracks_its_position(baxter):
+    """As on one chain: a line built without an orientation (whose poses hold the identity) must
+    not be tracked as a pose by default."""
+    _, model = baxter
+    q0 = model.home
+    start = model.fk(q0, HANDS[0])[:3, 3]
+    line = trajectories.line(start, start + [0.0, 0.05, 0.02], duration=0.3, dt=1e-3)
+    r = kinverse.track(model, {HANDS[0]: line}, q0, PseudoInverse(40.0))
+    explicit = kinverse.track(model, {HANDS[0]: line}, q0, PseudoInverse(40.0), task={HANDS[0]: Task.position()})
+    np.testing.assert_array_equal(r.q, explicit.q)
+    assert r.status == "completed" and r.position_errors[0].max() < 1e-3
+    assert r.tasks[0][0].rows == Task.position().rows
+
+
 def test_per_frame_records_are_track_results(baxter):
     _, model = baxter
     q0 = model.home
     lines = _lines(model, q0)
-    r = kinverse.track(model, lines, q0, PseudoInverse(40.0))  # pose tasks by default for a pose target
+    r = kinverse.track(model, lines, q0, PseudoInverse(40.0), task={f: Task.pose() for f in HANDS})
     assert r.frames == (HANDS,) and r.error.shape == (len(r.t), 12)
     for i, f in enumerate(HANDS):
         rec = r[f]

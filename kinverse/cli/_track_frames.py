@@ -152,14 +152,25 @@ def report(args: argparse.Namespace, outputs: OutputSet, summary: dict[str, Any]
 
 
 def _start(model: Model, frame: str, pose: np.ndarray, task: Task) -> np.ndarray:
-    """A configuration with ``frame`` at the path's first pose (the others wherever that puts them)."""
-    target = pose if task.has_orientation else pose[:3, 3]
-    result = solve_frames(model, {frame: target}, tasks={frame: task}, max_restarts=50, time_budget=2.0)
-    if not result.success:
-        raise InputError(f"no start configuration found for the path's first point "
-                         f"{np.round(pose[:3, 3], 4).tolist()} of {frame!r} ({result.reason}, position error "
-                         f"{result.position_error:.3g} m); is it reachable? give --q0")
-    return np.array(result.q)
+    """A configuration with ``frame`` at the path's first pose, every joint that does not move it
+    at home: the start of one chain (of 8 starts, the solution farthest from the chain's joint
+    limits) on the chain to ``frame``. A floating base is not on that chain: its model is solved
+    whole from home."""
+    what = f"the path's first point of {frame!r}"
+    if model.floating:
+        target = pose if task.has_orientation else pose[:3, 3]
+        result = solve_frames(model, {frame: target}, tasks={frame: task}, max_restarts=50, time_budget=2.0)
+        if not result.success:
+            raise InputError(f"no start configuration found for {what} {np.round(pose[:3, 3], 4).tolist()} "
+                             f"({result.reason}, position error {result.position_error:.3g} m); is it reachable? "
+                             "give --q0")
+        return np.array(result.q)
+    chain = model.chain(frame)
+    q = np.array(model.home, dtype=float)
+    index = {name: i for i, name in enumerate(model.joint_names)}
+    for name, value in zip(chain.joint_names, common.start_configuration(chain, pose, task, what)):
+        q[index[name]] = value
+    return q
 
 
 def _errors(result: FramesTrackResult, task: Task) -> np.ndarray:

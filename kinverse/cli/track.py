@@ -86,7 +86,8 @@ def register(sub: Any) -> None:
     p.add_argument("--limits", choices=("clamp", "null_space", "ignore"), default="clamp",
                    help="joint limits: clamp (default), null_space (pinv only), ignore")
     common.add_run_arguments(p, "kinverse-track", start="the IK solution for the path's first point farthest "
-                             "from the joint limits, of 8 starts", plots="q.csv and summary.json")
+                             "from the joint limits, of 8 starts (with several frames: on the first frame's chain, the other "
+                             "joints at home)", plots="q.csv and summary.json")
     p.add_argument("--gif", action="store_true", help="also write an animation run.gif")
 
 

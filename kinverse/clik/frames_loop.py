@@ -68,8 +68,8 @@ class FramesLoop:
     Args:
         model: The model.
         controller: A control law (it runs the first level).
-        task: None, or ``{frame: Task}`` (the full pose for a pose target, the position for a
-            position target unless given).
+        task: None, or ``{frame: Task}`` (unless given: the full pose for a pose target, the
+            position for a position target or a trajectory, as :func:`kinverse.track` on one chain).
         dt: Sampling time T > 0 [s].
         limits: ``"clamp"``, ``"null_space"`` or ``"ignore"`` (as the serial loop).
         limit_gain: Gain of the joint-limit avoidance of ``"null_space"``.

@@ -224,8 +224,10 @@ def plan_levels(model: Any, levels: list[Level], tasks: Mapping[str, Task] | Non
     N = 1 if times is None else times.size
     plans = []
     for i, level in enumerate(levels):
-        first = {f: (v.poses[0] if isinstance(v, Trajectory) else v) for f, v in level.targets.items()}
-        own = {**{f: t for f, t in tasks.items() if f in first}, **(level.tasks or {})}
+        own = {**{f: t for f, t in tasks.items() if f in level.targets}, **(level.tasks or {})}
+        # A trajectory's frame without a task of its own tracks the position, as one chain's does.
+        first = {f: ((v.poses[0] if f in own else v.poses[0][:3, 3]) if isinstance(v, Trajectory) else v)
+                 for f, v in level.targets.items()}
         goal = frame_targets(model, first, own, name=f"levels[{i}]" if len(levels) > 1 else "targets")
         poses = np.repeat(goal.poses[np.newaxis], N, axis=0)
         twists = np.zeros((N, len(goal), 6))
