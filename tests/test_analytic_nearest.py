@@ -63,6 +63,28 @@ def test_nearest_to_q0_against_a_brute_force_choice(name):
             assert np.array_equal(generic(robot, T, q0).q, r.q)
 
 
+@pytest.mark.parametrize("name", ["puma560", "ur5", "kuka-like", "stanford"])
+@pytest.mark.parametrize("joint, value", [(4, 0.0), (4, 1e-7), (2, 0.0), (4, np.pi / 2)])
+def test_the_pruned_search_on_special_targets_against_a_brute_force_choice(name, joint, value):
+    """The bounded search (which passes over branches before their angles are taken) on wrist
+    singular, nearly singular and stretched-elbow targets, from references near and far."""
+    robot = get(name)
+    rng = np.random.default_rng(8)
+    for q in random_q(robot, rng, 6):
+        q[joint] = value
+        T = robot.fk(q)
+        for q0 in (random_q(robot, rng), np.clip(q + 0.05 * rng.standard_normal(6), robot.lower, robot.upper),
+                   robot.home):
+            r = analytic.solver(robot)(T, q0)
+            row, dist = brute_force_nearest(robot, T, q0)
+            if row is None:  # every solution outside the limits
+                assert not r.success and r.reason == "joint_limits"
+                continue
+            # At a singularity a joint pair is fixed only to about sqrt(eps): the margin.
+            assert r.success and np.linalg.norm(r.q - q0) <= dist + 1e-7
+            assert np.abs(robot.fk(r.q) - T).max() < 1e-9 and robot.within_limits(r.q)
+
+
 def test_the_batch_gives_the_single_rows():
     for name in ("puma560", "ur5", "kuka-like"):
         robot = get(name)

@@ -249,8 +249,8 @@ class ClosedFormSolver:
 def solver(robot: Robot, *, position_tolerance: float = 1e-6, orientation_tolerance: float = 1e-5) -> ClosedFormSolver:
     """A callable ``(T, q0=None) -> SolveResult`` solving ``robot`` in closed form, prepared once.
 
-    Same answers as ``kinverse.solve(robot, T, q0, method="analytic")``, about 0.5 us (a
-    tenth) sooner per call (``benchmarks/results/analytic.md``): for loops over many targets
+    Same answers as ``kinverse.solve(robot, T, q0, method="analytic")``, about 0.4 us (an
+    eighth) sooner per call (``benchmarks/results/analytic.md``): for loops over many targets
     one at a time (for arrays of targets, ``kinverse.solve_batch(..., method="analytic")``).
 
     Args:
