@@ -288,3 +288,18 @@ def test_the_turn_bound_is_below_every_squared_distance():
     wrapped = np.abs((v - r + np.pi) % (2 * np.pi) - np.pi)
     assert np.all(bound <= wrapped ** 2)
     assert np.all(bound >= 0.5 * wrapped ** 2 - 1e-9)  # and not much weaker (0.54 of it at pi)
+
+
+def test_a_prepared_solver_pickles_by_its_arguments():
+    """A pickled solver is rebuilt from (robot, tolerances), not from its per-process rows and
+    counter, and answers as the original does."""
+    import pickle
+    puma = robots.load("puma560")
+    ik = analytic.solver(puma, position_tolerance=2e-6)
+    ik(puma.fk(random_q(puma, np.random.default_rng(0))))  # rows handed out before pickling
+    again = pickle.loads(pickle.dumps(ik))
+    assert type(again) is analytic.ClosedFormSolver and again.position_tolerance == 2e-6
+    assert again._prep is not ik._prep
+    for q in random_q(puma, np.random.default_rng(1), 5):
+        T = puma.fk(q)
+        np.testing.assert_array_equal(again(T).q, ik(T).q)

@@ -25,11 +25,10 @@ Outputs: ``out[k, j, :6]`` the joint values of class j of target k, ``out[k, j, 
 position [m] and orientation [rad] errors; ``meta[k]`` = (count, degenerate flags,
 status). In ``MODE_NEAREST`` row 0 holds the chosen configuration (q0 when unreachable).
 
-numba's cache checks only the file that defines a kernel (its time stamp and size): after
-editing ``_algebra``, ``_structures``, ``_limits`` or ``_check``, clear the kernel cache
-(``docs/install.md``), or the kernels keep the old code they were compiled with; a commit
-that changes them changes this file too (this paragraph, if nothing else), so that every
-checkout recompiles.
+numba's own cache checks only the file that defines a kernel; :mod:`kinverse._numba_cache`
+also stamps each cache with the kinverse modules that file imports (``_algebra``,
+``_structures``, ``_parallel``, ``_limits``, ``_check``, ...), followed transitively, so an
+edit of any of them recompiles these kernels.
 """
 
 from __future__ import annotations

@@ -242,6 +242,11 @@ class ClosedFormSolver:
         return solve_fast(self._prep, self.robot, target, q0, self.position_tolerance, self.orientation_tolerance,
                           _POSE, _clock())
 
+    def __reduce__(self) -> tuple[type[ClosedFormSolver], tuple[Robot, float, float]]:
+        # Rebuilt from its arguments: the prepared rows and their counter belong to one process
+        # (and pickling an itertools.count is deprecated).
+        return ClosedFormSolver, (self.robot, self.position_tolerance, self.orientation_tolerance)
+
     def __repr__(self) -> str:
         return f"ClosedFormSolver({self.robot.name!r}, {self.geometry.kind})"
 
