@@ -173,11 +173,13 @@ def _task_gains_applied(cfg, at, n, applied):
         applied[i] = cfg[at + i] if i < 6 else 0.0
 
 
-# One compiled core per law (and per null-space variant of the pseudo-inverse), each with the
+# One core per law (and per null-space variant of the pseudo-inverse), each with the
 # signature core(chain, cfg, q, T_d, twist, dt, T, J, e6, x6, qdot, q_next, applied) -> ok:
 # one step e = x̂ - f(q), q̇ = the law, velocity policy, q_next = q + T q̇ (clamped). A run
 # compiles only the core of its law (a kernel with every law inlined took a minute to compile).
-@njit(**_OPTIONS)
+# Each core is inlined into its law's step and run kernels: a run's loop is then optimized as
+# one function (a called core cost the transpose loop about 50 ns, 9 %, per step).
+@njit(inline="always", **_OPTIONS)
 def core_transpose(chain, cfg, q, T_d, twist, dt, T, J, e6, x6, qdot, q_next, applied):
     """The Jacobian-transpose family (block: :mod:`kinverse.clik.laws.transpose`)."""
     if not _begin(chain, cfg, q, T_d, twist, T, J, e6, x6):
@@ -202,7 +204,7 @@ def _pinv_tail(cfg, q, T_d, twist, dt, T, J, e6, x6, q0dot, has_null, qdot, q_ne
     return _finish(cfg, q, dt, qdot, q_next)
 
 
-@njit(**_OPTIONS)
+@njit(inline="always", **_OPTIONS)
 def core_pinv(chain, cfg, q, T_d, twist, dt, T, J, e6, x6, qdot, q_next, applied):
     """The pseudo-inverse without a null-space term (block: :mod:`kinverse.clik.laws.pseudo_inverse`)."""
     if not _kernels.fk_jacobian(chain, q, T, J):
@@ -210,7 +212,7 @@ def core_pinv(chain, cfg, q, T_d, twist, dt, T, J, e6, x6, qdot, q_next, applied
     return _pinv_tail(cfg, q, T_d, twist, dt, T, J, e6, x6, qdot, False, qdot, q_next, applied)
 
 
-@njit(**_OPTIONS)
+@njit(inline="always", **_OPTIONS)
 def core_pinv_limits(chain, cfg, q, T_d, twist, dt, T, J, e6, x6, qdot, q_next, applied):
     """The pseudo-inverse with the joint-limit null-space term (gain ``H_NS_LIMIT``)."""
     if not _kernels.fk_jacobian(chain, q, T, J):
@@ -222,7 +224,7 @@ def core_pinv_limits(chain, cfg, q, T_d, twist, dt, T, J, e6, x6, qdot, q_next, 
     return _pinv_tail(cfg, q, T_d, twist, dt, T, J, e6, x6, q0dot, True, qdot, q_next, applied)
 
 
-@njit(**_OPTIONS)
+@njit(inline="always", **_OPTIONS)
 def core_pinv_null(chain, cfg, q, T_d, twist, dt, T, J, e6, x6, qdot, q_next, applied):
     """The pseudo-inverse with the manipulability gradient, and the joint-limit term when its gain is set."""
     if not _kernels.fk_jacobian(chain, q, T, J):
@@ -236,7 +238,7 @@ def core_pinv_null(chain, cfg, q, T_d, twist, dt, T, J, e6, x6, qdot, q_next, ap
     return _pinv_tail(cfg, q, T_d, twist, dt, T, J, e6, x6, q0dot, True, qdot, q_next, applied)
 
 
-@njit(**_OPTIONS)
+@njit(inline="always", **_OPTIONS)
 def core_dls(chain, cfg, q, T_d, twist, dt, T, J, e6, x6, qdot, q_next, applied):
     """Damped least squares (block: :mod:`kinverse.clik.laws.damped`)."""
     if not _begin(chain, cfg, q, T_d, twist, T, J, e6, x6):
@@ -250,7 +252,7 @@ def core_dls(chain, cfg, q, T_d, twist, dt, T, J, e6, x6, qdot, q_next, applied)
     return _finish(cfg, q, dt, qdot, q_next)
 
 
-@njit(**_OPTIONS)
+@njit(inline="always", **_OPTIONS)
 def core_two_stage(chain, cfg, q, T_d, twist, dt, T, J, e6, x6, qdot, q_next, applied):
     """The two-stage law (block: :mod:`kinverse.clik.laws.two_stage`); its stages take the geometric J."""
     if not _kernels.fk_jacobian(chain, q, T, J):

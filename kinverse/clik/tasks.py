@@ -24,6 +24,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from functools import cache
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -98,19 +99,29 @@ class Task:
         object.__setattr__(self, "_kernel_array", kernel)
 
     # -------------------------------------------------------------- constructors
+    # Unit weights give one shared instance per kind (a Task is immutable): building one costs
+    # about 17 us, as much as a whole solve, and every track, converge and solve without a
+    # task asks for one.
     @classmethod
     def position(cls, weight: float = 1.0) -> Task:
         """The tool position only (m = 3), the paper's case."""
+        if cls is Task and type(weight) is float and weight == 1.0:
+            return _unit("position")
         return cls(np.array([_weight(weight, "weight")] * 3 + [0.0] * 3), name="position")
 
     @classmethod
     def orientation(cls, weight: float = 1.0) -> Task:
         """The tool orientation only (m = 3)."""
+        if cls is Task and type(weight) is float and weight == 1.0:
+            return _unit("orientation")
         return cls(np.array([0.0] * 3 + [_weight(weight, "weight")] * 3), name="orientation")
 
     @classmethod
     def pose(cls, position_weight: float = 1.0, orientation_weight: float = 1.0) -> Task:
         """The full pose (m = 6); the orientation weight converts [rad] into task units."""
+        if (cls is Task and type(position_weight) is float and position_weight == 1.0
+                and type(orientation_weight) is float and orientation_weight == 1.0):
+            return _unit("pose")
         return cls(np.array([_weight(position_weight, "position_weight")] * 3
                             + [_weight(orientation_weight, "orientation_weight")] * 3), name="pose")
 
@@ -251,3 +262,13 @@ class Task:
                 f"task {self.name!r} controls rows {dead} that robot {robot.name!r} cannot move "
                 f"(its Jacobian rows are always zero); choose other rows with Task.select"
             )
+
+
+_UNIT_ROWS = {"position": (1.0, 1.0, 1.0, 0.0, 0.0, 0.0), "orientation": (0.0, 0.0, 0.0, 1.0, 1.0, 1.0),
+              "pose": (1.0,) * 6}
+
+
+@cache
+def _unit(kind: str) -> Task:
+    """The shared unit-weight task of ``kind`` (:meth:`Task.position`, ``orientation``, ``pose``)."""
+    return Task(np.array(_UNIT_ROWS[kind]), name=kind)

@@ -101,23 +101,24 @@ _new = object.__new__
 
 
 def quick_result(q: FloatArray, success: bool, position_error: float, orientation_error: float, time: float,
-                 reason: str, method: str, task: Task) -> SolveResult:
-    """A :class:`SolveResult` with no iterations, restarts or directions, built without the
-    frozen dataclass's ``__init__`` (one ``object.__setattr__`` per field, about 1 us: as much
-    as a whole closed-form solve). The same object as ``SolveResult(...)`` gives."""
+                 reason: str, method: str, task: Task, iterations: int = 0, restarts: int = 0,
+                 directions: TaskDirections | DirectionsLater | None = None) -> SolveResult:
+    """A :class:`SolveResult` built without the frozen dataclass's ``__init__`` (one
+    ``object.__setattr__`` per field, about 1 us: as much as a whole closed-form solve). The
+    same object as ``SolveResult(...)`` gives."""
     result = _new(SolveResult)
     fields = result.__dict__
     fields["q"] = q
     fields["success"] = success
     fields["position_error"] = position_error
     fields["orientation_error"] = orientation_error
-    fields["iterations"] = 0
-    fields["restarts"] = 0
+    fields["iterations"] = iterations
+    fields["restarts"] = restarts
     fields["time"] = time
     fields["reason"] = reason
     fields["method"] = method
     fields["task"] = task
-    fields["directions"] = None
+    fields["directions"] = directions
     return result
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import time
 from collections.abc import Mapping
 from dataclasses import replace
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -31,7 +32,7 @@ from kinverse.solve.analytic._solve import solve_analytic, solve_analytic_within
 from kinverse.solve.analytic._solver import solve_lean
 from kinverse.solve.directions import DirectionsLater
 from kinverse.solve.multi import solve_frames
-from kinverse.solve.results import REASONS, SolveResult
+from kinverse.solve.results import REASONS, SolveResult, quick_result
 from kinverse.solve.settings import JointLimitMode, Method, SolverSettings, settings_for
 from kinverse.solve.settings import attempt_iterations as default_attempt_iterations
 
@@ -133,15 +134,25 @@ def solve(
         T_d, is_pose = check_target(target)
         q_start = check_q0(robot, q0)
     else:
-        # Shapes only: the kernel checks values, and the full checks run only to word an error.
-        T_d, is_pose = check_target(target, check=False)
+        if (type(target) is np.ndarray and target.dtype == _F64 and target.shape == (4, 4)
+                and target.flags.c_contiguous and target.flags.writeable):
+            T_d, is_pose = target, True  # read, never written, by the kernel: no copy
+        else:
+            # Shapes only: the kernel checks values, and the full checks run only to word an error.
+            T_d, is_pose = check_target(target, check=False)
         q_start = q0_array(robot, q0)
     task = task_for(task, is_pose)
+    lm_defaults = method == "lm" and attempt_iterations is None
     if attempt_iterations is None:
         attempt_iterations = default_attempt_iterations(method)
-    settings = settings_for(position_tolerance, orientation_tolerance, max_iterations, max_restarts,
-                            attempt_iterations, time_budget, joint_limits)
-    key = check_seed(seed)
+    if (lm_defaults and position_tolerance is _POSITION_TOLERANCE and orientation_tolerance is _ORIENTATION_TOLERANCE
+            and max_iterations is _MAX_ITERATIONS and max_restarts is _MAX_RESTARTS and time_budget is None
+            and joint_limits is _JOINT_LIMITS):
+        settings = _LM_DEFAULTS  # the defaults' objects themselves: checked once
+    else:
+        settings = settings_for(position_tolerance, orientation_tolerance, max_iterations, max_restarts,
+                                attempt_iterations, time_budget, joint_limits)
+    key = _SEED_KEY if seed is _SEED else check_seed(seed)
     if max_jump is not None:
         if method != "lm":
             q_start = check_q0(robot, q0)
@@ -161,14 +172,21 @@ def solve(
     s = stats.tolist()
     out.setflags(write=False)
     reason = int(s[_lm.S_REASON])
-    result = SolveResult(out, reason == _lm.CONVERGED, s[_lm.S_POSITION_ERROR], s[_lm.S_ORIENTATION_ERROR],
-                         int(s[_lm.S_ITERATIONS]), int(s[_lm.S_RESTARTS]), time.perf_counter() - start,
-                         REASONS[reason], method, task)
-    return result if result.success else _explained(robot, T_d, result)
+    success = reason == _lm.CONVERGED
+    later = None if success or task.axis is not None else DirectionsLater(robot, out, np.array(T_d), task)
+    return quick_result(out, success, s[_lm.S_POSITION_ERROR], s[_lm.S_ORIENTATION_ERROR],
+                        time.perf_counter() - start, REASONS[reason], method, task, int(s[_lm.S_ITERATIONS]),
+                        int(s[_lm.S_RESTARTS]), later)
 
 
-_MAX_ITERATIONS, _MAX_RESTARTS, _JOINT_LIMITS, _SEED = (solve.__kwdefaults__[k] for k in  # type: ignore[index]
+_DEFAULTS: dict[str, Any] = solve.__kwdefaults__  # type: ignore[assignment]
+_MAX_ITERATIONS, _MAX_RESTARTS, _JOINT_LIMITS, _SEED = (_DEFAULTS[k] for k in
                                                           ("max_iterations", "max_restarts", "joint_limits", "seed"))
+_POSITION_TOLERANCE, _ORIENTATION_TOLERANCE = _DEFAULTS["position_tolerance"], _DEFAULTS["orientation_tolerance"]
+_LM_DEFAULTS = settings_for(_POSITION_TOLERANCE, _ORIENTATION_TOLERANCE, _MAX_ITERATIONS, _MAX_RESTARTS,
+                            default_attempt_iterations("lm"), None, _JOINT_LIMITS)
+_SEED_KEY = check_seed(_SEED)
+_F64 = np.dtype(np.float64)
 
 
 def _explained(robot: Robot, T_d: FloatArray, result: SolveResult) -> SolveResult:
@@ -176,7 +194,7 @@ def _explained(robot: Robot, T_d: FloatArray, result: SolveResult) -> SolveResul
     worked out when first read: the result is returned without them."""
     if result.success or result.task.axis is not None:
         return result
-    return replace(result, directions=DirectionsLater(robot, result.q, T_d, result.task))  # type: ignore[arg-type]
+    return replace(result, directions=DirectionsLater(robot, result.q, np.array(T_d), result.task))  # type: ignore
 
 
 def _solve_within(robot: Robot, target: ArrayLike, T_d: FloatArray, q0: ArrayLike | None, q_ref: FloatArray,
