@@ -49,9 +49,8 @@ def test_private_state_is_declared_and_the_old_names_still_work():
     robot = robots.load("panda")
     fields = Robot.__dataclass_fields__
     assert "compiled" in fields and not fields["compiled"].init
-    assert robot._packed is robot.compiled.packed
-    assert robot._limit_pairs is robot.compiled.limits
-    np.testing.assert_array_equal(robot._origins, robot.compiled.origins)
+    assert robot.packed is robot.compiled.packed
+    assert not any(hasattr(robot, old) for old in ("_packed", "_limit_pairs", "_origins"))  # one name each
     np.testing.assert_array_equal(robot.compiled.limits, np.stack([robot.lower, robot.upper]))
 
 

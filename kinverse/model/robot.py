@@ -165,11 +165,6 @@ class Robot:
         """Mask (n,) of the prismatic coordinates, read-only."""
         return read_only(np.array([j.kind == "prismatic" for j in self.coordinates], dtype=np.bool_))
 
-    # Old private names other packages read; prefer ``robot.compiled``.
-    _packed = property(lambda self: self.packed)
-    _limit_pairs = property(lambda self: self.compiled.limits)
-    _origins = property(lambda self: self.compiled.origins)
-
     @cached_property
     def moving_rows(self) -> NDArray[np.bool_]:
         """Which of the six pose rows [x, y, z, rx, ry, rz] the joints can move at all.
@@ -226,11 +221,15 @@ class Robot:
         Raises:
             InputError: on a wrong shape, NaN / infinite values or a masked array.
         """
-        # Any 1-D float64 q: the kernel is compiled ahead for all of them (_single.ANY_Q).
-        if type(q) is np.ndarray and q.dtype is _F64 and q.ndim == 1:
+        # Any 1-D float64 q: the kernel is compiled ahead for all of them (_single.ANY_Q), and
+        # numba's dispatch tests the dtype and the shape (TypeError for any other array).
+        if type(q) is np.ndarray:  # not a subclass: a masked array's mask must not be ignored
             T = np.empty((4, 4))
-            if self._fk_one(self.packed, q, T):
-                return T
+            try:
+                if self._fk_one(self.packed, q, T):
+                    return T
+            except TypeError:
+                pass
         arr = self.check_q(q)
         flat = np.array(arr.reshape(-1, self.dof))
         out = np.empty((flat.shape[0], 4, 4))

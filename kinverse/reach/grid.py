@@ -155,7 +155,7 @@ def sure_reach(robot: Robot) -> tuple[FloatArray, float]:
     prismatic joint). A voxel farther than L + the position tolerance is unreachable, and
     :func:`reachability` answers it without running IK.
     """
-    origin = (robot.base @ robot._origins[0])[:3, 3]  # type: ignore[attr-defined]
-    links = robot._origins[1:, :3, 3]  # type: ignore[attr-defined]
+    origin = (robot.base @ robot.compiled.origins[0])[:3, 3]
+    links = robot.compiled.origins[1:, :3, 3]
     travel = np.where(robot.prismatic, np.maximum(np.abs(robot.lower), np.abs(robot.upper)), 0.0)
     return origin, float(np.linalg.norm(links, axis=1).sum() + np.linalg.norm(robot.tool[:3, 3]) + travel.sum())

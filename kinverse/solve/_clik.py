@@ -95,7 +95,7 @@ def solve_clik(robot: Robot, T_d: FloatArray, q_start: FloatArray, task: Task, m
     w = loop_task.weights
     tolerance = min([tol_p * w[r] for r in loop_task.rows if r < 3]
                     + [tol_o * w[r] for r in loop_task.rows if r >= 3])
-    limits = robot._limit_pairs
+    limits = robot.compiled.limits
     q = q_start.copy()
     best = (math.inf, q_start.copy(), *errors(robot, T_d, q_start, task))
     best_end = ITERATION_BUDGET

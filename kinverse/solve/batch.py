@@ -136,7 +136,7 @@ def solve_batch(
 
     q_out = np.empty((N, n))
     stats = np.empty((N, _lm.N_STATS))
-    limits = robot._limit_pairs
+    limits = robot.compiled.limits
     task_array = task._kernel_array
 
     def run(lo: int) -> None:
@@ -151,10 +151,10 @@ def solve_batch(
             block = poses
         starts = Q0 if Q0.shape[0] == 1 else Q0[lo:hi]
         if method == "lm" and jump is not None:
-            bad = _lm.solve_chunk_within(robot._packed, block, starts, seed_array[lo:hi], limits, jump,  # type: ignore[attr-defined]
+            bad = _lm.solve_chunk_within(robot.packed, block, starts, seed_array[lo:hi], limits, jump,
                                          task_array, settings.params, q_out[lo:hi], stats[lo:hi])
         elif method == "lm":
-            bad = _lm.solve_chunk(robot._packed, block, starts, seed_array[lo:hi], limits,  # type: ignore[attr-defined]
+            bad = _lm.solve_chunk(robot.packed, block, starts, seed_array[lo:hi], limits,
                                   task_array, settings.params, q_out[lo:hi], stats[lo:hi])
         if method == "lm":
             if bad >= 0:  # checked above already; never leave unsolved rows in the result

@@ -236,7 +236,7 @@ def solve_path(
     k0, q_prev = 0, q_start
     pending: PathBreak | None = None  # a run of samples without any solution, not yet over
     while k0 < N:
-        k = follow(robot._packed, poses, q_prev, k0, robot._limit_pairs, jump,  # type: ignore[attr-defined]
+        k = follow(robot.packed, poses, q_prev, k0, robot.compiled.limits, jump,
                    task._kernel_array, settings.params, q_out, stats)
         if pending is not None and k != k0:  # the samples came back within reach of the branch
             breaks.append(replace(pending, resume=k0))

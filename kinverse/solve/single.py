@@ -210,7 +210,7 @@ def _solve_within(robot: Robot, target: ArrayLike, T_d: FloatArray, q0: ArrayLik
         return r
     out = np.empty(robot.dof)
     stats = np.empty(_lm.N_STATS)
-    if _lm.solve_single_within(robot._packed, T_d, q_ref, key, robot._limit_pairs, jump,  # type: ignore[attr-defined]
+    if _lm.solve_single_within(robot.packed, T_d, q_ref, key, robot.compiled.limits, jump,
                                task._kernel_array, settings.params, out, stats) >= 0:
         check_target(target)
         check_q0(robot, q0)

@@ -144,7 +144,7 @@ def solutions(
 def _search(robot: Robot, T_d: FloatArray, task: Task, q_ref: FloatArray | None, count: int | None, key: int,
             tolerance: float, position_tolerance: float, orientation_tolerance: float) -> FloatArray:
     """The multi-start search: rounds of starts until count distinct solutions, or a round with nothing new."""
-    limits = robot._limit_pairs
+    limits = robot.compiled.limits
     found = np.empty((0, robot.dof))
     targets = np.broadcast_to(T_d if task.has_orientation else T_d[:3, 3], (_ROUND, *T_d.shape)
                               if task.has_orientation else (_ROUND, 3))
