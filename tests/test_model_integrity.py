@@ -98,7 +98,7 @@ def test_unusual_layouts_are_converted_before_the_kernels(make):
     robot.fk_jacobian(np.tile(q, (2, 1)))
     robot.fk(np.tile(q, (2, 1)))
     robot.frames(q)
-    kernels = (_kernels.fk_batch, _kernels.fk_jacobian_batch, _kernels.frames, *_single.chain_kernels(False))
+    kernels = (_kernels.fk_batch, _kernels.fk_jacobian_batch, _kernels.frames, _single.fk_kernel(False), _single.fk_jacobian_kernel(False))
     counts = [len(k.signatures) for k in kernels]
     arr = make(q)
     T, _ = robot.fk_jacobian(arr)

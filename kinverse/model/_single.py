@@ -2,7 +2,7 @@
 
 Each is compiled for one signature that takes any 1-D float64 q (below), so that no caller's q
 makes numba compile in the middle of a loop, and the Python wrappers need not test q's flags.
-They are built on first use (:func:`chain_kernels`), not at import: numba compiles, or loads
+Each is built on its first use (:func:`fk_kernel`, :func:`fk_jacobian_kernel`), not at import: numba compiles, or loads
 from its cache, a function with a signature when it is decorated. There is one pair per
 layout of the packed chain (:mod:`kinverse.model._kernels`), compiled for that layout's type.
 """
@@ -37,8 +37,12 @@ def _fk_jacobian(chain, q, T_out, J_out):
 
 
 @cache
-def chain_kernels(coupled: bool) -> tuple[Any, Any]:
-    """``(fk, fk_jacobian)`` for one q on a chain of the plain or the coupled layout."""
-    chain = _COUPLED if coupled else _CHAIN
-    return (njit([types.boolean(chain, ANY_Q, _MATRIX)], **_OPTIONS)(_fk),
-            njit([types.boolean(chain, ANY_Q, _MATRIX, _MATRIX)], **_OPTIONS)(_fk_jacobian))
+def fk_kernel(coupled: bool) -> Any:
+    """:func:`~kinverse.model._kernels.fk` for one q on a chain of the plain or the coupled layout."""
+    return njit([types.boolean(_COUPLED if coupled else _CHAIN, ANY_Q, _MATRIX)], **_OPTIONS)(_fk)
+
+
+@cache
+def fk_jacobian_kernel(coupled: bool) -> Any:
+    """:func:`~kinverse.model._kernels.fk_jacobian` for one q on a chain of either layout."""
+    return njit([types.boolean(_COUPLED if coupled else _CHAIN, ANY_Q, _MATRIX, _MATRIX)], **_OPTIONS)(_fk_jacobian)

@@ -18,7 +18,7 @@ from __future__ import annotations
 import dataclasses
 import os
 from collections import Counter
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Literal
@@ -83,8 +83,6 @@ class Robot:
     compiled: CompiledChain = field(init=False, repr=False)
     packed: PackedChain = field(init=False, repr=False)
     _j_shape: tuple[int, int] = field(init=False, repr=False)
-    _fk_one: Callable[..., bool] = field(init=False, repr=False)
-    _fk_jacobian_one: Callable[..., bool] = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         # Normalizing its own fields here is the one place a frozen dataclass sets them.
@@ -110,10 +108,9 @@ class Robot:
         coordinates += [by_name[s.name] for s in sources if s.name in used and s.name not in on_chain]
         index = {j.name: i for i, j in enumerate(coordinates)}
         walk = [couplings.get(j.name, (j.name, 1.0, 0.0)) for j in joints]
-        n = len(coordinates)
         lower, upper = np.array([j.lower for j in coordinates]), np.array([j.upper for j in coordinates])
         compiled = compile_chain(joints, [index[s] for s, _, _ in walk], [m for _, m, _ in walk],
-                                 [o for _, _, o in walk], n, base, tool, lower, upper,
+                                 [o for _, _, o in walk], len(coordinates), base, tool, lower, upper,
                                  [j.kind == "prismatic" for j in coordinates])
         set_(self, "joints", joints)
         set_(self, "sources", tuple(s for s in sources if s.name in used or s.name in held))
@@ -124,9 +121,6 @@ class Robot:
         set_(self, "compiled", compiled)
         set_(self, "packed", compiled.packed)
         set_(self, "_j_shape", (6, len(coordinates)))
-        fk_one, fk_jacobian_one = _single.chain_kernels(compiled.coupled)  # for this chain's layout
-        set_(self, "_fk_one", fk_one)
-        set_(self, "_fk_jacobian_one", fk_jacobian_one)
         set_(self, "home", home_configuration(self.home, coordinates, held, self.name))
 
     # ------------------------------------------------------------------ description
@@ -144,6 +138,11 @@ class Robot:
     def joint_kinds(self) -> tuple[str, ...]:
         """``"revolute"`` or ``"prismatic"`` per coordinate."""
         return tuple(j.kind for j in self.coordinates)
+
+    # The kernels for one q of this chain's layout, compiled (or loaded) on first use (not
+    # annotated: an annotation would make them dataclass fields).
+    _fk_one = cached_property(lambda self: _single.fk_kernel(self.compiled.coupled))
+    _fk_jacobian_one = cached_property(lambda self: _single.fk_jacobian_kernel(self.compiled.coupled))
 
     @cached_property
     def lower(self) -> FloatArray:
@@ -221,14 +220,14 @@ class Robot:
         Raises:
             InputError: on a wrong shape, NaN / infinite values or a masked array.
         """
-        # Any 1-D float64 q: the kernel is compiled ahead for all of them (_single.ANY_Q), and
-        # numba's dispatch tests the dtype and the shape (TypeError for any other array).
-        if type(q) is np.ndarray:  # not a subclass: a masked array's mask must not be ignored
+        # Any 1-D float64 q (_single.ANY_Q; numba's dispatch tests dtype and shape), not a subclass
+        # (a masked array's mask must not be ignored).
+        if type(q) is np.ndarray:
             T = np.empty((4, 4))
             try:
                 if self._fk_one(self.packed, q, T):
                     return T
-            except TypeError:
+            except TypeError:  # another dtype or shape: the checks below convert or refuse it
                 pass
         arr = self.check_q(q)
         flat = np.array(arr.reshape(-1, self.dof))
