@@ -40,7 +40,6 @@ from kinverse.model.urdf import read_urdf
 __all__ = ["MAX_OFFSET", "DHRow", "Joint", "JointKind", "Mimic", "Robot"]
 
 FloatArray = NDArray[np.float64]
-_F64 = np.dtype(np.float64)
 
 
 @dataclass(frozen=True, eq=False)
@@ -220,8 +219,7 @@ class Robot:
         Raises:
             InputError: on a wrong shape, NaN / infinite values or a masked array.
         """
-        # Any 1-D float64 q (_single.ANY_Q; numba's dispatch tests dtype and shape), not a subclass
-        # (a masked array's mask must not be ignored).
+        # Any 1-D float64 q (_single.ANY_Q: numba's dispatch tests dtype and shape), not a subclass.
         if type(q) is np.ndarray:
             T = np.empty((4, 4))
             try:
@@ -249,10 +247,13 @@ class Robot:
         Returns:
             Jacobians, shape (..., 6, n).
         """
-        if type(q) is np.ndarray and q.dtype is _F64 and q.ndim == 1:
+        if type(q) is np.ndarray:  # as in fk
             J = np.empty(self._j_shape)
-            if self._fk_jacobian_one(self.packed, q, np.empty((4, 4)), J):
-                return J
+            try:
+                if self._fk_jacobian_one(self.packed, q, np.empty((4, 4)), J):
+                    return J
+            except TypeError:
+                pass
         return self.fk_jacobian(q)[1]
 
     def fk_jacobian(self, q: ArrayLike) -> tuple[FloatArray, FloatArray]:
@@ -264,16 +265,17 @@ class Robot:
         Returns:
             ``(T, J)`` of shapes (..., 4, 4) and (..., 6, n), as :meth:`fk` and :meth:`jacobian`.
         """
-        # What solver loops call: one type test, two allocations, one compiled call (checking q).
-        if type(q) is np.ndarray and q.dtype is _F64 and q.ndim == 1:
-            T = np.empty((4, 4))
-            J = np.empty(self._j_shape)
-            if self._fk_jacobian_one(self.packed, q, T, J):
-                return T, J
+        # What solver loops call: one type test, two allocations, one compiled call (as in fk).
+        if type(q) is np.ndarray:
+            T, J = np.empty((4, 4)), np.empty(self._j_shape)
+            try:
+                if self._fk_jacobian_one(self.packed, q, T, J):
+                    return T, J
+            except TypeError:
+                pass
         n, arr = self.dof, self.check_q(q)
         flat = np.array(arr.reshape(-1, n))
-        T = np.empty((flat.shape[0], 4, 4))
-        J = np.empty((flat.shape[0], 6, n))
+        T, J = np.empty((flat.shape[0], 4, 4)), np.empty((flat.shape[0], 6, n))
         _kernels.fk_jacobian_batch(self.compiled.packed, flat, T, J)
         lead = arr.shape[:-1]
         return T.reshape(lead + (4, 4)), J.reshape(lead + (6, n))
