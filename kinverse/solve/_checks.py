@@ -18,6 +18,8 @@ from kinverse.exceptions import InputError, SolverError
 from kinverse.model.robot import Robot
 from kinverse.solve._steps import is_rigid
 
+_F64 = np.dtype(np.float64)
+
 FloatArray = NDArray[np.float64]
 
 
@@ -94,8 +96,12 @@ def position_pose(p: FloatArray) -> FloatArray:
 def check_target(target: ArrayLike, check: bool = True) -> tuple[FloatArray, bool]:
     """The target as a (4, 4) pose and whether it was a pose (else a position (3,)).
 
-    With ``check=False`` only the shape is checked (the kernel checks the values).
+    With ``check=False`` only the shape is checked (the kernel checks the values), and a
+    C-contiguous writable float (4, 4) array is returned itself: the kernels read it, never write it.
     """
+    if (not check and type(target) is np.ndarray and target.dtype == _F64 and target.shape == (4, 4)
+            and target.flags.c_contiguous and target.flags.writeable):
+        return target, True
     arr = real_array(target, "target (a (4, 4) pose or a (3,) position)", finite=False)
     if arr.shape == (3,):
         if check and not np.all(np.isfinite(arr)):

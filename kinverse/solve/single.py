@@ -134,12 +134,8 @@ def solve(
         T_d, is_pose = check_target(target)
         q_start = check_q0(robot, q0)
     else:
-        if (type(target) is np.ndarray and target.dtype == _F64 and target.shape == (4, 4)
-                and target.flags.c_contiguous and target.flags.writeable):
-            T_d, is_pose = target, True  # read, never written, by the kernel: no copy
-        else:
-            # Shapes only: the kernel checks values, and the full checks run only to word an error.
-            T_d, is_pose = check_target(target, check=False)
+        # Shapes only: the kernel checks values, and the full checks run only to word an error.
+        T_d, is_pose = check_target(target, check=False)
         q_start = q0_array(robot, q0)
     task = task_for(task, is_pose)
     lm_defaults = method == "lm" and attempt_iterations is None
@@ -173,7 +169,7 @@ def solve(
     out.setflags(write=False)
     reason = int(s[_lm.S_REASON])
     success = reason == _lm.CONVERGED
-    later = None if success or task.axis is not None else DirectionsLater(robot, out, np.array(T_d), task)
+    later = None if success else _directions_later(robot, out, T_d, task)
     return quick_result(out, success, s[_lm.S_POSITION_ERROR], s[_lm.S_ORIENTATION_ERROR],
                         time.perf_counter() - start, REASONS[reason], method, task, int(s[_lm.S_ITERATIONS]),
                         int(s[_lm.S_RESTARTS]), later)
@@ -186,15 +182,18 @@ _POSITION_TOLERANCE, _ORIENTATION_TOLERANCE = _DEFAULTS["position_tolerance"], _
 _LM_DEFAULTS = settings_for(_POSITION_TOLERANCE, _ORIENTATION_TOLERANCE, _MAX_ITERATIONS, _MAX_RESTARTS,
                             default_attempt_iterations("lm"), None, _JOINT_LIMITS)
 _SEED_KEY = check_seed(_SEED)
-_F64 = np.dtype(np.float64)
+
+
+def _directions_later(robot: Robot, q: FloatArray, T_d: FloatArray, task: Task) -> DirectionsLater | None:
+    """What a failed result keeps to work out, when first read, the task directions its q can and
+    cannot move (:mod:`~kinverse.solve.directions`); None for an axis task (no rows to split)."""
+    return None if task.axis is not None else DirectionsLater(robot, q, np.array(T_d), task)
 
 
 def _explained(robot: Robot, T_d: FloatArray, result: SolveResult) -> SolveResult:
-    """A failed result with the task directions its q can and cannot move (:mod:`~kinverse.solve.directions`),
-    worked out when first read: the result is returned without them."""
-    if result.success or result.task.axis is not None:
-        return result
-    return replace(result, directions=DirectionsLater(robot, result.q, np.array(T_d), result.task))  # type: ignore
+    """A failed result with its directions (:func:`_directions_later`); a success as it is."""
+    later = None if result.success else _directions_later(robot, result.q, T_d, result.task)
+    return result if later is None else replace(result, directions=later)  # type: ignore[arg-type]
 
 
 def _solve_within(robot: Robot, target: ArrayLike, T_d: FloatArray, q0: ArrayLike | None, q_ref: FloatArray,
