@@ -279,7 +279,8 @@ def step_twists(plans: list[Plan], twist_d: object) -> list[FloatArray | None]:
 
 
 def sample_steps(times: FloatArray, dt: float | None, what: str) -> tuple[FloatArray, float]:
-    """Per-sample steps (N,) [s] and the mean step, as the serial loop reads a trajectory's times."""
+    """Per-sample steps (N,) [s] of sample times (N,) and the mean step: the trajectory's own, or a
+    given ``dt`` [s] that they must match (to 1e-9 relative); ``what`` names them in the error."""
     N = times.size
     if dt is None:
         if N < 2:
@@ -291,5 +292,5 @@ def sample_steps(times: FloatArray, dt: float | None, what: str) -> tuple[FloatA
         d = np.diff(times)
         if not np.allclose(d, dt, rtol=1e-9, atol=0.0):
             raise SolverError(f"dt = {dt} s differs from the step of {what} (from {d.min()} to {d.max()} s); the loop "
-                              "samples the trajectories at their own times: build them with this dt, or pass dt=None")
+                              "samples a trajectory at its own times: build it with this dt, or pass dt=None")
     return np.full(N, dt), dt

@@ -53,6 +53,7 @@ from kinverse.clik.closed_loop import (
     VelocityPolicy,
 )
 from kinverse.clik.frames_result import FramesTrackResult
+from kinverse.clik.hierarchy import sample_steps
 from kinverse.clik.laws.base import Law
 from kinverse.clik.result import Event, TrackResult, read_only
 from kinverse.clik.tasks import Task
@@ -154,22 +155,6 @@ def _result(loop: ClosedLoop, t: FloatArray, Q: FloatArray, QD: FloatArray, E: F
 
 
 # ---------------------------------------------------------------------- track
-def _steps(trajectory: Trajectory, dt: float | None) -> tuple[FloatArray, float]:
-    N = len(trajectory)
-    own = trajectory.dt
-    if dt is None:
-        if N < 2:
-            raise SolverError("a single-sample trajectory needs an explicit dt")
-        d = np.diff(trajectory.t)
-        return np.append(d, d[-1]), float(d.mean())
-    dt = positive_scalar(dt, "sampling time dt [s]", error=SolverError)
-    if N > 1 and (own is None or abs(own - dt) > 1e-9 * dt):
-        raise SolverError(f"dt = {dt} s differs from the trajectory's step "
-                          f"({'non-uniform' if own is None else f'{own} s'}); the loop samples the trajectory "
-                          "at its own times: build it with this dt, or pass dt=None")
-    return np.full(N, dt), dt
-
-
 @overload
 def track(robot: Robot, trajectory: Trajectory, q0: ArrayLike, controller: Law, dt: float | None = None,
           task: Task | None = None, limits: LimitPolicy = "clamp", divergence: float = 1.0,
@@ -222,7 +207,7 @@ def track(robot: Robot | Model, trajectory: object, q0: ArrayLike, controller: L
     if free is not None or locked is not None:
         frames_loop.refuse_subset_for_robot(robot)
     bound = positive_scalar(divergence, "divergence bound", error=SolverError)
-    dts, mean_dt = _steps(trajectory, dt)
+    dts, mean_dt = sample_steps(trajectory.t, dt, "the trajectory")
     loop = ClosedLoop(robot, controller, Task.position() if task is None else task, float(dts[0]), limits,  # type: ignore[arg-type]
                       limit_gain, velocity_limits)
     q = loop.check_start(q0)
