@@ -104,7 +104,7 @@ def bench(name: str, n_targets: int) -> dict[str, object]:
     entry, rows, k = _solver._entry, np.empty((64, 6)), 3
     kernel = lambda T: entry(prepared._prep.plan, T, q0, rows, k)  # noqa: E731
     result = lambda T: quick_result(q0, True, 0.0, 0.0, 0.0, "converged", "analytic", None)  # noqa: E731
-    floor_times, kernel_times, result_times = [], [], []
+    floor_times, solve_floor_times, kernel_times, result_times = [], [], [], []
     analytic.all_solutions_batch(robot, targets[:2])
     kinverse.solve_batch(robot, targets[:2], q0, method="analytic", workers=1)
     lm_times, an_times, ready_times = [], [], []
@@ -116,6 +116,7 @@ def bench(name: str, n_targets: int) -> dict[str, object]:
         _solver._entry = _noop
         try:
             floor_times.append(per_call_times(ready, targets[chunk]))
+            solve_floor_times.append(per_call_times(closed, targets[chunk]))
         finally:
             _solver._entry = entry
         kernel_times.append(per_call_times(kernel, targets[chunk]))
@@ -142,6 +143,7 @@ def bench(name: str, n_targets: int) -> dict[str, object]:
         "solver ratio": float(np.median(ready_t) / np.median(lm_t)),
         "solver agrees": agree,
         "floor": float(np.median(np.concatenate(floor_times))),
+        "solve floor": float(np.median(np.concatenate(solve_floor_times))),
         "kernel from python": float(np.median(np.concatenate(kernel_times))),
         "kernel compute": kernel_compute(prepared, targets, q0),
         "result": float(np.median(np.concatenate(result_times))),
@@ -190,16 +192,19 @@ def report(rows: list[dict[str, object]], command: str) -> str:
         "",
         "The floor is the prepared `solver(robot)(T, q0)` with its kernel replaced by one of the same "
         "signature that only returns: numba's dispatch of the five arguments and the Python around it "
-        "(the row of q, the result). The kernel from Python adds its compute to the dispatch; in a "
-        "compiled loop it is the compute alone. `quick_result` is the cheapest result object.",
+        "(the row of q, the result). The solve() floor is `kinverse.solve(robot, T, q0, method=\"analytic\")` "
+        "with the same kernel: the call the target names, before any compute. The kernel from Python adds "
+        "its compute to the dispatch; in a compiled loop it is the compute alone. `quick_result` is the "
+        "cheapest result object.",
         "",
-        "| robot | solver() | floor: solver() with a kernel that only returns | floor / LM | kernel from Python | "
-        "kernel compute (compiled loop) | quick_result |",
-        "|---|---|---|---|---|---|---|",
+        "| robot | solver() | floor: solver() with a kernel that only returns | floor / LM | "
+        "solve() floor | solve() floor / LM | kernel from Python | kernel compute (compiled loop) | quick_result |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         lines.append(f"| {r['robot']} | {r['solver median']:.2f} | {r['floor']:.2f} | "
-                     f"{r['floor'] / r['lm median']:.3f}x | {r['kernel from python']:.2f} | "
+                     f"{r['floor'] / r['lm median']:.3f}x | {r['solve floor']:.2f} | "
+                     f"{r['solve floor'] / r['lm median']:.3f}x | {r['kernel from python']:.2f} | "
                      f"{r['kernel compute']:.2f} | {r['result']:.2f} |")
     lines += [
         "",
