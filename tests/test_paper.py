@@ -207,3 +207,17 @@ def test_the_sweep_says_worse_when_adjusting_makes_it_worse(report):
     text = paper.describe(worse)
     assert "Worse with adjusting (ratio below 1) at 3 cm with k = 100 (0.50x)" in text
     assert "no help" not in text.lower()
+
+
+def test_context_figure_shows_a_curve_equal_to_another_dashed_and_named(report):
+    pytest.importorskip("matplotlib")
+    from kinverse.plotting.paper import figure_context
+
+    figure = figure_context(report)
+    axis = figure.axes[0]  # set 1
+    labels = {line.get_label(): line for line in axis.get_lines()}
+    # Undamped DLS equals the pseudo-inverse on these lines: it is drawn on top, dashed, and says so.
+    np.testing.assert_allclose(report.get("set1", "dls").result.error_norm,
+                               report.get("set1", "pinv").result.error_norm, rtol=1e-6, atol=1e-12)
+    assert labels["dls (= pinv)"].get_linestyle() != labels["pinv"].get_linestyle()
+    assert "plain" in labels and "adjusted" in labels  # distinct curves keep their own names

@@ -136,9 +136,17 @@ def figure_context(report: Any) -> Any:
     fig = _figure((5 * len(sets), 4.4))
     axes = np.atleast_1d(fig.subplots(1, len(sets)))
     for ax, set_name in zip(axes, sets):
+        drawn: list[tuple[str, Any]] = []
         for r in report.runs:
-            if r.set == set_name:
-                ax.semilogy(r.result.t, np.maximum(r.result.error_norm, 1e-12) * 1e3, label=r.scheme)
+            if r.set != set_name:
+                continue
+            error = np.maximum(r.result.error_norm, 1e-12) * 1e3
+            # A curve equal to one already drawn would hide it: dashed on top, and named.
+            same = next((name for name, other in drawn if other.shape == error.shape
+                         and np.allclose(other, error, rtol=1e-6, atol=1e-9)), None)
+            ax.semilogy(r.result.t, error, linestyle="-" if same is None else (0, (4, 3)),
+                        label=r.scheme if same is None else f"{r.scheme} (= {same})")
+            drawn.append((r.scheme, error))
         ax.set_title(set_name)
         ax.set_xlabel("t [s]")
         ax.set_ylabel("||e|| [mm]")
