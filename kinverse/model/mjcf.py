@@ -35,6 +35,7 @@ from kinverse._io import read_file
 from kinverse.exceptions import MJCFError, require
 from kinverse.model.description import Description, JointSpec
 from kinverse.model.joints import Mimic
+from kinverse.model.urdf import tidy_xml
 from kinverse.transforms import transform
 
 __all__ = ["MAX_MJCF_BYTES", "compile_mjcf", "read_mjcf"]
@@ -53,7 +54,7 @@ def _read(path: str) -> bytes:
 
 def _parse(text: str | bytes, where: str) -> ET.Element:
     try:
-        return SafeET.fromstring(text, forbid_dtd=True, forbid_entities=True, forbid_external=True)
+        return SafeET.fromstring(tidy_xml(text), forbid_dtd=True, forbid_entities=True, forbid_external=True)
     except DefusedXmlException as exc:
         raise MJCFError(f"unsafe XML refused in {where} ({type(exc).__name__}): DTDs, entities and "
                         "external references are not allowed in MJCF") from None

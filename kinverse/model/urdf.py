@@ -37,7 +37,7 @@ from kinverse.model.description import Description, JointSpec
 from kinverse.model.joints import Mimic, plain
 from kinverse.transforms import rpy_to_matrix, transform
 
-__all__ = ["MAX_URDF_BYTES", "read_urdf"]
+__all__ = ["MAX_URDF_BYTES", "read_urdf", "tidy_xml"]
 
 #: Largest URDF accepted [bytes]; real robot descriptions are far below it.
 MAX_URDF_BYTES = 16 * 1024 * 1024
@@ -69,7 +69,23 @@ def _read_source(urdf: str | os.PathLike[str] | bytes) -> str | bytes:
     return text
 
 
+def tidy_xml(text: str | bytes) -> str | bytes:
+    """XML text without the blank lines before its declaration or the NUL bytes after its root.
+
+    tinyxml (urdfdom, pybullet, MuJoCo) reads both; expat refuses ``<?xml ...?>`` after blank
+    lines ("XML or text declaration not at start of entity") and a trailing NUL ("invalid token"),
+    and real files have both. UTF-16 and UTF-32 text (a byte order mark) is left as it is: its
+    NUL bytes are parts of characters.
+    """
+    if isinstance(text, str):
+        return text.lstrip(" \t\r\n").rstrip("\x00")
+    if text.startswith((b"\xff\xfe", b"\xfe\xff", b"\x00\x00\xfe\xff")):
+        return text
+    return text.lstrip(b" \t\r\n").rstrip(b"\x00")
+
+
 def _parse_xml(text: str | bytes) -> ET.Element:
+    text = tidy_xml(text)
     try:
         root = SafeET.fromstring(text, forbid_dtd=True, forbid_entities=True, forbid_external=True)
     except DefusedXmlException as exc:
@@ -84,6 +100,11 @@ def _parse_xml(text: str | bytes) -> ET.Element:
     return root
 
 
+def _xacro(text: str) -> str:
+    """A hint for a value that is an unexpanded xacro expression (``${...}``, ``$(arg x)``)."""
+    return " (an unexpanded xacro expression: run xacro on the file first)" if "${" in text or "$(" in text else ""
+
+
 def _floats(text: str | None, count: int, what: str, default: Sequence[float]) -> np.ndarray:
     if text is None:
         return np.array(default, dtype=float)
@@ -91,9 +112,10 @@ def _floats(text: str | None, count: int, what: str, default: Sequence[float]) -
     try:
         values = np.array([number(p) for p in parts], dtype=float)
     except ValueError:
-        raise URDFError(f"{what} must be {count} finite decimal numbers, got {text!r}") from None
+        raise URDFError(f"{what} must be {count} finite decimal numbers separated by spaces, got "
+                        f"{text!r}{_xacro(text)}") from None
     if values.shape != (count,) or not np.all(np.isfinite(values)):
-        raise URDFError(f"{what} must be {count} finite numbers, got {text!r}")
+        raise URDFError(f"{what} must be {count} finite numbers, got {len(values)} in {text!r}")
     return values
 
 
@@ -105,7 +127,8 @@ def _float_attr(element: ET.Element, key: str, what: str, default: float) -> flo
         return number(text)
     except ValueError:
         kind = " (NaN)" if text.strip().lower() == "nan" else ""
-        raise URDFError(f"{what}: attribute {key!r} must be a number (decimal notation), got {text!r}{kind}") from None
+        raise URDFError(f"{what}: attribute {key!r} must be a number (decimal notation), got "
+                        f"{text!r}{kind}{_xacro(text)}") from None
 
 
 def _joint_from_element(element: ET.Element, links: set[str]) -> JointSpec:
@@ -155,7 +178,9 @@ def _joint_from_element(element: ET.Element, links: set[str]) -> JointSpec:
                 lower = _float_attr(limit, "lower", what, 0.0 if given else -math.inf)
                 upper = _float_attr(limit, "upper", what, 0.0 if given else math.inf)
                 if lower > upper:
-                    raise URDFError(f"joint {name!r}: lower limit {plain(lower)} exceeds upper limit {plain(upper)}")
+                    # pybullet reads lower > upper as "no limits"; urdfdom keeps the numbers.
+                    raise URDFError(f"joint {name!r}: lower limit {plain(lower)} exceeds upper limit "
+                                    f"{plain(upper)} (for an unlimited joint, leave out lower and upper)")
                 if lower == math.inf or upper == -math.inf:
                     raise URDFError(f"joint {name!r}: limits [{plain(lower)}, {plain(upper)}] leave no "
                                     "finite position")
