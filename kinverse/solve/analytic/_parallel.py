@@ -63,6 +63,10 @@ def parallel_axes(plan, T, qr, cand, nearest):
     p1, p2, p3 = vec(plan, PL_P), vec(plan, PL_P + 3), vec(plan, PL_P + 6)
     p4, p5, p6 = vec(plan, PL_P + 9), vec(plan, PL_P + 12), vec(plan, PL_P + 15)
     c, e = vec(plan, PL_C), vec(plan, PL_X)
+    # Axes 3 and 4 may point against axis 2 (a URDF axis "0 -1 0"): joint 3 then turns by
+    # -q3 about w. The planar angles below are about w; these signs map them to the joints.
+    sign3 = 1.0 if dot(vec(plan, PL_W + 6), w) > 0.0 else -1.0
+    sign4 = 1.0 if dot(vec(plan, PL_W + 9), w) > 0.0 else -1.0
     pw = point(T, vec(plan, PL_CM))
     a6 = apply(T, vec(plan, PL_W6M))
     tM = (plan[PL_M + 3], plan[PL_M + 7], plan[PL_M + 11])
@@ -141,7 +145,8 @@ def parallel_axes(plan, T, qr, cand, nearest):
             yp, xp = dot(w, cross(e, ev)), dot(e, ev)  # phi = atan2(yp, xp) = q2 + q3 + q4
             rp = math.sqrt(xp * xp + yp * yp)
             cp, sp = (xp / rp, yp / rp) if rp > 0.0 else (1.0, 0.0)
-            # q3: |E_3 p4 - p2| = |y - p2| (the elbow), then q2 (subproblem 1), q4 the rest.
+            # q3: |E_3 p4 - p2| = |y - p2| (the elbow), then q2 (subproblem 1), q4 the rest;
+            # (c3, s3) and (c4, s4) are turns about w, sign3 q3 and sign4 q4.
             yd = sub(y, p2)
             n3, c3a, s3a, c3b, s3b = trig_solve_raw(2 * A3, 2 * B3, dot(yd, yd) - k3, DEGENERATE * scale * scale)
             for i3 in range(max(n3, 0)):
@@ -154,13 +159,13 @@ def parallel_axes(plan, T, qr, cand, nearest):
                     flags |= FLAG_ELBOW
                 if nearest:
                     c23, s23 = c2 * c3 - s2 * s3, s2 * c3 + c2 * s3
-                    c4, s4 = cp * c23 + sp * s23, sp * c23 - cp * s23  # q4 = phi - q2 - q3
-                    bound = (d6 + turn_bound(c3, s3, cr[2], sr[2]) + turn_bound(c2, s2, cr[1], sr[1])
-                             + turn_bound(c4, s4, cr[3], sr[3]))
+                    c4, s4 = cp * c23 + sp * s23, sp * c23 - cp * s23  # the turn phi - q2 - sign3 q3
+                    bound = (d6 + turn_bound(c3, sign3 * s3, cr[2], sr[2]) + turn_bound(c2, s2, cr[1], sr[1])
+                             + turn_bound(c4, sign4 * s4, cr[3], sr[3]))
                     if bound >= best:
                         continue
                 q1 = -math.atan2(s1a if i1 == 0 else s1b, c1a if i1 == 0 else c1b) if t1 != t1 else t1
-                q2, q3 = angle(t2, y2, x2), math.atan2(s3, c3)
-                count, best = emit(plan, qr, cand, count, best, nearest, q1, q2, q3, math.atan2(yp, xp) - q2 - q3,
-                                   angle(t5, s5, c5), angle(t6, y6, x6))
+                q2, turn3 = angle(t2, y2, x2), math.atan2(s3, c3)
+                count, best = emit(plan, qr, cand, count, best, nearest, q1, q2, sign3 * turn3,
+                                   sign4 * (math.atan2(yp, xp) - q2 - turn3), angle(t5, s5, c5), angle(t6, y6, x6))
     return count, flags, best
