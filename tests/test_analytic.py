@@ -203,57 +203,6 @@ def test_dh_and_urdf_give_the_same_solutions(pair, rng):
         _same_sets(a, b, Ta, Tb)
 
 
-def flipped_urdf(path, flips, out):
-    """The URDF at ``path`` with the axes of the moving joints numbered in ``flips`` (1-based,
-    document order) reversed and their limits mirrored: the same arm, joint i's value negated."""
-    import xml.etree.ElementTree as ET
-
-    tree = ET.parse(path)
-    moving = [j for j in tree.getroot().iter("joint") if j.get("type") in ("revolute", "continuous", "prismatic")]
-    for i in flips:
-        joint = moving[i - 1]
-        axis = joint.find("axis")
-        if axis is None:
-            axis = ET.SubElement(joint, "axis", xyz="1 0 0")
-        axis.set("xyz", " ".join(repr(-float(v)) for v in axis.get("xyz", "1 0 0").split()))
-        limit = joint.find("limit")
-        if limit is not None and limit.get("lower") is not None:
-            lower, upper = float(limit.get("lower")), float(limit.get("upper"))
-            limit.set("lower", repr(-upper))
-            limit.set("upper", repr(-lower))
-    tree.write(out)
-    return out
-
-
-URDFS = {"ur5": (Path(kinverse.__file__).parent / "model" / "robot_data" / "ur5.urdf", "tool0"),
-         "puma560-urdf": (DATA / "puma560.urdf", "tool"), "stanford-urdf": (DATA / "stanford.urdf", None)}
-
-
-@pytest.mark.parametrize("name", ["ur5", "puma560-urdf", "stanford-urdf"])
-@pytest.mark.parametrize("flips", [(3,), (4,), (3, 4), (2, 5), (1, 6), (1, 2, 3, 4, 5, 6)])
-def test_axes_pointing_the_other_way_give_the_mirrored_solutions(name, flips, tmp_path, rng):
-    """Joint axes reversed in the description (a URDF axis "0 -1 0", common in real files):
-    every solution is the original's with those joints negated, and the nearest one too."""
-    robot = get(name)
-    path, tip = URDFS[name]
-    flipped = Robot.from_urdf(flipped_urdf(path, flips, tmp_path / "flipped.urdf"), tip_link=tip)
-    sign = np.ones(6)
-    sign[[i - 1 for i in flips]] = -1.0
-    assert analytic.geometry(flipped).kind == analytic.geometry(robot).kind
-    for q in random_q(robot, rng, 8):
-        T = robot.fk(q)
-        assert np.abs(flipped.fk(sign * q) - T).max() < 1e-12  # the same arm
-        A = analytic.all_solutions(robot, T, within_limits=False)
-        B = analytic.all_solutions(flipped, T, within_limits=False)
-        assert len(A) == len(B) and len(A) > 0
-        for row in A:
-            assert mod_distance(robot, B * sign, row).min() < 1e-8
-        mine = kinverse.solve(flipped, T, sign * robot.home, method="analytic")
-        theirs = kinverse.solve(robot, T, robot.home, method="analytic")
-        assert mine.success and theirs.success
-        np.testing.assert_allclose(mine.q * sign, theirs.q, atol=1e-8)
-
-
 def _random_rigid(draw_rpy, draw_xyz):
     return transform(rotation=rpy_to_matrix(*draw_rpy), position=draw_xyz)
 

@@ -149,6 +149,29 @@ def errors(plan, T, q):
 
 
 @njit(**OPTIONS)
+def tool_errors(plan, T, q):
+    """:func:`errors` at the tool of a reversed plan: q (6,) of the reversed chain, T the tool
+    pose (4, 4) itself (the plan's FK gives T(q)^-1; its inverse is compared with T)."""
+    r, u = fk_pose(plan, q)
+    R = (r[0], r[3], r[6], r[1], r[4], r[7], r[2], r[5], r[8])  # R^T
+    t = (-(R[0] * u[0] + R[1] * u[1] + R[2] * u[2]), -(R[3] * u[0] + R[4] * u[1] + R[5] * u[2]),
+         -(R[6] * u[0] + R[7] * u[1] + R[8] * u[2]))
+    ep, eo, _, _ = pose_error_values(T, R, t)
+    return ep, eo
+
+
+@njit(**OPTIONS)
+def invert_into(T, out):
+    """out (4, 4) = T^-1 of a rigid transform T (4, 4)."""
+    for i in range(3):
+        for j in range(3):
+            out[i, j] = T[j, i]
+        out[i, 3] = -(T[0, i] * T[0, 3] + T[1, i] * T[1, 3] + T[2, i] * T[2, 3])
+        out[3, i] = 0.0
+    out[3, 3] = 1.0
+
+
+@njit(**OPTIONS)
 def check(plan, T, q, R, t, J, e, A, polish):
     """Pose errors (position [m], orientation [rad]) of q, after Newton polishing when asked."""
     scale = plan[PL_SCALE]

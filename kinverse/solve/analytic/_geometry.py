@@ -20,6 +20,12 @@ lines and the same solutions. Two structures are recognised:
   in a point, axis 1 not parallel to the other three, axis 5 not parallel to them
   (the Universal Robots family).
 
+Either may also be found on the chain **reversed**, read from the tool to the base (a
+humanoid leg: hip axes meeting in a point, ankle axes meeting, three parallel pitch axes).
+``T(q)^-1 = M^-1 E_6(q_6)^-1 ... E_1(q_1)^-1`` is again a product of exponentials, of the
+lines taken through ``M^-1`` with their directions reversed, in the order 6 to 1, with the
+tool pose ``M^-1``; the kernel then solves ``T^-1`` and reverses the joint values.
+
 Tolerances are relative: a direction within :data:`GEOMETRY_TOLERANCE` rad of parallel,
 or lines within ``GEOMETRY_TOLERANCE * scale`` metres of meeting, count as such (URDF
 files round pi / 2 to a few digits). The closed form then solves the ideal structure and
@@ -31,8 +37,8 @@ from __future__ import annotations
 
 import math
 import weakref
-from dataclasses import dataclass, field
-from typing import Literal
+from dataclasses import dataclass, field, replace
+from typing import Literal, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -65,6 +71,8 @@ class Geometry:
         scale: A length of the arm [m] (sum of the distances between consecutive axis
             points and the tool), the unit of the distance tolerances.
         plan: The packed array the kernel reads (private layout, see ``_kernels``).
+        reversed: Whether the structure is that of the chain read from the tool to the base
+            (joint 6 is then the structure's joint 1; ``centre`` is still in the world frame).
     """
 
     kind: GeometryKind
@@ -76,6 +84,7 @@ class Geometry:
     position_case: str
     scale: float
     plan: FloatArray = field(repr=False)
+    reversed: bool = False
 
 
 def zero_configuration_lines(robot: Robot) -> tuple[FloatArray, FloatArray, FloatArray]:
@@ -145,7 +154,7 @@ def _scale(points: FloatArray, home: FloatArray) -> float:
     return max(length, 1e-3)
 
 
-def _spherical(robot: Robot, axes: FloatArray, points: FloatArray, home: FloatArray, scale: float,
+def _spherical(limits: _Limits, axes: FloatArray, points: FloatArray, home: FloatArray, scale: float,
                kinds: str) -> Geometry | str:
     """The spherical-wrist structure, or why not (a phrase)."""
     ang, dist = GEOMETRY_TOLERANCE, GEOMETRY_TOLERANCE * scale
@@ -190,7 +199,7 @@ def _spherical(robot: Robot, axes: FloatArray, points: FloatArray, home: FloatAr
         a = 0.0
         foot1 = foot2
     plan = P.new_plan()
-    _pack_common(plan, robot, axes, points, home, scale, P.KIND_SPHERICAL)
+    _pack_common(plan, limits, axes, points, home, scale, P.KIND_SPHERICAL)
     plan[P.PL_CASE] = {"intersecting": P.CASE_INTERSECTING, "parallel": P.CASE_PARALLEL,
                        "general": P.CASE_GENERAL}[case]
     plan[P.PL_C:P.PL_C + 3] = centre
@@ -209,7 +218,7 @@ def _spherical(robot: Robot, axes: FloatArray, points: FloatArray, home: FloatAr
     return _geometry("spherical-wrist", description, axes, points, home, centre, case, scale, plan)
 
 
-def _parallel(robot: Robot, axes: FloatArray, points: FloatArray, home: FloatArray, scale: float,
+def _parallel(limits: _Limits, axes: FloatArray, points: FloatArray, home: FloatArray, scale: float,
               kinds: str) -> Geometry | str:
     """The three-parallel-axes structure, or why not (a phrase)."""
     ang, dist = GEOMETRY_TOLERANCE, GEOMETRY_TOLERANCE * scale
@@ -234,7 +243,7 @@ def _parallel(robot: Robot, axes: FloatArray, points: FloatArray, home: FloatArr
         return f"axes 5 and 6 do not meet (they pass {gap:.3g} m apart)"
     centre = 0.5 * (foot5 + foot6)
     plan = P.new_plan()
-    _pack_common(plan, robot, axes, points, home, scale, P.KIND_PARALLEL)
+    _pack_common(plan, limits, axes, points, home, scale, P.KIND_PARALLEL)
     plan[P.PL_C:P.PL_C + 3] = centre
     plan[P.PL_CM:P.PL_CM + 3] = _to_home(home, centre)
     plan[P.PL_X:P.PL_X + 3] = _perpendicular(w)
@@ -248,16 +257,24 @@ def _to_home(home: FloatArray, point: FloatArray) -> FloatArray:
     return home[:3, :3].T @ (point - home[:3, 3])
 
 
-def _pack_common(plan: FloatArray, robot: Robot, axes: FloatArray, points: FloatArray, home: FloatArray,
+class _Limits(NamedTuple):
+    """Per joint of the chain as solved (6,): prismatic flags and limits [rad] or [m]."""
+
+    prismatic: NDArray[np.bool_]
+    lower: FloatArray
+    upper: FloatArray
+
+
+def _pack_common(plan: FloatArray, limits: _Limits, axes: FloatArray, points: FloatArray, home: FloatArray,
                  scale: float, kind: float) -> None:
     plan[P.PL_KIND] = kind
     plan[P.PL_SCALE] = scale
     plan[P.PL_W:P.PL_W + 18] = axes.ravel()
     plan[P.PL_P:P.PL_P + 18] = points.ravel()
     plan[P.PL_M:P.PL_M + 16] = home.ravel()
-    plan[P.PL_PRISMATIC:P.PL_PRISMATIC + 6] = robot.prismatic
-    plan[P.PL_LOWER:P.PL_LOWER + 6] = robot.lower
-    plan[P.PL_UPPER:P.PL_UPPER + 6] = robot.upper
+    plan[P.PL_PRISMATIC:P.PL_PRISMATIC + 6] = limits.prismatic
+    plan[P.PL_LOWER:P.PL_LOWER + 6] = limits.lower
+    plan[P.PL_UPPER:P.PL_UPPER + 6] = limits.upper
     # Unit vectors perpendicular to axes 4 and 6 (spherical) or 6 (parallel): the angle of
     # a rotation about an axis is read from what it does to them.
     plan[P.PL_E4:P.PL_E4 + 3] = _perpendicular(axes[3])
@@ -276,25 +293,62 @@ def _geometry(kind: GeometryKind, description: str, axes: FloatArray, points: Fl
     return Geometry(kind, description, axes, points, home, centre, case, scale, plan)
 
 
+def reversed_lines(axes: FloatArray, points: FloatArray, home: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """The lines (6, 3), (6, 3) and tool pose (4, 4) of the chain read from the tool to the base.
+
+    ``T(q)^-1 = M^-1 E_6(-q_6) ... E_1(-q_1) = E'_1(q_6) ... E'_6(q_1) M^-1`` with
+    ``E'_k = M^-1 E_(7-k)(-.) M``: the motion about (or along) the line ``M^-1 line_(7-k)``
+    with its direction reversed, by the same joint value.
+    """
+    R, t = home[:3, :3], home[:3, 3]
+    inverse = np.eye(4)
+    inverse[:3, :3] = R.T
+    inverse[:3, 3] = -R.T @ t
+    return -(axes[::-1] @ R), (points[::-1] - t) @ R, inverse
+
+
+def _structure(limits: _Limits, axes: FloatArray, points: FloatArray, home: FloatArray,
+               kinds: str) -> Geometry | tuple[str, str]:
+    """The first structure of the lines, or why neither (two phrases)."""
+    scale = _scale(points, home)
+    found = _spherical(limits, axes, points, home, scale, kinds)
+    if isinstance(found, Geometry):
+        return found
+    other = _parallel(limits, axes, points, home, scale, kinds)
+    if isinstance(other, Geometry):
+        return other
+    return found, other
+
+
 def detect(robot: Robot) -> Geometry:
     """The closed-form structure of ``robot``, or a :class:`SolverError` naming what was checked."""
     kinds = "".join("P" if p else "R" for p in robot.prismatic)
     if robot.dof != 6:
         raise SolverError(f"robot {robot.name!r} has {robot.dof} joints; the closed forms need 6 "
-                         "(a spherical wrist, or three parallel axes as in the UR family)")
+                          "(a spherical wrist, or three parallel axes as in the UR family)")
     axes, points, home = zero_configuration_lines(robot)
-    scale = _scale(points, home)
-    found = _spherical(robot, axes, points, home, scale, kinds)
+    limits = _Limits(np.asarray(robot.prismatic), np.asarray(robot.lower, dtype=float),
+                     np.asarray(robot.upper, dtype=float))
+    found = _structure(limits, axes, points, home, kinds)
     if isinstance(found, Geometry):
         return found
-    other = _parallel(robot, axes, points, home, scale, kinds)
+    back = _Limits(limits.prismatic[::-1].copy(), limits.lower[::-1].copy(), limits.upper[::-1].copy())
+    axes_r, points_r, home_r = reversed_lines(axes, points, home)
+    other = _structure(back, axes_r, points_r, home_r, kinds[::-1])
     if isinstance(other, Geometry):
-        return other
+        other.plan[P.PL_REVERSED] = 1.0
+        centre = home[:3, :3] @ other.centre + home[:3, 3]  # the reversed chain's world is the tool frame at q = 0
+        description = ("on the chain read from the tool to the base (joints 6 to 1 numbered 1 to 6), "
+                       + other.description.replace(" m (q = 0, world frame)", " m (q = 0, tool frame)"))
+        return replace(_geometry(other.kind, description, axes, points, home, centre, other.position_case,
+                                 other.scale, other.plan), reversed=True)
+    scale = _scale(points, home)
     raise SolverError(
         f"robot {robot.name!r} ({kinds}) has no closed form kinverse supports, from its joint axes at q = 0: "
-        f"spherical wrist (joints 4-6 revolute through one point, joints 1-2 revolute): {found}; "
-        f"UR-like (six revolute joints, axes 2-4 parallel, axes 5 and 6 meeting): {other}; "
-        f"tolerance {GEOMETRY_TOLERANCE:g} rad and {GEOMETRY_TOLERANCE * scale:.3g} m"
+        f"spherical wrist (joints 4-6 revolute through one point, joints 1-2 revolute): {found[0]}; "
+        f"UR-like (six revolute joints, axes 2-4 parallel, axes 5 and 6 meeting): {found[1]}; "
+        f"read from the tool to the base (joints 6 to 1 as joints 1 to 6): spherical wrist: {other[0]}; "
+        f"UR-like: {other[1]}; tolerance {GEOMETRY_TOLERANCE:g} rad and {GEOMETRY_TOLERANCE * scale:.3g} m"
     )
 
 

@@ -21,6 +21,10 @@ rows). :func:`run`, for each target,
 5. in ``MODE_LIMITED``, replaces each class by its 2 pi representative within the limits
    nearest (Euclidean norm) to the reference row, dropping classes without one.
 
+A plan marked ``PL_REVERSED`` holds the chain read from the tool to the base: the kernels
+solve T^-1 on it with the reference in reverse order, then reverse each row and measure its
+errors at the tool (``_check.tool_errors``), so callers see the robot's own joint order.
+
 Outputs: ``out[k, j, :6]`` the joint values of class j of target k, ``out[k, j, 6:8]`` its
 position [m] and orientation [rad] errors; ``meta[k]`` = (count, degenerate flags,
 status). In ``MODE_NEAREST`` row 0 holds the chosen configuration (q0 when unreachable).
@@ -39,7 +43,7 @@ import numpy as np
 from numba import njit
 
 from kinverse.solve.analytic._algebra import wrap
-from kinverse.solve.analytic._check import check, errors, rigid
+from kinverse.solve.analytic._check import check, errors, invert_into, rigid, tool_errors
 from kinverse.solve.analytic._limits import in_limits
 from kinverse.solve.analytic._parallel import parallel_axes
 from kinverse.solve.analytic._plan import (
@@ -57,6 +61,7 @@ from kinverse.solve.analytic._plan import (
     PL_KIND,
     PL_LOWER,
     PL_PRISMATIC,
+    PL_REVERSED,
     PL_SCALE,
     PL_UPPER,
     POLISH_ORIENTATION,
@@ -136,6 +141,27 @@ def _inside(plan, q):
 
 @njit(**OPTIONS)
 def nearest(plan, T, q0, q):
+    """:func:`forward_nearest`, for a reversed plan (``PL_REVERSED``) on T^-1 and the joints
+    in reverse order, its errors measured at the tool."""
+    if plan[PL_REVERSED] == 0.0:
+        return forward_nearest(plan, T, q0, q)
+    if not rigid(T):
+        return STATUS_BAD_TARGET, 0.0, 0.0
+    inverse, ref, row = np.empty((4, 4)), np.empty(6), np.empty(6)
+    invert_into(T, inverse)
+    for i in range(6):
+        ref[i] = q0[5 - i]
+    status, ep, eo = forward_nearest(plan, inverse, ref, row)
+    if status == STATUS_BAD_TARGET or status == STATUS_BAD_REFERENCE:
+        return status, ep, eo
+    ep, eo = tool_errors(plan, T, row)
+    for i in range(6):
+        q[i] = row[5 - i]
+    return status, ep, eo
+
+
+@njit(**OPTIONS)
+def forward_nearest(plan, T, q0, q):
     """The solution within the limits nearest to q0 (6,) of the target T (4, 4), into q (6,).
 
     Returns (status, position error [m], orientation error [rad]) of q: STATUS_OK;
@@ -195,13 +221,16 @@ def run(plan, targets, qref, mode, out, meta):
     q = np.empty(6)
     first_bad = -1
     scale = plan[PL_SCALE]
+    backwards = plan[PL_REVERSED] != 0.0
+    T = np.empty((4, 4))  # the target as the plan's chain sees it: T^-1 for a reversed plan
+    qr = np.empty(6)
     for k in range(m):
-        T = targets[k]
-        qr = qref[k if qref.shape[0] > 1 else 0]
+        target = targets[k]
+        ref = qref[k if qref.shape[0] > 1 else 0]
         meta[k, M_COUNT] = 0
         meta[k, M_FLAGS] = 0
         if mode == MODE_NEAREST:
-            status, ep, eo = nearest(plan, T, qr, q)
+            status, ep, eo = nearest(plan, target, ref, q)
             meta[k, M_STATUS] = status
             if status == STATUS_BAD_TARGET or status == STATUS_BAD_REFERENCE:
                 if first_bad < 0:
@@ -211,11 +240,18 @@ def run(plan, targets, qref, mode, out, meta):
             out[k, 0, :6] = q
             out[k, 0, 6], out[k, 0, 7] = ep, eo
             continue
-        if not rigid(T):
+        if not rigid(target):
             meta[k, M_STATUS] = STATUS_BAD_TARGET
             if first_bad < 0:
                 first_bad = k
             continue
+        if backwards:
+            invert_into(target, T)
+            for i in range(6):
+                qr[i] = ref[5 - i]
+        else:
+            T[:, :] = target
+            qr[:] = ref
         n, flags, _ = _candidates(plan, T, qr, cand, False)
         meta[k, M_FLAGS] = flags
         count = 0
@@ -260,4 +296,10 @@ def run(plan, targets, qref, mode, out, meta):
             meta[k, M_COUNT] = kept
             if count and not kept:
                 meta[k, M_STATUS] = STATUS_JOINT_LIMITS
+        if backwards:  # the rows in the robot's joint order, their errors at the tool
+            for j in range(int(meta[k, M_COUNT])):
+                q[:] = out[k, j, :6]
+                out[k, j, 6], out[k, j, 7] = tool_errors(plan, target, q)
+                for i in range(6):
+                    out[k, j, i] = q[5 - i]
     return first_bad

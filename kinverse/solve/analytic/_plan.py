@@ -37,7 +37,8 @@ PL_E6 = 97  # (3,) a unit vector normal to axis 6
 PL_W6M = 100  # (3,) axis 6 in the tool frame M
 PL_E6M = 103  # (3,) E6 in the tool frame M
 PL_WM = 106  # (3,) axis 2 in the tool frame M
-PLAN_SIZE = 109
+PL_REVERSED = 109  # 1.0: the lines are the chain's reversed (tool to base); the kernel solves T^-1
+PLAN_SIZE = 110
 
 KIND_SPHERICAL = 0.0
 KIND_PARALLEL = 1.0

@@ -118,7 +118,8 @@ def _run(geo: Geometry, targets: FloatArray, qref: FloatArray, mode: int) -> tup
 
 
 def _notes(robot: Robot, geo: Geometry, flags: int) -> tuple[tuple[str, ...], str]:
-    names = robot.joint_names
+    # The flags name the structure's joints: the robot's in reverse order on a reversed chain.
+    names = robot.joint_names[::-1] if geo.reversed else robot.joint_names
     free: list[str] = []
     notes: list[str] = []
     if flags & P.FLAG_SHOULDER:
@@ -138,6 +139,8 @@ def _notes(robot: Robot, geo: Geometry, flags: int) -> tuple[tuple[str, ...], st
             notes.append(f"wrist singularity: axis 6 is parallel to axes 2-4, so only {names[5]} +- "
                          f"({names[1]} + {names[2]} + {names[3]}) is fixed")
     text = "; ".join(notes)
+    if notes and geo.reversed:
+        text = "on the chain read from the tool to the base (axes numbered from the tool): " + text
     if free:
         text += f"; {', '.join(free)} set to the reference value (q0, or robot.home)"
     return tuple(free), text
@@ -146,9 +149,10 @@ def _notes(robot: Robot, geo: Geometry, flags: int) -> tuple[tuple[str, ...], st
 def _representatives(geo: Geometry, value: float, i: int, ref: float) -> list[float]:
     """The values of joint i equal to ``value`` modulo 2 pi (revolute) within its limits."""
     plan = geo.plan
-    lo, hi = plan[P.PL_LOWER + i], plan[P.PL_UPPER + i]
+    k = 5 - i if geo.reversed else i  # the plan's joints are the reversed chain's
+    lo, hi = plan[P.PL_LOWER + k], plan[P.PL_UPPER + k]
     tol = P.LIMIT_TOLERANCE
-    if plan[P.PL_PRISMATIC + i] != 0.0:
+    if plan[P.PL_PRISMATIC + k] != 0.0:
         return [min(max(value, lo), hi)] if lo - tol <= value <= hi + tol else []
     two_pi = 2 * math.pi
     if math.isinf(lo) or math.isinf(hi):
