@@ -9,7 +9,7 @@ pinocchio (urdfdom) and MuJoCo, which read the same text.
 import numpy as np
 import pytest
 
-from kinverse import Model, Robot, URDFError
+from kinverse import MJCFError, Model, Robot, URDFError
 
 ARM = """<?xml version="1.0"?>
 <robot name="two_link">
@@ -107,3 +107,120 @@ def test_mjcf_with_blank_lines_before_the_declaration_is_read(tmp_path):
     np.testing.assert_allclose(T[0, :3, 3], md.xpos[2], atol=1e-12)
     np.testing.assert_allclose(T[1, :3, 3], md.site_xpos[0], atol=1e-12)
     np.testing.assert_allclose(T[1, :3, :3], md.site_xmat[0].reshape(3, 3), atol=1e-12)
+
+
+# ---------------------------------------------------------------- MJCF files beside the model's folder
+
+def _tetrahedron_stl(path):
+    """A binary STL (80-byte header, count, 50 bytes a facet) of a small tetrahedron."""
+    import struct
+    v = [(0, 0, 0), (0.05, 0, 0), (0, 0.05, 0), (0, 0, 0.05)]
+    faces = [(0, 2, 1), (0, 1, 3), (0, 3, 2), (1, 2, 3)]
+    data = b"\0" * 80 + struct.pack("<I", len(faces))
+    for face in faces:
+        data += struct.pack("<3f", 0, 0, 0) + b"".join(struct.pack("<3f", *v[i]) for i in face) + b"\0\0"
+    path.write_bytes(data)
+
+
+def _package(tmp_path, compiler_in_include):
+    """pkg/models/arm.xml with its mesh in pkg/meshes/, the layout of robosuite and gymnasium-robotics;
+    the compiler's meshdir stands in the model file or in the file it includes."""
+    models, meshes = tmp_path / "pkg" / "models", tmp_path / "pkg" / "meshes"
+    models.mkdir(parents=True)
+    meshes.mkdir()
+    _tetrahedron_stl(meshes / "part.stl")
+    compiler = '<compiler meshdir="../meshes"/>'
+    (models / "settings.xml").write_text(
+        f'<mujoco>{compiler if compiler_in_include else ""}<asset><mesh name="part" file="part.stl"/></asset></mujoco>')
+    (models / "arm.xml").write_text(f"""<mujoco model="arm">{"" if compiler_in_include else compiler}
+  <include file="settings.xml"/>
+  <worldbody><body name="link" pos="0.1 0 0.2"><joint name="j" axis="0 0 1"/><geom type="mesh" mesh="part"/>
+    <site name="tip" pos="0.3 0 0"/></body></worldbody>
+</mujoco>""")
+    return models / "arm.xml", tmp_path / "pkg"
+
+
+@pytest.mark.parametrize("compiler_in_include", [False, True])
+def test_mjcf_files_are_checked_where_mujoco_reads_them(tmp_path, compiler_in_include):
+    """The mesh of an included file resolves through the main file's meshdir, and a compiler in
+    an included file holds for the main file: both used to be checked against the model's folder
+    alone, so a file MuJoCo reads from outside it passed the check. Now it is refused, with the
+    way to allow it (``file_root``), and read with it, as MuJoCo reads it."""
+    mujoco = pytest.importorskip("mujoco")
+    path, package = _package(tmp_path, compiler_in_include)
+    for build in (lambda **k: Model.from_mjcf(path, **k), lambda **k: Robot.from_mjcf(path, tip_link="tip", **k)):
+        with pytest.raises(MJCFError, match=r"mesh file 'part.stl' \(through meshdir '../meshes'\) resolves to .*file_root"):
+            build()
+    model = Model.from_mjcf(path, file_root=package)
+    robot = Robot.from_mjcf(path, tip_link="tip", file_root=package)
+    mm = mujoco.MjModel.from_xml_path(str(path))
+    md = mujoco.MjData(mm)
+    md.qpos[0] = 0.8
+    mujoco.mj_kinematics(mm, md)
+    q = np.array([0.8])
+    np.testing.assert_allclose(model.fk(q, "tip")[:3, 3], md.site_xpos[0], atol=1e-12)
+    np.testing.assert_allclose(robot.fk(q)[:3, :3], md.site_xmat[0].reshape(3, 3), atol=1e-12)
+    with pytest.raises(MJCFError, match="resolves to"):
+        Model.from_mjcf(path, file_root=path.parent.parent / "meshes")  # a root the model file is outside of
+
+
+@pytest.mark.parametrize("compiler, element", [
+    # Height fields are looked up through meshdir (not texturedir).
+    ('meshdir="../outside" texturedir="."', '<hfield name="h" file="ground.bin" size="1 1 0.1 0.1"/>'),
+    # A cube texture names its six faces in fileup, filedown, ... (not in file).
+    ('texturedir="../outside"', '<texture name="sky" type="skybox" ' + " ".join(
+        f'file{side}="side.png"' for side in ("up", "down", "left", "right", "front", "back")) + "/>"),
+])
+def test_every_file_attribute_is_checked(tmp_path, compiler, element):
+    (tmp_path / "m").mkdir()
+    path = tmp_path / "m" / "scene.xml"
+    path.write_text(f'<mujoco><compiler {compiler}/><asset>{element}</asset>'
+                    '<worldbody><body><joint axis="0 0 1"/><geom size="0.1"/></body></worldbody></mujoco>')
+    with pytest.raises(MJCFError, match="outside the folder"):
+        Model.from_mjcf(path)
+
+
+def test_the_command_line_takes_a_file_root(tmp_path, capsys):
+    import json
+
+    from kinverse.cli import main
+    path, package = _package(tmp_path, compiler_in_include=False)
+    assert main(["fk", str(path), "--frame", "tip", "0.8", "--json"]) == 2
+    assert "--file-root" in capsys.readouterr().err
+    assert main(["fk", str(path), "--file-root", str(package), "--frame", "tip", "0.8", "--json"]) == 0
+    printed = np.array(json.loads(capsys.readouterr().out)["frames"]["tip"]["matrix"])
+    np.testing.assert_allclose(printed, Model.from_mjcf(path, file_root=package).fk(np.array([0.8]), "tip"),
+                               atol=1e-12)
+    assert main(["fk", str(path), "--file-root", str(package), "--tip-link", "tip", "0.8"]) == 0
+
+
+SCENE = """<mujoco model="scene">
+  <worldbody>
+    <body name="arm" pos="0 0 0.1"><joint name="turn" axis="0 0 1"/><geom size="0.05"/>
+      <body name="hand" pos="0.4 0 0"><joint name="bend" axis="0 1 0"/><geom size="0.05"/></body></body>
+    <body name="box" pos="1 0 0"><freejoint name="box_free"/><geom type="box" size="0.1 0.1 0.1"/></body>
+    {second}
+  </worldbody>
+</mujoco>
+"""
+
+
+@pytest.mark.parametrize("second", ["", '<body name="ball" pos="0 1 0"><freejoint name="ball_free"/><geom size="0.1"/></body>'])
+def test_a_scene_with_loose_objects_names_them_and_the_chain_way(second):
+    """A fixed robot beside free bodies (gymnasium-robotics' Fetch and Shadow hand scenes): the
+    Model's refusal names the free joints and their bodies and points to the robot's chain,
+    which reads the same as MuJoCo."""
+    mujoco = pytest.importorskip("mujoco")
+    text = SCENE.format(second=second)
+    with pytest.raises(MJCFError) as info:
+        Model.from_mjcf(text)
+    for word in ["box_free", "'box'", "Robot.from_mjcf(file, tip_link=...)"] + (["ball_free", "one floating base"] if second else ["floating=True"]):
+        assert word in str(info.value)
+    robot = Robot.from_mjcf(text, tip_link="hand")
+    mm = mujoco.MjModel.from_xml_string(text)
+    md = mujoco.MjData(mm)
+    md.qpos[:2] = (0.3, -0.6)
+    mujoco.mj_kinematics(mm, md)
+    T = robot.fk(np.array([0.3, -0.6]))
+    np.testing.assert_allclose(T[:3, 3], md.xpos[2], atol=1e-12)
+    np.testing.assert_allclose(T[:3, :3], md.xmat[2].reshape(3, 3), atol=1e-12)

@@ -143,6 +143,8 @@ def add_robot_arguments(parser: argparse.ArgumentParser, with_q: bool = True, fr
                                       "MJCF (.xml, needs the mjcf extra) path")
     parser.add_argument("--base-link", help="base link of a file's serial chain (default: the root)")
     parser.add_argument("--tip-link", help="tip link of a file's serial chain (default: the single leaf)")
+    parser.add_argument("--file-root", metavar="FOLDER", help="MJCF: the folder its included, mesh and texture "
+                        "files must lie inside (default: the model file's folder), e.g. a package's assets folder")
     if frames:
         parser.add_argument("--frame", action="append", metavar="NAME",
                             help="a frame of the whole tree of a URDF/MJCF file (repeatable; 'kinverse robots "
@@ -182,18 +184,21 @@ def is_file(name: str) -> bool:
     return name.lower().endswith((".urdf", ".xml")) or os.sep in name or "/" in name
 
 
-def read_model(path: str, floating: bool = False) -> Model:
+def read_model(path: str, floating: bool = False, file_root: str | None = None) -> Model:
     """The whole tree of a file: MJCF (through MuJoCo, the mjcf extra) for ``.xml``, URDF otherwise."""
-    return Model.from_mjcf(path, floating) if path.lower().endswith(".xml") else Model.from_urdf(path, floating)
+    if path.lower().endswith(".xml"):
+        return Model.from_mjcf(path, floating, file_root)
+    return Model.from_urdf(path, floating)
 
 
 def load_robot(args: argparse.Namespace) -> Robot:
     """The serial robot named by ``args.robot``: a chain of a URDF or MJCF file, or a built-in robot."""
     name = args.robot
     if is_file(name):
-        build = Robot.from_mjcf if name.lower().endswith(".xml") else Robot.from_urdf
         try:
-            return build(name, base_link=args.base_link, tip_link=args.tip_link)
+            if name.lower().endswith(".xml"):
+                return Robot.from_mjcf(name, args.base_link, args.tip_link, getattr(args, "file_root", None))
+            return Robot.from_urdf(name, base_link=args.base_link, tip_link=args.tip_link)
         except ModelError as exc:
             if args.tip_link is None and "several leaf links" in str(exc) and hasattr(args, "frame"):
                 raise type(exc)(f"{exc} (at the command line: --tip-link NAME for a serial chain, or --frame "
@@ -236,7 +241,7 @@ def load_subject(args: argparse.Namespace) -> tuple[Robot | Model, list[str] | N
                                  near_matches(name, [SERIAL_FRAME], "frame"))
         return robot, None
     try:
-        model = read_model(args.robot, floating)
+        model = read_model(args.robot, floating, getattr(args, "file_root", None))
     except ModelError as exc:
         if "floating=True" not in str(exc):
             raise

@@ -64,38 +64,68 @@ def _parse(text: str | bytes, where: str) -> ET.Element:
         raise MJCFError(f"unreadable XML in {where}: {exc}") from None
 
 
-def _inside(folder: str, name: str, what: str) -> str:
+def _inside(folder: str, name: str, what: str, root: str) -> str:
+    """The real path of ``name`` (relative to ``folder``), which must lie inside ``root``."""
     path = os.path.realpath(os.path.join(folder, name))
-    if os.path.commonpath([path, folder]) != folder:
-        raise MJCFError(f"{what} {name!r} points outside the model's folder {folder!r}; refused")
+    if os.path.commonpath([path, root]) != root:
+        raise MJCFError(f"{what} resolves to {path!r}, outside the folder {root!r} that files of "
+                        "this model may come from; refused (if the file is trusted, pass file_root=FOLDER, "
+                        "at the command line --file-root FOLDER, a folder that holds it)")
     return path
 
 
-def _check_tree(root: ET.Element, folder: str | None, where: str, seen: set[str]) -> None:
-    """Every include and asset file of a parsed MJCF (recursively) stays inside ``folder``."""
-    compiler = root.find(".//compiler")
-    dirs = {key: (compiler.get(key) if compiler is not None else None) or "" for key in
-            ("meshdir", "texturedir", "assetdir")}
+#: Which compiler folder each kind of asset file is looked up in (MuJoCo: meshes, skins and
+#: height fields in ``meshdir``, textures in ``texturedir``; both default to ``assetdir``).
+_ASSET_DIR = {"mesh": "meshdir", "skin": "meshdir", "hfield": "meshdir", "texture": "texturedir"}
+_SUBMODELS = ("include", "model")  # XML files MuJoCo reads itself, so they pass defusedxml first
+
+
+def _gather(root: ET.Element, folder: str | None, where: str, file_root: str,
+            seen: set[str], found: list[tuple[ET.Element, str]]) -> None:
+    """Every element that names a file, the included files' too (each parsed safely, in order)."""
     for element in root.iter():
-        name = element.get("file")
-        if name is None:
-            continue
-        if folder is None:
-            raise MJCFError(f"{where} names the file {name!r}; MJCF text cannot include or load files "
-                            "(give the model's path)")
-        if element.tag == "include":
-            path = _inside(folder, name, "include")
-            if path in seen:
-                raise MJCFError(f"include {name!r} is included twice or in a loop")
-            seen.add(path)
-            _check_tree(_parse(_read(path), path), folder, path, seen)
-        else:
-            sub = dirs["meshdir"] if element.tag in ("mesh", "skin") else dirs["texturedir"] \
-                if element.tag in ("texture", "hfield") else ""
-            _inside(folder, os.path.join(sub or dirs["assetdir"], name), f"{element.tag} file")
+        for key, name in element.attrib.items():
+            if not key.startswith("file"):  # file, and a cube texture's fileright, fileup, ...
+                continue
+            if folder is None:
+                raise MJCFError(f"{where} names the file {name!r}; MJCF text cannot include or load files "
+                                "(give the model's path)")
+            if element.tag in _SUBMODELS:
+                path = _inside(folder, name, f"{element.tag} {name!r}", file_root)
+                if path in seen:
+                    raise MJCFError(f"{element.tag} {name!r} is included twice or in a loop")
+                seen.add(path)
+                _gather(_parse(_read(path), path), folder, path, file_root, seen, found)
+            else:
+                found.append((element, name))
+        if element.tag == "compiler":
+            found.append((element, ""))
 
 
-def _compile(mjcf: str | os.PathLike[str]) -> tuple[Any, str]:
+def _check_tree(root: ET.Element, folder: str | None, where: str, seen: set[str],
+                file_root: str | None = None) -> None:
+    """Every include and asset file of a parsed MJCF (recursively) stays inside ``file_root``.
+
+    Relative paths resolve as MuJoCo resolves them: against the main file's ``folder``, through
+    the compiler's ``meshdir``, ``texturedir`` or ``assetdir``. Compiler settings hold for the
+    whole model wherever they stand (an included file's too), the last one winning.
+    """
+    limit = os.path.realpath(file_root if file_root is not None else folder or ".")
+    found: list[tuple[ET.Element, str]] = []
+    _gather(root, folder, where, limit, seen, found)
+    dirs = {"meshdir": "", "texturedir": "", "assetdir": ""}
+    for element, _ in found:
+        if element.tag == "compiler":
+            dirs.update({key: element.get(key, "") for key in dirs if element.get(key) is not None})
+    for element, name in found:
+        if element.tag != "compiler" and folder is not None:
+            key = _ASSET_DIR.get(element.tag, "assetdir")
+            sub, key = (dirs[key], key) if dirs.get(key) else (dirs["assetdir"], "assetdir")
+            where_from = f" (through {key} {sub!r})" if sub else ""
+            _inside(folder, os.path.join(sub, name), f"{element.tag} file {name!r}{where_from}", limit)
+
+
+def _compile(mjcf: str | os.PathLike[str], file_root: str | os.PathLike[str] | None = None) -> tuple[Any, str]:
     mujoco: Any = require("mujoco", "mjcf")
     if isinstance(mjcf, str) and mjcf.lstrip("\ufeff \t\r\n").startswith("<"):
         if len(mjcf) > MAX_MJCF_BYTES:
@@ -106,7 +136,10 @@ def _compile(mjcf: str | os.PathLike[str]) -> tuple[Any, str]:
     elif isinstance(mjcf, (str, os.PathLike)):
         path = os.path.realpath(os.fsdecode(os.fspath(mjcf)))
         root = _parse(_read(path), path)
-        _check_tree(root, os.path.dirname(path), path, {path})
+        if file_root is not None and not os.path.isdir(file_root):
+            raise MJCFError(f"file_root {os.fspath(file_root)!r} is not a folder")
+        _check_tree(root, os.path.dirname(path), path, {path},
+                    None if file_root is None else os.fsdecode(os.fspath(file_root)))
         load, argument = mujoco.MjModel.from_xml_path, path
     else:
         raise MJCFError(f"MJCF must be a path or the MJCF text, got {type(mjcf).__name__}")
@@ -119,13 +152,13 @@ def _compile(mjcf: str | os.PathLike[str]) -> tuple[Any, str]:
     return model, root.get("model") or "mjcf"
 
 
-def compile_mjcf(mjcf: str | os.PathLike[str]) -> Any:
+def compile_mjcf(mjcf: str | os.PathLike[str], file_root: str | os.PathLike[str] | None = None) -> Any:
     """The ``mujoco.MjModel`` of an MJCF file or text, through the same checks as :func:`read_mjcf`.
 
     Raises:
         MJCFError, MissingDependencyError: as :func:`read_mjcf`.
     """
-    return _compile(mjcf)[0]
+    return _compile(mjcf, file_root)[0]
 
 
 def _quat_matrix(w: float, x: float, y: float, z: float) -> np.ndarray:
@@ -139,23 +172,27 @@ def _pose(pos: np.ndarray, quat: np.ndarray) -> np.ndarray:
     return transform(_quat_matrix(*q), pos)
 
 
-def read_mjcf(mjcf: str | os.PathLike[str]) -> Description:
+def read_mjcf(mjcf: str | os.PathLike[str], file_root: str | os.PathLike[str] | None = None) -> Description:
     """Read the kinematic tree of an MJCF model through MuJoCo.
 
     Args:
         mjcf: Path of an MJCF file, or the MJCF text (a string starting with ``<``; it may
             not include or load other files).
+        file_root: The folder every included and asset file (mesh, texture, height field,
+            skin) must lie inside, after the compiler's ``meshdir``/``texturedir``/``assetdir``
+            and symbolic links; the model file's own folder by default. Packages that keep
+            meshes and textures beside the model's folder (``../meshes``) need their top folder.
 
     Returns:
         Bodies (``"world"`` is the root), sites and hinge, slide and free joints.
 
     Raises:
-        MJCFError: for unsafe XML, a file outside the model's folder, a model MuJoCo refuses,
+        MJCFError: for unsafe XML, a file outside ``file_root``, a model MuJoCo refuses,
             a ball joint, or a nonlinear joint coupling.
         MissingDependencyError: without the ``mujoco`` package (``pip install 'kinverse[mjcf]'``).
     """
     mujoco: Any = require("mujoco", "mjcf")
-    m, name = _compile(mjcf)
+    m, name = _compile(mjcf, file_root)
 
     def label(kind: Any, i: int, fallback: str) -> str:
         return mujoco.mj_id2name(m, kind, i) or f"{fallback}{i}"

@@ -385,16 +385,17 @@ class Robot:
 
     @classmethod
     def from_mjcf(cls, mjcf: str | os.PathLike[str], base_link: str | None = None,
-                  tip_link: str | None = None) -> Robot:
+                  tip_link: str | None = None, file_root: str | os.PathLike[str] | None = None) -> Robot:
         """Build a robot from the chain of an MJCF model (through MuJoCo, the ``mjcf`` extra).
 
         Args:
             mjcf: A path to an MJCF file, or the MJCF text (a string starting with ``<``).
             base_link: The base body; the world body by default.
             tip_link: The tool body or site; by default the only leaf below ``base_link``.
+            file_root: The folder included and asset files must lie inside (see ``read_mjcf``).
 
         Raises:
             MJCFError: for unsafe or invalid MJCF, or a ball or free joint on the chain.
             MissingDependencyError: without the ``mujoco`` package.
         """
-        return cls.from_description(read_mjcf(mjcf), base_link, tip_link)
+        return cls.from_description(read_mjcf(mjcf, file_root), base_link, tip_link)

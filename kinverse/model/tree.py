@@ -109,12 +109,16 @@ class Model:
         rows: list[tuple[str, FloatArray, tuple[float, ...], float, int, str]] = []  # name, origin, axis, kind, parent, coord
         coords: list[tuple[str, float, float, float]] = []  # name, lower, upper, velocity
         free_root = [d.by_child[c] for c in d.children[root] if d.by_child[c].kind in ("floating", "free")]
-        if free_root and not self.floating:
-            raise d.error(f"joint {free_root[0].name!r} is {free_root[0].kind}: a floating base; "
-                          "pass floating=True to model it")
+        # A scene's loose objects (MJCF free bodies beside a robot) are free joints at the root too.
+        chain_hint = (f"; a robot's own chain does not need them: Robot.from_{d.source.lower()}(file, "
+                      "tip_link=...)")
         if len(free_root) > 1:
-            raise d.error(f"{len(free_root)} floating joints at the root {listing(j.name for j in free_root)}; "
-                          "a Model has one floating base")
+            raise d.error(f"{len(free_root)} {free_root[0].kind} joints at the root "
+                          f"{listing(j.name for j in free_root)} (of {listing(j.child for j in free_root)}): a "
+                          f"Model has one floating base{chain_hint}")
+        if free_root and not self.floating:
+            raise d.error(f"joint {free_root[0].name!r} (of {free_root[0].child!r}) is {free_root[0].kind}: a "
+                          f"floating base; pass floating=True to model it{chain_hint}")
         rows.append((root, np.eye(4), (0.0, 0.0, 0.0), 0.0, -1, ""))
         position = {root: 0}
         floating_parent = 0
@@ -214,15 +218,19 @@ class Model:
         return cls(read_urdf(urdf), bool(floating))
 
     @classmethod
-    def from_mjcf(cls, mjcf: str | os.PathLike[str], floating: bool = False) -> Model:
+    def from_mjcf(cls, mjcf: str | os.PathLike[str], floating: bool = False,
+                  file_root: str | os.PathLike[str] | None = None) -> Model:
         """The whole tree of an MJCF model, through MuJoCo (the ``mjcf`` extra).
+
+        ``file_root`` is the folder every included and asset file must lie inside (the model
+        file's folder by default; see :func:`kinverse.model.mjcf.read_mjcf`).
 
         Raises:
             MJCFError: for unsafe or invalid MJCF, a ball joint, or a free joint without
                 ``floating=True`` (or not at the root).
             MissingDependencyError: without the ``mujoco`` package.
         """
-        return cls(read_mjcf(mjcf), bool(floating))
+        return cls(read_mjcf(mjcf, file_root), bool(floating))
 
     # ------------------------------------------------------------------ queries
     @property
