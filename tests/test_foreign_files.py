@@ -224,3 +224,30 @@ def test_a_scene_with_loose_objects_names_them_and_the_chain_way(second):
     T = robot.fk(np.array([0.3, -0.6]))
     np.testing.assert_allclose(T[:3, 3], md.xpos[2], atol=1e-12)
     np.testing.assert_allclose(T[:3, :3], md.xmat[2].reshape(3, 3), atol=1e-12)
+
+
+FLOATING_URDF = ARM.replace('<link name="base"/>', '<link name="world"/><link name="base"/>').replace(
+    "<joint name=\"shoulder\"", '<joint name="free" type="floating"><parent link="world"/><child link="base"/></joint>\n'
+    '  <joint name="shoulder"', 1)
+
+
+def test_robots_lists_a_floating_file_and_a_file_root(tmp_path, capsys):
+    """``kinverse robots FILE`` read every file without ``--floating`` (a floating base could not
+    be listed) and without ``--file-root``."""
+    import json
+
+    from kinverse.cli import main
+    path = tmp_path / "free.urdf"
+    path.write_text(FLOATING_URDF)
+    assert main(["robots", str(path)]) == 2
+    assert "--floating" in capsys.readouterr().err
+    assert main(["robots", str(path), "--floating", "--json"]) == 0
+    listed = json.loads(capsys.readouterr().out)
+    assert tuple(j["name"] for j in listed["joints"]) == Model.from_urdf(path, floating=True).joint_names
+    assert listed["joints"][0]["name"] == "floating_x" and listed["dof"] == 8
+    pytest.importorskip("mujoco")
+    arm, package = _package(tmp_path, compiler_in_include=True)
+    assert main(["robots", str(arm)]) == 2
+    assert "--file-root" in capsys.readouterr().err
+    assert main(["robots", str(arm), "--file-root", str(package), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["frames"] == list(Model.from_mjcf(arm, file_root=package).frames)

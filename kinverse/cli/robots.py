@@ -9,7 +9,9 @@ from typing import Any
 import numpy as np
 
 from kinverse.cli._common import add_command, finite_or_none, is_file, pose_fields, print_json, read_model
+from kinverse.exceptions import ModelError
 from kinverse.model import robots
+from kinverse.model.tree import Model
 
 __all__ = ["register", "run"]
 
@@ -21,6 +23,10 @@ def register(sub: Any) -> None:
                     "  kinverse robots my_robot.urdf      # frames, joints, mimic couplings\n"
                     "  kinverse robots scene.xml --json   # MJCF (needs the mjcf extra)", run)
     p.add_argument("name", nargs="?", help="a built-in robot, or a URDF (.urdf) or MJCF (.xml) file")
+    p.add_argument("--floating", action="store_true", help="a file's root moves freely (six leading coordinates; "
+                   "a URDF floating joint or an MJCF free joint at the root needs it)")
+    p.add_argument("--file-root", metavar="FOLDER", help="MJCF: the folder its included, mesh and texture files "
+                   "must lie inside (default: the model file's folder)")
 
 
 def _table() -> list[dict[str, Any]]:
@@ -48,7 +54,13 @@ def run(args: argparse.Namespace) -> int:
               "(R revolute, P prismatic)")
         return 0
     if is_file(args.name):
-        return _file(args.name, args.json)
+        try:
+            model = read_model(args.name, args.floating, args.file_root)
+        except ModelError as exc:
+            if "floating=True" not in str(exc):
+                raise
+            raise type(exc)(f"{exc} (at the command line: --floating)") from None
+        return _file(model, args.json)
     robot = robots.load(args.name)
     info = robots.info(args.name)
     home = np.asarray(robot.home, dtype=float)
@@ -75,9 +87,8 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _file(path: str, as_json: bool) -> int:
+def _file(model: Model, as_json: bool) -> int:
     """The whole tree of a URDF or MJCF file: coordinates, mimic couplings, locked joints, frames."""
-    model = read_model(path)
     joints = [{"name": name, "lower": finite_or_none(lo), "upper": finite_or_none(hi),
                "velocity": finite_or_none(v)}
               for name, lo, hi, v in zip(model.joint_names, model.lower, model.upper, model.velocity_limits)]

@@ -110,8 +110,8 @@ class Model:
         coords: list[tuple[str, float, float, float]] = []  # name, lower, upper, velocity
         free_root = [d.by_child[c] for c in d.children[root] if d.by_child[c].kind in ("floating", "free")]
         # A scene's loose objects (MJCF free bodies beside a robot) are free joints at the root too.
-        chain_hint = (f"; a robot's own chain does not need them: Robot.from_{d.source.lower()}(file, "
-                      "tip_link=...)")
+        chain_hint = (f"; a chain that does not pass through {'them' if len(free_root) > 1 else 'it'} needs no "
+                      f"floating base: Robot.from_{d.source.lower()}(file, tip_link=...)")
         if len(free_root) > 1:
             raise d.error(f"{len(free_root)} {free_root[0].kind} joints at the root "
                           f"{listing(j.name for j in free_root)} (of {listing(j.child for j in free_root)}): a "
