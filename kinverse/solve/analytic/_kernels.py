@@ -50,6 +50,7 @@ from kinverse.solve.analytic._plan import (
     ACCEPT_ORIENTATION,
     ACCEPT_POSITION,
     CLASS_TOLERANCE,
+    INLINE,
     KIND_SPHERICAL,
     M_COUNT,
     M_FLAGS,
@@ -143,8 +144,13 @@ def _inside(plan, q):
 def nearest(plan, T, q0, q):
     """:func:`forward_nearest`, for a reversed plan (``PL_REVERSED``) on T^-1 and the joints
     in reverse order, its errors measured at the tool."""
-    if plan[PL_REVERSED] == 0.0:
-        return forward_nearest(plan, T, q0, q)
+    if plan[PL_REVERSED] != 0.0:
+        return _reversed_nearest(plan, T, q0, q)
+    return _forward_nearest(plan, T, q0, q)  # inlined: no call on the common path
+
+
+@njit(**OPTIONS)
+def _reversed_nearest(plan, T, q0, q):
     if not rigid(T):
         return STATUS_BAD_TARGET, 0.0, 0.0
     inverse, ref, row = np.empty((4, 4)), np.empty(6), np.empty(6)
@@ -162,6 +168,12 @@ def nearest(plan, T, q0, q):
 
 @njit(**OPTIONS)
 def forward_nearest(plan, T, q0, q):
+    """:func:`_forward_nearest` as a function of its own (what a reversed plan calls)."""
+    return _forward_nearest(plan, T, q0, q)
+
+
+@njit(**INLINE)
+def _forward_nearest(plan, T, q0, q):
     """The solution within the limits nearest to q0 (6,) of the target T (4, 4), into q (6,).
 
     Returns (status, position error [m], orientation error [rad]) of q: STATUS_OK;
