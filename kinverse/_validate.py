@@ -26,7 +26,10 @@ ROTATION_TOLERANCE = 1e-6
 
 
 def _shape_text(shape: tuple[object, ...]) -> str:
-    return "(" + ", ".join("..." if d is Ellipsis else "n" if d == -1 else str(d) for d in shape) \
+    # Free lengths (-1) are named n, or m, n when there are two (a matrix), or n1, n2, ... (not all equal).
+    free = sum(1 for d in shape if d is not Ellipsis and d == -1)
+    letters = iter(["n"] if free == 1 else ["m", "n"] if free == 2 else [f"n{i}" for i in range(1, free + 1)])
+    return "(" + ", ".join("..." if d is Ellipsis else next(letters) if d == -1 else str(d) for d in shape) \
         + ("," if len(shape) == 1 else "") + ")"
 
 

@@ -115,6 +115,9 @@ def manipulability(J: ArrayLike, rows: Sequence[int] | None = None) -> FloatArra
 def condition_number(J: ArrayLike, rows: Sequence[int] | None = None) -> FloatArray | float:
     """Ratio sigma_max / sigma_min of the selected rows; ``inf`` at a singularity."""
     sigma = singular_values(J, rows)
+    if sigma.shape[-1] == 0:  # a Jacobian without columns (or rows) moves nothing: singular
+        kappa = np.full(sigma.shape[:-1], np.inf)
+        return float(kappa) if np.ndim(kappa) == 0 else kappa
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         kappa = np.where(sigma[..., -1] > 0, sigma[..., 0] / sigma[..., -1], np.inf)
     return float(kappa) if np.ndim(kappa) == 0 else kappa
@@ -156,6 +159,9 @@ class SingularityReport:
 
     def describe(self, joint_names: Sequence[str] | None = None) -> str:
         """A few lines of plain text for people."""
+        if joint_names is not None and len(joint_names) != len(self.column_norms):
+            raise InputError(f"describe needs one joint name per column ({len(self.column_norms)}), "
+                             f"got {len(joint_names)}")
         name = (lambda i: joint_names[i]) if joint_names else (lambda i: f"joint {i}")
         lines = [
             f"rank {self.rank} of {self.full_rank} ({'singular' if self.singular else 'regular'})",

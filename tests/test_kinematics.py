@@ -165,3 +165,19 @@ def test_singularity_report_bad_input(kwargs):
 def test_measures_bad_jacobian():
     with pytest.raises(InputError):
         column_norms(np.zeros(3))
+
+
+def test_a_jacobian_without_columns_is_singular():
+    J = np.zeros((6, 0))
+    assert condition_number(J) == math.inf
+    assert manipulability(J) == 0.0
+    assert np.all(condition_number(np.zeros((2, 6, 0))) == math.inf)
+
+
+def test_describe_refuses_a_name_list_of_the_wrong_length():
+    robot = robots.load("panda")
+    report = kinverse.singularity_report(robot, robot.home)  # joints 1 and 3 collinear: named
+    assert report.collinear_pairs
+    with pytest.raises(InputError, match=r"one joint name per column \(7\), got 1"):
+        report.describe(["a"])
+    assert "panda_joint1 ~ panda_joint3" in report.describe(robot.joint_names)

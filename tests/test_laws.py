@@ -237,3 +237,14 @@ def test_limits_null_space_with_a_subclass_that_has_its_own_init(cls):
 def test_null_space_limits_refused_for_a_law_without_a_null_space():
     with pytest.raises(SolverError, match="null-space term"):
         kv.ClosedLoop(PANDA, kv.JacobianTranspose(1.0), limits="null_space")
+
+
+def test_a_law_class_instead_of_a_law_object_is_named():
+    robot = robots.load("ur5")
+    q = robot.home + 0.3
+    line = tr.line(robot.fk(q)[:3, 3], robot.fk(q)[:3, 3] + 0.01, 0.05, 0.01)
+    for cls in (kv.PseudoInverse, kv.JacobianTranspose):
+        with pytest.raises(SolverError, match=rf"the class {cls.__name__}: build one"):
+            kv.track(robot, line, q, cls)
+        with pytest.raises(SolverError, match=rf"the class {cls.__name__}"):
+            kv.ClosedLoop(robot, cls)

@@ -206,3 +206,12 @@ def test_priority_step_is_one_period_of_the_loop(talos, rng):
     line = trajectories.line(T[0][:3, 3], T[0][:3, 3] + 0.01, 1.0, 0.01)
     with pytest.raises(InputError, match="fixed targets"):
         priority_step(talos, [{HANDS[0]: line}], q_goal, 0.01)
+
+
+def test_one_array_as_the_targets_of_a_model_is_named(baxter):
+    _, model = baxter
+    pose = model.fk(model.home, "left_gripper")
+    with pytest.raises(InputError, match=r"one array of shape \(4, 4\), but a kinverse.Model has many frames"):
+        priority_step(model, pose, model.home, 0.01)
+    with pytest.raises(InputError, match=r"one array of shape \(4, 4\)"):
+        converge_frames(model, pose, model.home)

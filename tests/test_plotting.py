@@ -259,3 +259,36 @@ def test_tree_animation_writes_a_gif(make, frames, tmp_path):
     assert (tmp_path / "tree.gif").read_bytes()[:6] in (b"GIF89a", b"GIF87a")
     with pytest.raises(InputError, match="frame=NAME"):
         plotting.save_animation(model, t, q, tmp_path / "x.gif")
+
+
+def test_save_figure_names_what_is_wrong(tmp_path):
+    t = np.linspace(0.0, 3.0, 50)
+    fig = plotting.plot_series(t, np.c_[np.sin(t), np.cos(t)], labels=["sin", "cos"]).figure
+    with pytest.raises(InputError, match="fig must be a matplotlib Figure, got NoneType"):
+        plotting.save_figure(None, tmp_path / "a.png")
+    with pytest.raises(InputError, match=r"cannot save a figure as 'a.xyz'.*'png'"):
+        plotting.save_figure(fig, tmp_path / "a.xyz")
+    with pytest.raises(InputError, match="cannot write figure .*No such file or directory"):
+        plotting.save_figure(fig, tmp_path / "missing" / "a.png")
+    (tmp_path / "file").write_text("")
+    with pytest.raises(InputError, match="cannot write figure .*Not a directory"):
+        plotting.save_figure(fig, tmp_path / "file" / "a.png")
+    assert list(tmp_path.iterdir()) == [tmp_path / "file"]  # no temporary left behind
+    _assert_drawn(plotting.save_figure(fig, tmp_path / "a.png", dpi=80))
+
+
+def test_figures_of_a_run_refuse_a_result_of_another_kind():
+    import kinverse
+
+    robot = robots.load("ur5")
+    q = robot.home + 0.3
+    line = kinverse.trajectories.line(robot.fk(q)[:3, 3], robot.fk(q)[:3, 3] + 0.01, 0.05, 0.01)
+    run = kinverse.track(robot, line, q, kinverse.PseudoInverse(10.0))
+    with pytest.raises(InputError, match="result must be a kinverse.TrackResult, got NoneType"):
+        plotting.track_figures(robot, None)
+    with pytest.raises(InputError, match=r"kinverse.PathResult .*got TrackResult \(it has no position_error"):
+        plotting.path_figures(robot, run)
+    path = kinverse.solve_path(robot, np.tile(robot.fk(q), (4, 1, 1)), q)
+    with pytest.raises(InputError, match=r"q_independent .* must have shape \(4, 6\), got \(3, 6\)"):
+        plotting.path_figures(robot, path, np.zeros((3, 6)))
+    assert set(plotting.path_figures(robot, path, path.q)) == {"joints", "error", "comparison"}

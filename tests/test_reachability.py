@@ -499,3 +499,13 @@ def test_open_a_finished_store(tmp_path, panda, panda_map):
     zarr.open_group(path, mode="r+")["done"][2] = False
     with pytest.raises(InputError, match="incomplete: 1 of 6 chunks missing"):
         ReachabilityMap.open(path)
+
+
+def test_region_and_sure_reach_check_their_arguments():
+    robot = robots.load("ur5")
+    with pytest.raises(InputError, match=r"samples \(configurations drawn\) must be an integer >= 1, got 0"):
+        reach_region(robot, 0)
+    with pytest.raises(InputError, match="robot must be a kinverse.Robot, got str"):
+        sure_reach("ur5")
+    with pytest.raises(InputError, match="robot must be a kinverse.Robot, got NoneType"):
+        reach_region(None)

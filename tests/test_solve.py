@@ -557,3 +557,14 @@ def test_max_jump_needs_q0_within_the_limits():
     q[3] = robot.upper[3] + 0.1
     with pytest.raises(InputError, match="q0"):
         solve(robot, robot.fk(robot.home), q, max_jump=0.3)
+
+
+def test_a_model_with_one_array_target_is_told_how_to_pass_it(baxter):
+    _, model = baxter
+    pose = np.eye(4)
+    with pytest.raises(InputError, match=r"kinverse.Model .*dict \{frame name: pose .*model.chain\(tip_frame\)"):
+        solve(model, pose)
+    with pytest.raises(InputError, match=r"kinverse.Model .*dict \{frame name: poses \(N, 4, 4\)"):
+        solve_batch(model, np.tile(pose, (2, 1, 1)))
+    with pytest.raises(InputError, match=r"kinverse.Model .*: take one serial chain"):
+        kinverse.solve_path(model, np.tile(pose, (2, 1, 1)), model.home)

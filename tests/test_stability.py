@@ -8,7 +8,7 @@ from helpers import random_q
 
 import kinverse as kv
 from kinverse import robots, stability
-from kinverse.exceptions import SolverError
+from kinverse.exceptions import InputError, SolverError
 
 
 def test_plain_bound_is_two_over_t_sigma_max_squared(rng):
@@ -119,3 +119,20 @@ def test_bad_input():
         kv.stability.transpose_at_fraction(robot, robot.home, 1e-3, 0.0)
     with pytest.raises(kv.InputError):
         stability.gain_bound(robot, np.zeros(3), 1e-3, kv.JacobianTranspose(1.0))
+
+
+def test_loop_matrix_checks_its_jacobian():
+    law = kv.PseudoInverse(1.0)
+    with pytest.raises(InputError, match=r"J \(the task Jacobian\) must have shape \(m, n\), got \(3,\)"):
+        stability.loop_matrix(np.zeros(3), law)
+    with pytest.raises(InputError, match="NaN"):
+        stability.loop_matrix(np.full((6, 6), np.nan), law)
+    with pytest.raises(InputError, match=r"q must have shape \(6,\)"):
+        stability.loop_matrix(np.eye(6), law, q=np.zeros(2))
+    J = robots.load("ur5").jacobian(np.full(6, 0.4))
+    assert np.allclose(stability.loop_matrix(J, law), J @ np.linalg.pinv(J))
+
+
+def test_a_robot_that_is_not_a_robot_is_an_input_error():
+    with pytest.raises(InputError, match="robot must be a kinverse Robot, got str"):
+        stability.gain_bound("ur5", np.zeros(6), 1e-3, kv.PseudoInverse(1.0))

@@ -75,3 +75,9 @@ def test_bad_arguments_are_input_errors(kwargs, match):
     robot = robots.load("panda")
     with pytest.raises(InputError, match=match):
         kinverse.solve_multistart(robot, [0.4, 0.0, 0.5], **kwargs)
+
+
+def test_an_unknown_option_is_named_not_a_raw_type_error():
+    robot = robots.load("ur5")
+    with pytest.raises(InputError, match=r"unknown keyword 'tolerence'.*position_tolerance"):
+        kinverse.solve_multistart(robot, robot.fk(robot.home), tolerence=1e-3)

@@ -218,3 +218,12 @@ def test_sampled_builds_what_the_public_constructor_accepts_and_freezes_it():
 def test_sampled_refuses_twists_that_overflow():
     with pytest.raises(InputError, match="twists"):
         tr.sampled([0.0, 1e-300], [[-1e308, 0.0, 0.0], [1e308, 0.0, 0.0]])
+
+
+def test_a_nan_end_point_is_named_as_nan_not_as_a_shape():
+    with pytest.raises(InputError, match=r"line start \(.*\) contains NaN or infinite values"):
+        tr.line([np.nan, 0.0, 0.0], [0.0, 0.0, 0.0], 1.0, 0.1)
+    with pytest.raises(InputError, match=r"must have shape \(3,\), got shape \(2,\)"):
+        tr.line([0.0, 0.0], [0.0, 0.0, 0.0], 1.0, 0.1)
+    with pytest.raises(InputError, match="circle centre|circle center|NaN"):
+        tr.circle([0.0, np.inf, 0.0], 0.1, [0.0, 0.0, 1.0], 1.0, 0.1)

@@ -139,6 +139,9 @@ def as_levels(levels: object) -> list[Level]:
     """
     if isinstance(levels, Mapping):
         levels = [levels]
+    if isinstance(levels, np.ndarray):
+        raise InputError(f"targets are one array of shape {levels.shape}, but a kinverse.Model has many frames: "
+                         "pass {frame name: pose (4, 4) or position (3,)}, or a list of such dicts (levels)")
     if isinstance(levels, (str, bytes)) or not isinstance(levels, Sequence) or not levels:
         raise InputError("levels must be a non-empty list of Level or {frame: target} dicts, highest first")
     out = []

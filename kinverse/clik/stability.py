@@ -23,12 +23,12 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from kinverse._validate import positive_scalar
+from kinverse._validate import positive_scalar, real_array
 from kinverse.clik.laws import _params
 from kinverse.clik.laws.base import Law
 from kinverse.clik.laws.transpose import JacobianTranspose
 from kinverse.clik.tasks import Task
-from kinverse.exceptions import SolverError
+from kinverse.exceptions import InputError, SolverError
 from kinverse.model.robot import Robot
 
 __all__ = ["at_fraction", "bounds_along", "gain_bound", "loop_matrix", "trace_bound", "transpose_at_fraction"]
@@ -46,7 +46,7 @@ def _law(law: object) -> Law:
 
 def _task_jacobian(robot: Robot, q: ArrayLike, task: Task | None) -> tuple[FloatArray, FloatArray]:
     if not isinstance(robot, Robot):
-        raise SolverError(f"robot must be a kinverse Robot, got {type(robot).__name__}")
+        raise InputError(f"robot must be a kinverse Robot, got {type(robot).__name__}")
     task = Task.position() if task is None else task
     if not isinstance(task, Task):
         raise SolverError(f"task must be a kinverse Task or None, got {type(task).__name__}")
@@ -66,8 +66,12 @@ def loop_matrix(J: ArrayLike, controller: Law, q: ArrayLike | None = None) -> Fl
 
     Raises:
         SolverError: for an object that is not a Law.
+        InputError: for a J that is not a finite (m, n) array, or a q that is not finite (n,).
     """
-    return _law(controller).loop_matrix(np.asarray(J, dtype=float), None if q is None else np.asarray(q, float))
+    law = _law(controller)
+    J_arr = real_array(J, "J (the task Jacobian)", (-1, -1))
+    q_arr = None if q is None else real_array(q, "q", (J_arr.shape[1],))
+    return law.loop_matrix(J_arr, q_arr)
 
 
 def gain_bound(robot: Robot, q: ArrayLike, dt: float, controller: Law, task: Task | None = None) -> float:

@@ -30,7 +30,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from kinverse._validate import real_array, real_scalar
-from kinverse.exceptions import SolverError
+from kinverse.exceptions import InputError, SolverError
 from kinverse.model import _kernels
 from kinverse.model.robot import Robot
 
@@ -248,10 +248,11 @@ class Task:
         controlled.
 
         Raises:
+            InputError: if ``robot`` is not a Robot.
             SolverError: naming the rows the robot cannot move.
         """
         if not isinstance(robot, Robot):
-            raise SolverError(f"robot must be a kinverse Robot, got {type(robot).__name__}")
+            raise InputError(f"robot must be a kinverse Robot, got {type(robot).__name__}")
         moving = robot.moving_rows.copy()
         if self.axis is not None:
             # The axis error lives in the angular rows jointly: any moving one serves it.

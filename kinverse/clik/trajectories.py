@@ -193,8 +193,10 @@ def _scaling(profile: str, t: FloatArray, duration: float) -> tuple[FloatArray, 
 
 def _vector(value: ArrayLike, shape: tuple[int, ...], what: str) -> FloatArray:
     arr = np.array(real_array(value, what, finite=False))
-    if arr.shape != shape or not np.all(np.isfinite(arr)):
-        raise InputError(f"{what} must be finite with shape {shape}, got shape {arr.shape}")
+    if arr.shape != shape:
+        raise InputError(f"{what} must have shape {shape}, got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise InputError(f"{what} contains NaN or infinite values")
     return arr
 
 

@@ -13,9 +13,10 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from kinverse._io import write_atomic
+from kinverse._validate import positive_int
 from kinverse.exceptions import InputError, require
 
-__all__ = ["matplotlib", "new_axes", "positions", "save_figure", "series", "shade_outside"]
+__all__ = ["matplotlib", "new_axes", "positions", "require_fields", "save_figure", "series", "shade_outside"]
 
 
 def matplotlib() -> Any:
@@ -80,8 +81,29 @@ def save_figure(fig: Any, path: str | os.PathLike[str], dpi: int = 100) -> pathl
 
     Returns:
         The final path.
+
+    Raises:
+        InputError: if ``fig`` is not a matplotlib figure, the extension names no format
+            matplotlib writes, or the folder of ``path`` is missing or not writable.
     """
+    if not callable(getattr(fig, "savefig", None)):
+        raise InputError(f"fig must be a matplotlib Figure, got {type(fig).__name__}")
     final = pathlib.Path(path)
     fmt = final.suffix.lstrip(".").lower() or "png"
-    return write_atomic(final, lambda temporary: fig.savefig(temporary, format=fmt, dpi=dpi))
+    formats = fig.canvas.get_supported_filetypes()
+    if fmt not in formats:
+        raise InputError(f"cannot save a figure as {final.name!r}: matplotlib writes {sorted(formats)}, "
+                         f"not {fmt!r}")
+    dots = positive_int(dpi, "dpi")
+    try:
+        return write_atomic(final, lambda temporary: fig.savefig(temporary, format=fmt, dpi=dots))
+    except OSError as exc:
+        raise InputError(f"cannot write figure {str(final)!r}: {exc.strerror or exc}") from None
+
+
+def require_fields(result: object, fields: tuple[str, ...], what: str) -> None:
+    """InputError unless ``result`` has every attribute in ``fields`` (``what`` names the expected kind)."""
+    missing = [name for name in fields if not hasattr(result, name)]
+    if missing:
+        raise InputError(f"result must be {what}, got {type(result).__name__} (it has no {', '.join(missing)})")
 

@@ -7,11 +7,15 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from kinverse._validate import real_array
 from kinverse.model.robot import Robot
-from kinverse.plotting._base import matplotlib
+from kinverse.plotting._base import matplotlib, require_fields
 from kinverse.plotting.track import plot_joints
 
 __all__ = ["path_figures", "plot_path_comparison", "plot_path_errors"]
+
+_PATH_FIELDS = ("t", "q", "position_error", "orientation_error", "breaks")
+_PATH_KIND = "a kinverse.PathResult (from kinverse.solve_path)"
 
 
 def _mark_breaks(ax: Any, result: Any) -> None:
@@ -29,6 +33,7 @@ def plot_path_errors(result: Any, fig: Any = None) -> Any:
     Returns:
         The matplotlib Figure.
     """
+    require_fields(result, _PATH_FIELDS, _PATH_KIND)
     mpl = matplotlib()
     if fig is None:
         fig = mpl.figure.Figure(figsize=(7.0, 4.0), layout="constrained")
@@ -60,8 +65,10 @@ def plot_path_comparison(robot: Robot, result: Any, q_independent: ArrayLike, fi
     Returns:
         The matplotlib Figure with two axes (solve_path, per-sample).
     """
+    require_fields(result, _PATH_FIELDS, _PATH_KIND)
     mpl = matplotlib()
-    Q = np.asarray(q_independent, dtype=float)
+    Q = real_array(q_independent, "q_independent (the samples solved one by one)", (len(result.t), robot.dof),
+                   finite=False)
     if fig is None:
         fig = mpl.figure.Figure(figsize=(10.0, 3.8), layout="constrained")
     else:
@@ -86,6 +93,7 @@ def plot_path_comparison(robot: Robot, result: Any, q_independent: ArrayLike, fi
 def path_figures(robot: Robot, result: Any, q_independent: ArrayLike | None = None) -> dict[str, Any]:
     """The standard figures of a path: ``joints`` (with limits), ``error`` and, given the
     per-sample solutions, ``comparison``."""
+    require_fields(result, _PATH_FIELDS, _PATH_KIND)
     figures = {"joints": plot_joints(robot, result.t, result.q), "error": plot_path_errors(result)}
     for ax in figures["joints"].axes:
         _mark_breaks(ax, result)

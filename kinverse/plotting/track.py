@@ -10,7 +10,7 @@ from numpy.typing import ArrayLike
 
 from kinverse.exceptions import InputError
 from kinverse.model.robot import Robot
-from kinverse.plotting._base import matplotlib, new_axes, series, shade_outside
+from kinverse.plotting._base import matplotlib, new_axes, require_fields, series, shade_outside
 from kinverse.plotting.arm import plot_arm
 
 __all__ = ["plot_conditioning", "plot_joints", "plot_series", "plot_tracking_error", "track_figures"]
@@ -210,6 +210,7 @@ def track_figures(robot: Robot, result: Any, tolerance: float | None = None) -> 
     Returns:
         ``{"error": Figure, "joints": Figure, "conditioning": Figure, "arm": Figure}``.
     """
+    require_fields(result, ("t", "q", "qdot", "error_norm", "desired_poses"), "a kinverse.TrackResult")
     if len(result.t) == 0:
         raise InputError("the run has no samples to plot (it diverged at its first step)")
     error_ax = plot_tracking_error(result.t, result.error_norm, tolerance=tolerance)

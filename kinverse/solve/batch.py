@@ -104,7 +104,7 @@ def solve_batch(
                                   attempt_iterations=30 if attempt_iterations is None else attempt_iterations,
                                   max_jump=max_jump)
     start = time.perf_counter()
-    check_robot(robot)
+    check_robot(robot, "{frame name: poses (N, 4, 4) or positions (N, 3)}")
     check_method(method)
     arr = real_array(targets, "targets (an (N, 4, 4) or (N, 3) array)", finite=False)
     if arr.ndim == 3 and arr.shape[1:] == (4, 4):

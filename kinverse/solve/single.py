@@ -128,7 +128,7 @@ def solve(
                             attempt_iterations=30 if attempt_iterations is None else attempt_iterations, seed=seed,
                             max_jump=max_jump)
     start = time.perf_counter()
-    check_robot(robot)
+    check_robot(robot, "{frame name: pose (4, 4) or position (3,)}")
     check_method(method)
     if method not in ("lm", "analytic"):
         T_d, is_pose = check_target(target)

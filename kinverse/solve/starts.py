@@ -9,6 +9,7 @@ and returns the solution with the largest limit margin.
 
 from __future__ import annotations
 
+import inspect
 from typing import Any
 
 import numpy as np
@@ -21,6 +22,9 @@ from kinverse.solve.results import SolveResult
 from kinverse.solve.single import solve
 
 __all__ = ["limit_margin", "solve_multistart"]
+
+# The keywords of solve that solve_multistart passes on (robot, target, q0, seed and time_budget are its own).
+_SOLVE_OPTIONS = frozenset(inspect.signature(solve).parameters) - {"robot", "target", "q0", "seed", "time_budget"}
 
 
 def limit_margin(robot: Robot, q: ArrayLike) -> float:
@@ -79,6 +83,10 @@ def solve_multistart(
     count = positive_int(starts, "starts")
     if "q0" in options:
         raise InputError("solve_multistart chooses its own start configurations: do not pass q0")
+    unknown = sorted(set(options) - _SOLVE_OPTIONS)
+    if unknown:
+        raise InputError(f"solve_multistart got unknown keyword {unknown[0]!r}; the options of kinverse.solve "
+                         f"are {sorted(_SOLVE_OPTIONS)}")
     seed_value = positive_int(seed, "seed", minimum=0)
     rng = np.random.default_rng(seed_value)
     lower = np.where(np.isfinite(robot.lower), robot.lower, -np.pi)

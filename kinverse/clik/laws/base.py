@@ -172,6 +172,10 @@ def as_law(controller: object) -> Law:
     """
     if isinstance(controller, Law):
         return controller
+    if isinstance(controller, type):
+        # The class itself (PseudoInverse instead of PseudoInverse(10.0)): its methods are unbound.
+        raise SolverError(f"controller must be a control law object, got the class {controller.__name__}: "
+                          f"build one, e.g. {controller.__name__}(...) with its gains")
     if callable(getattr(controller, "joint_velocity", None)) and callable(getattr(controller, "applied_gains", None)):
         return Adapted(controller)
     raise SolverError("controller must be a kinverse control law (kinverse.clik.laws.Law, e.g. JacobianTranspose) "
