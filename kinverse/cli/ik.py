@@ -29,6 +29,7 @@ from kinverse.exceptions import InputError, SolverError
 from kinverse.model.robot import Robot
 from kinverse.model.tree import Model
 from kinverse.solve import solve
+from kinverse.solve.analytic import analyze
 from kinverse.solve.multi import solve_frames
 from kinverse.transforms import quaternion_to_matrix, rpy_to_matrix
 
@@ -42,6 +43,7 @@ def register(sub: Any) -> None:
                     "  kinverse ik puma560 --xyz 0.45 -0.15 0.43              # position only\n"
                     "  kinverse ik dexter --xyz 0 0.5 0.6 --method transpose-robust --json\n"
                     "  kinverse ik ur5 --matrix 1 0 0 0.3  0 -1 0 0.2  0 0 -1 0.3  0 0 0 1\n"
+                    "  kinverse ik puma560 --xyz 0.4 0.2 0.3 --rpy 0 1.5 0 --method analytic --all   # every solution\n"
                     "  kinverse ik baxter.urdf --frame left_gripper --xyz 0.6 0.4 0.3     # one frame of a tree\n"
                     "  kinverse ik baxter.urdf --frame left_gripper --frame right_gripper \\\n"
                     "      --target left_gripper=0.6,0.4,0.3 --target right_gripper=0.6,-0.4,0.3,1,0,0,0\n\n"
@@ -69,6 +71,10 @@ def register(sub: Any) -> None:
     p.add_argument("--method", default="lm",
                    help="solver: lm (default), transpose, transpose-robust, pinv, dls, analytic (closed form, "
                         "for arms with a spherical wrist or three parallel axes)")
+    p.add_argument("--all", action="store_true",
+                   help="with --method analytic: every closed-form solution within the limits, one per class "
+                        "(solutions equal modulo 2 pi: the one nearest --q0, or home), nearest first; exit 1 "
+                        "when there is none")
     p.add_argument("--seed", type=count, default=0, help="seed of the random restarts (default 0)")
     p.add_argument("--tolerance", type=positive, nargs="+", metavar="TOL",
                    help="position tolerance [m], and optionally orientation tolerance [rad]")
@@ -195,6 +201,8 @@ def run(args: argparse.Namespace) -> int:
     task, position_only = _task(args, oriented)
     options = _options(args, task)
     q0 = None if args.q0 is None else joint_values(args.q0, robot, args.deg, "--q0")
+    if args.all:
+        return _run_all(args, robot, T, q0, position_only)
     result = solve(robot, T[:3, 3] if position_only else T, q0, **options)
     q = np.asarray(result.q, dtype=float)
     data = {
@@ -225,6 +233,41 @@ def run(args: argparse.Namespace) -> int:
         f"position error {data['position_error']:.3e} m" + (
             "" if position_only else f", orientation error {data['orientation_error']:.3e} rad")])
     return 0 if result.success else 1
+
+
+def _run_all(args: argparse.Namespace, robot: Robot, T: np.ndarray, q0: np.ndarray | None,
+             position_only: bool) -> int:
+    """``--all``: every closed-form solution (:func:`kinverse.analytic.analyze`); 0 when there is one."""
+    if args.method != "analytic":
+        raise InputError(f"--all lists the closed-form solutions: give --method analytic (got --method {args.method})")
+    if position_only or args.rows is not None:
+        raise InputError("--all solves full poses: give --rpy, --quat or --matrix, without --position-only or --rows")
+    found = analyze(robot, T, q0, turns="nearest")
+    names, prismatic_ = robot.joint_names, np.asarray(robot.prismatic)
+    data = {"robot": robot.name, "success": bool(len(found.q)), "method": "analytic",
+            "structure": found.geometry.kind, "joint_names": list(names),
+            "solutions": np.asarray(found.q).tolist(), "position_errors": found.position_error.tolist(),
+            "orientation_errors": found.orientation_error.tolist(), "classes": int(found.class_count),
+            "degenerate": found.degenerate, "free_joints": list(found.free_joints), "notes": found.notes,
+            "target": pose_fields(T)}
+    if args.json:
+        print_json(data)
+        return 0 if len(found.q) else 1
+    print(f"{len(found.q)} closed-form solution(s) within the limits, of {found.class_count} modulo 2 pi, "
+          f"on {robot.name} ({found.geometry.kind}), nearest {'--q0' if q0 is not None else 'home'} first")
+    if found.notes:
+        print(found.notes)
+    if not len(found.q):
+        return 1
+    scale = np.where(prismatic_, 1.0, 180.0 / np.pi) if args.deg else np.ones(len(names))
+    width = max(len(name) for name in names)
+    print(f"  {'':{width}s} " + " ".join(f"{f'#{k + 1}':>10s}" for k in range(len(found.q))))
+    for i, name in enumerate(names):
+        unit = "m" if prismatic_[i] else ("deg" if args.deg else "rad")
+        print(f"  {name:{width}s} " + " ".join(f"{row[i] * scale[i]:10.5f}" for row in found.q) + f"  {unit}")
+    print(f"largest position error {found.position_error.max():.3e} m, "
+          f"orientation error {found.orientation_error.max():.3e} rad")
+    return 0
 
 
 def _print_joints(args: argparse.Namespace, data: dict[str, Any], names: Sequence[str], prismatic_: np.ndarray,
