@@ -251,3 +251,34 @@ def test_robots_lists_a_floating_file_and_a_file_root(tmp_path, capsys):
     assert "--file-root" in capsys.readouterr().err
     assert main(["robots", str(arm), "--file-root", str(package), "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["frames"] == list(Model.from_mjcf(arm, file_root=package).frames)
+
+
+XACRO = """<?xml version="1.0"?>
+<robot name="pair" xmlns:xacro="http://www.ros.org/wiki/xacro">
+  <xacro:property name="reach" value="0.4"/>
+  <xacro:macro name="arm" params="side">
+    <link name="${side}_upper"/>
+    <joint name="${side}_shoulder" type="continuous"><parent link="table"/><child link="${side}_upper"/></joint>
+  </xacro:macro>
+  <link name="table"/>
+  <xacro:arm side="left"/>
+  <xacro:arm side="right"/>
+</robot>
+"""
+
+
+@pytest.mark.parametrize("text", [XACRO, XACRO.replace('  <link name="table"/>\n', ""),
+                                  XACRO.replace(' xmlns:xacro="http://www.ros.org/wiki/xacro"', "")])
+def test_a_xacro_file_is_refused_not_read_in_part(text):
+    """A xacro file (robotics-toolbox's data ships sixty) read as URDF kept only its top-level
+    links: one with a plain <link> beside its macro calls loaded as a robot with no joints."""
+    with pytest.raises(URDFError, match="xacro"):
+        Model.from_urdf(text)
+    with pytest.raises(URDFError, match="xacro"):
+        Robot.from_urdf(text)
+
+
+def test_an_expanded_file_that_keeps_the_xacro_namespace_is_read():
+    """xacro's output often keeps ``xmlns:xacro`` on <robot>; with no xacro element left it is URDF."""
+    text = ARM.replace('<robot name="two_link">', '<robot name="two_link" xmlns:xacro="http://www.ros.org/wiki/xacro">')
+    assert Model.from_urdf(text).joint_names == ("shoulder", "elbow")

@@ -92,11 +92,18 @@ def _parse_xml(text: str | bytes) -> ET.Element:
         raise URDFError(f"unsafe XML refused ({type(exc).__name__}): DTDs, entities and external "
                         "references are not allowed in URDF") from None
     except ET.ParseError as exc:
-        raise URDFError(f"malformed XML: {exc}") from None
+        unbound = " (a prefix such as xacro: without its xmlns declaration?)" if "unbound prefix" in str(exc) else ""
+        raise URDFError(f"malformed XML: {exc}{unbound}") from None
     except (ValueError, UnicodeError, LookupError) as exc:  # LookupError: unknown encoding
         raise URDFError(f"unreadable XML: {exc}") from None
     if root.tag != "robot":
         raise URDFError(f"the root element must be <robot>, got <{root.tag}>")
+    for element in root.iter():
+        namespace, _, tag = str(element.tag).rpartition("}")
+        if "xacro" in namespace:
+            # Macros, includes and properties would be skipped, leaving a part of the robot.
+            raise URDFError(f"the file is xacro, not URDF: it has <xacro:{tag}> elements, which only the xacro "
+                            "tool expands; run 'xacro FILE > robot.urdf' and read its output")
     return root
 
 
