@@ -482,8 +482,10 @@ def test_track_without_matplotlib_gives_the_fix(capsys, tmp_path, monkeypatch):
     monkeypatch.setitem(sys.modules, "matplotlib", None)
     monkeypatch.setitem(sys.modules, "matplotlib.figure", None)
     code, _, err = run(capsys, "track", "dexter", *LINE, "--out", tmp_path / "o")
-    assert_one_line_error(code, err, "pip install 'kinverse[plot]'")
+    assert_one_line_error(code, err, "pip install 'kinverse[plot]'", "--no-plots")
     assert not (tmp_path / "o").exists()
+    code, _, err = run(capsys, "track", "dexter", *LINE, "--out", tmp_path / "o", "--no-plots")
+    assert code == 0 and (tmp_path / "o" / "q.csv").exists()
 
 
 # ---------------------------------------------------------------------------- as a real process

@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from kinverse.clik.tasks import Task
-from kinverse.exceptions import InputError, ModelError, require
+from kinverse.exceptions import InputError, MissingDependencyError, ModelError, require
 from kinverse.model import robots
 from kinverse.model.description import near_matches
 from kinverse.model.robot import Robot
@@ -312,7 +312,10 @@ def check_rows(rows: Sequence[int] | None) -> None:
 def check_plots(args: argparse.Namespace) -> None:
     """matplotlib must be there unless ``--no-plots``: a run fails before it starts, not after it."""
     if not args.no_plots:
-        require("matplotlib.figure", "plot")
+        try:
+            require("matplotlib.figure", "plot")
+        except MissingDependencyError as exc:
+            raise MissingDependencyError(f"{exc}, or add --no-plots for the data files alone") from None
 
 
 def start_configuration(robot: Robot, pose: np.ndarray, task: Task, what: str) -> np.ndarray:
