@@ -282,3 +282,20 @@ def test_an_expanded_file_that_keeps_the_xacro_namespace_is_read():
     """xacro's output often keeps ``xmlns:xacro`` on <robot>; with no xacro element left it is URDF."""
     text = ARM.replace('<robot name="two_link">', '<robot name="two_link" xmlns:xacro="http://www.ros.org/wiki/xacro">')
     assert Model.from_urdf(text).joint_names == ("shoulder", "elbow")
+
+
+def test_the_viewer_takes_a_file_root(tmp_path):
+    """The viewer compiles the model once more for its geoms: the same rule, the same way out."""
+    pytest.importorskip("mujoco")
+    pytest.importorskip("viser")
+    pytest.importorskip("trimesh")
+    from kinverse.viewer.server import load_model, load_robot
+    path, package = _package(tmp_path, compiler_in_include=True)
+    for load in (lambda **k: load_model(str(path), **k), lambda **k: load_robot(str(path), tip_link="tip", **k)):
+        with pytest.raises(MJCFError, match="file_root"):
+            load()
+    model = load_model(str(path), file_root=package)[0]
+    robot = load_robot(str(path), tip_link="tip", file_root=package)[0]
+    q = np.array([0.4])
+    np.testing.assert_allclose(robot.fk(q), model.fk(q, "tip"), atol=1e-12)
+    np.testing.assert_allclose(model.fk(q, "tip"), Model.from_mjcf(path, file_root=package).fk(q, "tip"), atol=1e-12)

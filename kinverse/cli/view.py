@@ -51,6 +51,8 @@ def register(sub: Any) -> None:
                         "the ends of its branches)")
     p.add_argument("--base-link", help="URDF/MJCF: view one serial chain from this link (default: the root)")
     p.add_argument("--tip-link", help="URDF/MJCF: view one serial chain to this tool link")
+    p.add_argument("--file-root", metavar="FOLDER", help="MJCF: the folder its included, mesh and texture files "
+                   "must lie inside (default: the model file's folder)")
     p.add_argument("--port", type=int, help="TCP port (default: a free one)")
     p.add_argument("--host", default="127.0.0.1",
                    help="address to listen on (default 127.0.0.1; any other lets other machines steer it)")
@@ -75,12 +77,13 @@ def run(args: argparse.Namespace) -> int:
         if args.run_dir is not None:
             robot = args.robot
             if robot is not None and (args.base_link or args.tip_link):
-                robot, _, _ = viewer.server.load_robot(robot, args.base_link, args.tip_link)
+                robot, _, _ = viewer.server.load_robot(robot, args.base_link, args.tip_link, args.file_root)
             session = viewer.replay(args.run_dir, robot, port=args.port, block=False, host=args.host, reach=args.reach)
             what = f"the replay of {args.run_dir}"
         else:
             session = viewer.serve(args.robot, port=args.port, block=False, host=args.host, frames=args.frames,
-                                   base_link=args.base_link, tip_link=args.tip_link, reach=args.reach)
+                                   base_link=args.base_link, tip_link=args.tip_link, reach=args.reach,
+                                   file_root=args.file_root)
             what = session.robot.name
     warned = [str(w.message) for w in caught]
     for message in warned:

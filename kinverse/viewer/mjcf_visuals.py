@@ -76,7 +76,8 @@ def _visual(m: Any, g: int, body: str) -> Visual | None:
 
 
 def mjcf_description(mjcf: str | os.PathLike[str], model: Any | None = None,
-                     tree: KinematicTree | None = None) -> tuple[Description, Any]:
+                     tree: KinematicTree | None = None,
+                     file_root: str | os.PathLike[str] | None = None) -> tuple[Description, Any]:
     """The geoms of an MJCF model per body, and the compiled ``mujoco.MjModel``.
 
     Args:
@@ -85,11 +86,12 @@ def mjcf_description(mjcf: str | os.PathLike[str], model: Any | None = None,
         tree: kinverse's description of the same model (:func:`~kinverse.model.mjcf.read_mjcf`)
             to fill the link tree (every link, hidden frames between a body's joints too, and
             each one's parent and joint origin), as a chain's scene needs it; None leaves it empty.
+        file_root: The folder the model's files must lie inside (as :meth:`kinverse.Model.from_mjcf`).
 
     Raises:
         MJCFError, MissingDependencyError: as :func:`kinverse.model.mjcf.read_mjcf`.
     """
-    m = compile_mjcf(mjcf) if model is None else model
+    m = compile_mjcf(mjcf, file_root) if model is None else model
     bodies = body_names(m)
     visuals: dict[str, list[Visual]] = {name: [] for name in bodies}
     skipped: dict[str, int] = {}

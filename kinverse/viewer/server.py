@@ -47,7 +47,8 @@ _PANEL_EVERY = 6  # panel refresh every 6 frames: 5 Hz
 
 
 def load_robot(robot: Robot | str | os.PathLike[str], base_link: str | None = None,
-               tip_link: str | None = None) -> tuple[Robot, Description | None, str]:
+               tip_link: str | None = None, file_root: str | os.PathLike[str] | None = None
+               ) -> tuple[Robot, Description | None, str]:
     """A robot and its visuals from a Robot, a built-in name, a URDF or an MJCF file.
 
     Returns:
@@ -76,26 +77,28 @@ def load_robot(robot: Robot | str | os.PathLike[str], base_link: str | None = No
         raise ModelError(f"{text!r} is neither a built-in robot (built-in robots are {robots.names()}) "
                          "nor a URDF file")
     if _is_mjcf(text):
-        built = Robot.from_mjcf(text, base_link=base_link, tip_link=tip_link)
-        description, _ = mjcf_description(text, tree=read_mjcf(text))
+        built = Robot.from_mjcf(text, base_link, tip_link, file_root)
+        description, _ = mjcf_description(text, tree=read_mjcf(text, file_root), file_root=file_root)
         return built, description, f"{built.name}: one chain of an MJCF model, with its geoms"
     built = Robot.from_urdf(text, base_link=base_link, tip_link=tip_link)
     description = read_description(text)
     return built, description, f"meshes from {description.source}"
 
 
-def _load_tree(text: str, mjcf: bool) -> Model:
+def _load_tree(text: str, mjcf: bool, file_root: str | os.PathLike[str] | None = None) -> Model:
     """The whole model of a file; a floating root (URDF floating, MJCF free joint) floats."""
-    read = Model.from_mjcf if mjcf else Model.from_urdf
+    def read(floating: bool) -> Model:
+        return Model.from_mjcf(text, floating, file_root) if mjcf else Model.from_urdf(text, floating)
     try:
-        return read(text)
+        return read(False)
     except ModelError as exc:
         if "floating=True" not in str(exc):
             raise
-        return read(text, floating=True)
+        return read(True)
 
 
-def load_model(model: Model | str | os.PathLike[str], frames: tuple[str, ...] | None = None
+def load_model(model: Model | str | os.PathLike[str], frames: tuple[str, ...] | None = None,
+               file_root: str | os.PathLike[str] | None = None
                ) -> tuple[Model, LinkFrames, Description | None, tuple[str, ...], list[str]]:
     """A whole robot for the viewer: the model, its links, their visuals, the target frames, notes.
 
@@ -119,9 +122,9 @@ def load_model(model: Model | str | os.PathLike[str], frames: tuple[str, ...] | 
     else:
         text = os.fspath(model)
         mjcf = _is_mjcf(text)
-        built = _load_tree(text, mjcf)
+        built = _load_tree(text, mjcf, file_root)
         if mjcf:
-            description, compiled = mjcf_description(text)
+            description, compiled = mjcf_description(text, file_root=file_root)
             links = [b for b in body_names(compiled) if b in built.index]
             notes.append(f"{built.name}: geoms from the MJCF model as MuJoCo compiled it")
         else:
@@ -291,7 +294,8 @@ def _wants_tree(robot_or_model: object, base_link: str | None, tip_link: str | N
 def serve(robot_or_model: Robot | Model | str | os.PathLike[str], port: int | None = None, block: bool = True,
           host: str = "127.0.0.1", *, base_link: str | None = None, tip_link: str | None = None,
           frames: list[str] | tuple[str, ...] | None = None, q0: ArrayLike | None = None,
-          settings: LoopSettings | None = None, reach: str | os.PathLike[str] | None = None) -> Viewer:
+          settings: LoopSettings | None = None, reach: str | os.PathLike[str] | None = None,
+          file_root: str | os.PathLike[str] | None = None) -> Viewer:
     """Serve the interactive viewer of a robot in the browser (viser).
 
     Drag a target gizmo and kinverse's closed loop follows it; the panel sets the law (any
@@ -317,6 +321,7 @@ def serve(robot_or_model: Robot | Model | str | os.PathLike[str], port: int | No
         q0: Start configuration (n,) within the limits; the robot's home when None.
         settings: Initial loop settings.
         reach: A reachability map's store to overlay (``kinverse reach --store``).
+        file_root: MJCF: the folder its files must lie inside (as :meth:`kinverse.Model.from_mjcf`).
 
     Returns:
         The :class:`Viewer` handle (closed when ``block`` is True).
@@ -329,11 +334,12 @@ def serve(robot_or_model: Robot | Model | str | os.PathLike[str], port: int | No
     """
     wanted = None if frames is None else (frames,) if isinstance(frames, str) else tuple(frames)
     if _wants_tree(robot_or_model, base_link, tip_link, wanted):
-        model, link_poses, description, chosen, notes = load_model(robot_or_model, wanted)  # type: ignore[arg-type]
+        model, link_poses, description, chosen, notes = load_model(robot_or_model, wanted,  # type: ignore[arg-type]
+                                                                   file_root)
         robot: Robot | Model = model
         follower = Follower(model, model.home if q0 is None else q0, settings=settings, frames=chosen)
     else:
-        robot, description, note = load_robot(robot_or_model, base_link, tip_link)  # type: ignore[arg-type]
+        robot, description, note = load_robot(robot_or_model, base_link, tip_link, file_root)  # type: ignore[arg-type]
         notes = [note]
         start: ArrayLike = np.array(robot.home, dtype=float) if q0 is None else q0  # home is set by Robot
         follower = Follower(robot, start, settings=settings)
