@@ -110,8 +110,11 @@ def matrix_to_rpy(R: ArrayLike) -> FloatArray:
 
     Returns:
         Array (3,) of (roll, pitch, yaw).
+
+    Raises:
+        InputError: if ``R`` is not a finite (3, 3) rotation (orthonormal, det +1, within 1e-6).
     """
-    R = real_array(R, "rotation R", (3, 3))
+    R = as_rotation(R, "rotation R")
     sy = -R[2, 0]
     pitch = math.asin(max(-1.0, min(1.0, sy)))
     if abs(sy) > 1.0 - 1e-12:
@@ -146,8 +149,12 @@ def quaternion_to_matrix(quaternion_wxyz: ArrayLike) -> FloatArray:
 
 
 def matrix_to_quaternion(R: ArrayLike) -> FloatArray:
-    """Unit quaternion ``wxyz`` of a rotation matrix, with w >= 0 (Shepperd's method)."""
-    R = real_array(R, "rotation R", (3, 3))
+    """Unit quaternion ``wxyz`` of a rotation matrix, with w >= 0 (Shepperd's method).
+
+    Raises:
+        InputError: if ``R`` is not a finite (3, 3) rotation (orthonormal, det +1, within 1e-6).
+    """
+    R = as_rotation(R, "rotation R")
     tr = R[0, 0] + R[1, 1] + R[2, 2]
     if tr > 0:
         s = 2.0 * math.sqrt(1.0 + tr)
@@ -209,7 +216,7 @@ def so3_exp_batch(w: ArrayLike) -> FloatArray:
     a = sin θ / θ, b = (1 - cos θ) / θ² (a = 1, b = 1/2 below 1e-8 rad, its second-order
     branch), written out element by element through K² = w wᵀ - θ² I; equal to it to rounding.
     """
-    w = np.asarray(w, dtype=float).reshape(-1, 3)
+    w = real_array(w, "rotation vectors w", (..., 3)).reshape(-1, 3)
     x, y, z = w[:, 0], w[:, 1], w[:, 2]
     theta = np.sqrt(x * x + y * y + z * z)
     small = theta < 1e-8
@@ -233,7 +240,7 @@ def so3_log_batch(R: ArrayLike) -> FloatArray:
     The batched :func:`so3_log`, with its three branches (near the
     identity, general, near a half turn), equal to it to rounding.
     """
-    R = np.asarray(R, dtype=float)
+    R = real_array(R, "rotations R", (..., 3, 3))
     v = np.stack([R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0], R[..., 1, 0] - R[..., 0, 1]], axis=-1)
     s = 0.5 * np.linalg.norm(v, axis=-1)
     c = 0.5 * (np.trace(R, axis1=-2, axis2=-1) - 1.0)

@@ -35,3 +35,12 @@ def test_unknown_robot_lists_the_known_ones():
         robots.load("puma561")
     with pytest.raises(ModelError, match="unknown robot"):
         robots.info("nope")
+
+
+def test_an_unknown_name_gets_the_near_matches():
+    with pytest.raises(ModelError, match=r"unknown robot 'pnda' \(did you mean 'panda'\?\); built-in robots are"):
+        robots.load("pnda")
+    with pytest.raises(ModelError, match=r"did you mean 'ur5'"):
+        robots.load("UR5")
+    with pytest.raises(ModelError, match=r"unknown robot 'zzzzzz'; built-in"):
+        robots.load("zzzzzz")

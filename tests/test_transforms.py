@@ -87,3 +87,27 @@ def test_as_pose_rejects_non_rigid(bad):
 def test_bad_quaternion():
     with pytest.raises(InputError, match="unit norm"):
         tf.quaternion_to_matrix([1, 1, 0, 0])
+
+
+def test_conversions_refuse_what_is_not_a_rotation():
+    for R in (np.zeros((3, 3)), np.ones((3, 3)), 2 * np.eye(3), np.diag([1.0, 1.0, -1.0])):
+        with pytest.raises(InputError, match="rotation R is not a rotation matrix"):
+            tf.matrix_to_quaternion(R)
+        with pytest.raises(InputError, match="rotation R is not a rotation matrix"):
+            tf.matrix_to_rpy(R)
+    R = tf.rpy_to_matrix(0.1, -0.4, 2.0)
+    assert np.allclose(tf.quaternion_to_matrix(tf.matrix_to_quaternion(R)), R)
+
+
+def test_the_batched_maps_check_their_arguments():
+    for bad, match in ((None, "must be real numbers"), ("x", "must be real numbers"), (1j, "complex"),
+                       (np.zeros(2), r"shape \(\.\.\., 3\)"), (np.full(3, np.nan), "NaN")):
+        with pytest.raises(InputError, match=match):
+            tf.so3_exp_batch(bad)
+    for bad, match in ((None, "must be real numbers"), (np.zeros(3), r"shape \(\.\.\., 3, 3\)"),
+                       (np.zeros((2, 2, 2)), r"shape \(\.\.\., 3, 3\)"), (np.full((1, 3, 3), np.inf), "NaN")):
+        with pytest.raises(InputError, match=match):
+            tf.so3_log_batch(bad)
+    w = np.array([[0.1, -0.2, 0.3], [0.0, 0.0, 3.1]])
+    assert np.allclose(tf.so3_log_batch(tf.so3_exp_batch(w)), w)
+    assert tf.so3_exp_batch(np.zeros((0, 3))).shape == (0, 3, 3)

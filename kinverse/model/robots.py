@@ -13,6 +13,7 @@ Examples:
 
 from __future__ import annotations
 
+import difflib
 import json
 from dataclasses import dataclass
 from functools import cache
@@ -56,7 +57,9 @@ def names() -> list[str]:
 def _entry(name: str) -> dict[str, Any]:
     known = names()
     if not isinstance(name, str) or name not in known:
-        raise ModelError(f"unknown robot {name!r}; built-in robots are {known}")
+        close = difflib.get_close_matches(name.strip().lower(), known, n=3) if isinstance(name, str) else []
+        hint = f" (did you mean {', '.join(map(repr, close))}?)" if close else ""
+        raise ModelError(f"unknown robot {name!r}{hint}; built-in robots are {known}")
     return json.loads((_data_dir() / f"{name}.json").read_text(encoding="utf-8"))  # type: ignore[no-any-return]
 
 
