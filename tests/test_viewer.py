@@ -262,6 +262,27 @@ def test_a_host_that_is_not_loopback_warns() -> None:
     assert any("loopback" in n for n in viewer.notes)
 
 
+def test_a_host_it_cannot_listen_on_is_refused_at_once() -> None:
+    # viser waits forever for a server that cannot bind (10.255.255.1 is no address of this machine).
+    for host, match in (("10.255.255.1", "cannot listen on host '10.255.255.1'"),
+                        ("no-such-host.invalid.", "cannot listen on host 'no-such-host.invalid.'")):
+        start = time.monotonic()
+        with pytest.warns(UserWarning, match="not on loopback"), pytest.raises(InputError, match=match):
+            serve("planar2r", host=host, block=False)
+        assert time.monotonic() - start < 30.0  # it answered instead of waiting
+
+
+def test_serve_and_replay_name_arguments_of_the_wrong_kind(tmp_path: pathlib.Path) -> None:
+    with pytest.raises(SolverError, match="settings must be a kinverse.viewer.LoopSettings .*got dict"):
+        serve("planar2r", settings={"gain": 1.0}, block=False)
+    with pytest.raises(ModelError, match="'ur5' is a built-in robot, drawn whole: base_link and tip_link"):
+        serve("ur5", tip_link="tool0", block=False)
+    with pytest.raises(ModelError, match="nor a URDF or MJCF file"):
+        serve(str(tmp_path / "missing.urdf"), block=False)
+    with pytest.raises(InputError, match="folder must be the path of a kinverse track or paper output folder"):
+        kinverse.viewer.replay(None, block=False)  # type: ignore[arg-type]
+
+
 def test_the_viewer_extra_is_named_when_missing(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setitem(__import__("sys").modules, "viser", None)  # import viser now fails
     with pytest.raises(MissingDependencyError, match=r"kinverse\[viewer\]"):

@@ -21,7 +21,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from kinverse._validate import as_pose
-from kinverse.exceptions import InputError
+from kinverse.exceptions import InputError, SolverError
 from kinverse.model.robot import Robot
 from kinverse.model.tree import Model
 from kinverse.viewer.plant import ChainPlant, FramesPlant, LoopSettings, Plant
@@ -98,6 +98,9 @@ class Follower:
         self.robot = plant.robot
         self.frames = plant.frames
         self._lock = threading.Lock()
+        if settings is not None and not isinstance(settings, LoopSettings):
+            raise SolverError(f"settings must be a kinverse.viewer.LoopSettings (or None), got {type(settings).__name__}; "
+                              "build one, e.g. LoopSettings(law='pinv', gain=20.0)")
         self._settings = LoopSettings() if settings is None else settings
         self._step = plant.stepper(self._settings)
         given = plant.check_q(q0, "q0")

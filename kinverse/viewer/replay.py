@@ -301,6 +301,8 @@ def replay(folder: str | os.PathLike[str], robot: Robot | Model | str | os.PathL
     Raises:
         InputError: for a folder that is neither kind, or files that do not match the robot.
     """
+    if not isinstance(folder, (str, os.PathLike)):
+        raise InputError(f"folder must be the path of a kinverse track or paper output folder, got {type(folder).__name__}")
     folder = pathlib.Path(folder)
     if not folder.is_dir():
         raise InputError(f"--run {folder}: no such folder")

@@ -74,8 +74,11 @@ def load_robot(robot: Robot | str | os.PathLike[str], base_link: str | None = No
             return built, description, note
         return built, None, f"{text}: a kinematic model without meshes; drawn as capsules"
     if not (os.path.isfile(text) or text.lstrip().startswith("<")):
+        if text in robots.names():
+            raise ModelError(f"{text!r} is a built-in robot, drawn whole: base_link and tip_link (--base-link, "
+                             "--tip-link) choose a chain of a URDF or MJCF file")
         raise ModelError(f"{text!r} is neither a built-in robot (built-in robots are {robots.names()}) "
-                         "nor a URDF file")
+                         "nor a URDF or MJCF file")
     if _is_mjcf(text):
         built = Robot.from_mjcf(text, base_link, tip_link, file_root)
         description, _ = mjcf_description(text, tree=read_mjcf(text, file_root), file_root=file_root)

@@ -12,6 +12,7 @@ when the port can be bound again.
 from __future__ import annotations
 
 import contextlib
+import errno
 import io
 import ipaddress
 import socket
@@ -64,6 +65,7 @@ def open_server(host: str, port: int | None, notes: list[str]) -> Any:
                    "can see and steer it")
         warnings.warn(message, stacklevel=3)
         notes.append(message)
+    _check_listen(host, port)
     with contextlib.redirect_stdout(io.StringIO()):  # viser prints its own banner; the CLI prints the URL
         server = viser.ViserServer(host=host, port=0 if port is None else port, verbose=False)  # type: ignore[attr-defined]
     if port is not None and server.get_port() != port:
@@ -71,6 +73,23 @@ def open_server(host: str, port: int | None, notes: list[str]) -> Any:
         raise InputError(f"port {port} is taken; choose another, or leave the port out for a free one")
     server.gui.configure_theme(show_share_button=False, control_width="large")
     return server
+
+
+def _check_listen(host: str, port: int | None) -> None:
+    """InputError unless a socket can listen on ``host``:``port`` (viser would wait forever otherwise)."""
+    try:
+        family, kind, _, _, address = socket.getaddrinfo(host, port or 0, type=socket.SOCK_STREAM)[0]
+    except (OSError, UnicodeError) as exc:
+        raise InputError(f"cannot listen on host {host!r}: {getattr(exc, 'strerror', None) or exc}") from None
+    with socket.socket(family, kind) as probe:
+        probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        try:
+            probe.bind(address)
+        except OSError as exc:
+            if port is not None and exc.errno == errno.EADDRINUSE:
+                raise InputError(f"port {port} is taken; choose another, or leave the port out for a free one") from None
+            raise InputError(f"cannot listen on host {host!r}: {exc.strerror or exc} "
+                             "(use an address of this machine, such as 127.0.0.1 or 0.0.0.0)") from None
 
 
 def add_stage(server: Any, size: float, center_height: float = 0.4) -> None:
