@@ -2,12 +2,15 @@
 
 Sources (each skipped with a note when its package is absent; nothing is downloaded):
 
-- ``urdf``: every ``*.urdf`` of ``pybullet_data``, judged by pybullet (``getLinkState`` with
-  ``computeForwardKinematics``, outputs 4/5: the URDF link frame; ``calculateJacobian`` at the
-  link frame's origin) and by pinocchio when installed.
+- ``urdf``: every ``*.urdf`` of ``pybullet_data``, ``robosuite``, ``rtbdata`` (robotics-toolbox's
+  data) and ``mani_skill``, judged by pinocchio (poses and Jacobians of every link frame) and by
+  pybullet (``getLinkState`` with ``computeForwardKinematics``, outputs 4/5: the URDF link frame,
+  float32; its ``calculateJacobian`` at the link origin only where pinocchio is absent, since it
+  differs from pinocchio, kinverse and differences on some files).
 - ``mjcf``: every ``*.xml`` MuJoCo compiles in ``robosuite``, ``gymnasium_robotics``,
-  ``dm_control`` and ``pybullet_data/mjcf``, judged by ``mj_kinematics``, ``mj_jacBody`` and
-  ``mj_jacSite``; ``file_root`` is the package's folder (their meshes lie beside the models).
+  ``dm_control``, ``pybullet_data/mjcf``, ``metaworld``, ``myosuite`` and ``mani_skill``, judged
+  by ``mj_kinematics``, ``mj_jacBody`` and ``mj_jacSite``; ``file_root`` is the package's folder
+  (their meshes lie beside the models).
 
 For every file kinverse reads: every frame's pose at random q against the judge (1e-9; pybullet
 gives float32 poses, 1e-6), every Jacobian against the judge and central differences, up to
@@ -41,6 +44,12 @@ from kinverse import KinverseError, Model, solve  # noqa: I001
 from kinverse.cli import main as cli
 
 MOVING = ("revolute", "continuous", "prismatic")
+#: (package, glob under it) of the files swept; a package that is not installed is skipped.
+URDF_SOURCES = (("pybullet_data", "**/*.urdf"), ("robosuite", "**/*.urdf"), ("rtbdata", "**/*.urdf"),
+                ("mani_skill", "**/*.urdf"))
+MJCF_SOURCES = (("robosuite", "models/assets/**/*.xml"), ("gymnasium_robotics", "envs/assets/**/*.xml"),
+                ("dm_control", "**/*.xml"), ("pybullet_data", "mjcf/**/*.xml"), ("metaworld", "**/*.xml"),
+                ("myosuite", "**/*.xml"), ("mani_skill", "**/*.xml"))
 
 
 def package_dir(name: str, sites: list[str]) -> str | None:
@@ -90,7 +99,7 @@ def differences(model, q, frames, h=1e-6):
 class Tally:
     def __init__(self, name: str) -> None:
         self.name, self.files, self.frames, self.refused, self.judge_failed = name, 0, 0, 0, 0
-        self.worst = {"fk": 0.0, "jacobian": 0.0, "differences": 0.0, "chain": 0.0}
+        self.worst = {"fk": 0.0, "pybullet fk": 0.0, "jacobian": 0.0, "differences": 0.0, "chain": 0.0}
         self.ik, self.ik_solved, self.findings = 0, 0, []
 
     def note(self, key: str, error: float) -> float:
@@ -122,7 +131,7 @@ def check_chains(model, path, rng, tally, ik, file_root=None, problems=None):
             problems.append(f"chain {leaf}: {error:.1e} from the tree")
         if ik:
             target = robot.fk(draw(robot, rng))
-            result = solve(robot, target, draw(robot, rng), seed=1, max_restarts=50)
+            result = solve(robot, target, draw(robot, rng), seed=1)
             tally.ik += 1
             residual = float(np.linalg.norm(robot.fk(result.q)[:3, 3] - target[:3, 3]))
             tally.ik_solved += bool(result.success and residual < 1e-5)
@@ -155,16 +164,16 @@ def read(tally, path, build):
 
 
 # ------------------------------------------------------------------ URDF: pybullet and pinocchio
-def sweep_urdf(root, rng, ik, random_urdfs):
+def sweep_urdf(name, root, pattern, rng, ik, random_urdfs):
     import pybullet as pb
     try:
         import pinocchio as pin
     except ImportError:
         pin = None
         print("   (pinocchio is not installed: pybullet judges alone)")
-    tally = Tally("pybullet_data URDF")
+    tally = Tally(f"{name} URDF")
     client = pb.connect(pb.DIRECT)
-    files = sorted(glob.glob(os.path.join(root, "**", "*.urdf"), recursive=True))
+    files = sorted(glob.glob(os.path.join(root, pattern), recursive=True))
     files = [f for f in files if random_urdfs or "random_urdfs" not in f]
 
     def pose(position, quaternion):
@@ -179,32 +188,40 @@ def sweep_urdf(root, rng, ik, random_urdfs):
             continue
         try:
             body = pb.loadURDF(path, useFixedBase=True, physicsClientId=client)
-        except pb.error:
+        except pb.error:  # a mesh it cannot find (package:// paths): pinocchio alone judges
+            body = None
+        try:
+            judge = pin.buildModelFromUrdf(path) if pin is not None else None
+        except ValueError:
+            judge = None
+        if body is None and judge is None:
             tally.judge_failed += 1
             continue
         tally.files += 1
         tally.frames += len(model.frames)
         problems = []
-        info = [pb.getJointInfo(body, i) for i in range(pb.getNumJoints(body))]
-        link = {pb.getBodyInfo(body)[0].decode(): -1} | {row[12].decode(): i for i, row in enumerate(info)}
-        dynamics = pb.getDynamicsInfo(body, -1)
-        base = pose(*pb.getBasePositionAndOrientation(body)) @ np.linalg.inv(pose(dynamics[3], dynamics[4]))
-        movable = [i for i, row in enumerate(info) if row[2] != pb.JOINT_FIXED]
-        judge = pin.buildModelFromUrdf(path) if pin is not None else None
+        info, link, movable, base = [], {}, [], np.eye(4)
+        if body is not None:
+            info = [pb.getJointInfo(body, i) for i in range(pb.getNumJoints(body))]
+            link = {pb.getBodyInfo(body)[0].decode(): -1} | {row[12].decode(): i for i, row in enumerate(info)}
+            dynamics = pb.getDynamicsInfo(body, -1)
+            base = pose(*pb.getBasePositionAndOrientation(body)) @ np.linalg.inv(pose(dynamics[3], dynamics[4]))
+            movable = [i for i, row in enumerate(info) if row[2] != pb.JOINT_FIXED]
         for trial in range(3):
             q = draw(model, rng)
             values = joint_values(model, q)
             for i in movable:
                 pb.resetJointState(body, i, values.get(info[i][1].decode(), 0.0))
             T, J = model.fk_jacobian(q, list(model.frames))
-            for f, name in enumerate(model.frames):
+            for f, name in enumerate(model.frames if body is not None else ()):
                 i = link.get(name, -1)
                 state = pb.getLinkState(body, i, computeForwardKinematics=True) if i >= 0 else None
                 Tj = np.linalg.inv(base) @ pose(state[4], state[5]) if state else np.eye(4)
-                if tally.note("fk", float(np.abs(T[f] - Tj).max())) > 1e-6:  # pybullet's poses are float32
+                # pybullet's poses are float32: 1e-6 relative to the distance from the base.
+                if tally.note("pybullet fk", float(np.abs(T[f] - Tj).max())) > 1e-6 * max(1.0, np.abs(Tj[:3, 3]).max()):
                     problems.append(f"pose of {name} differs from pybullet's")
-                if i < 0 or not movable:
-                    continue
+                if i < 0 or not movable or judge is not None:
+                    continue  # pinocchio, when there, judges the Jacobians (pybullet's differ on some files)
                 positions = [values.get(info[k][1].decode(), 0.0) for k in movable]
                 try:
                     linear, angular = pb.calculateJacobian(body, i, [0.0] * 3, positions, [0.0] * len(movable),
@@ -231,18 +248,31 @@ def sweep_urdf(root, rng, ik, random_urdfs):
                         continue
                     joint = judge.joints[judge.getJointId(name)]
                     full[joint.idx_q:joint.idx_q + joint.nq] = value if joint.nq == 1 else (np.cos(value), np.sin(value))
-                pin.forwardKinematics(judge, data, full)
+                pin.computeJointJacobians(judge, data, full)
                 pin.updateFramePlacements(judge, data)
+                velocity = {name: judge.joints[judge.getJointId(name)].idx_v for name in values
+                            if judge.existJointName(name)}
                 for f, name in enumerate(model.frames):
                     if not judge.existFrame(name, pin.BODY):
                         problems.append(f"pinocchio has no frame {name}")
                         continue
-                    Tp = data.oMf[judge.getFrameId(name, pin.BODY)].homogeneous
-                    if tally.note("fk", float(np.abs(T[f] - Tp).max())) > 1e-9:
+                    frame = judge.getFrameId(name, pin.BODY)
+                    if tally.note("fk", float(np.abs(T[f] - data.oMf[frame].homogeneous).max())) > 1e-9:
                         problems.append(f"pose of {name} differs from pinocchio's")
+                    if judge.nv == 0:  # (pinocchio's getFrameJacobian crashes on a model without joints)
+                        continue
+                    Jp = np.reshape(pin.getFrameJacobian(judge, data, frame, pin.LOCAL_WORLD_ALIGNED), (6, -1))
+                    Jm = np.zeros((6, model.dof))
+                    for joint, v in velocity.items():  # mimic joints are joints of their own in pinocchio
+                        source, m, _ = model.description.couplings.get(joint, (joint, 1.0, 0.0))
+                        if source in model.joint_names:
+                            Jm[:, model.joint_names.index(source)] += m * Jp[:, v]
+                    if tally.note("jacobian", float(np.abs(J[f] - Jm).max())) > 1e-9:
+                        problems.append(f"Jacobian of {name} differs from pinocchio's")
         if model.dof:
             check_chains(model, path, rng, tally, ik, problems=problems)
-        pb.removeBody(body)
+        if body is not None:
+            pb.removeBody(body)
         if problems:
             tally.findings.append(f"{os.path.relpath(path, root)}: " + "; ".join(dict.fromkeys(problems)))
     pb.disconnect(client)
@@ -341,18 +371,21 @@ def main() -> None:
     sources = args.sources or ["urdf", "mjcf"]
     rng = np.random.default_rng(0)
     tallies = []
-    data = package_dir("pybullet_data", args.site)
     if "urdf" in sources:
-        if data is None or importlib.util.find_spec("pybullet") is None:
-            print("-- urdf: pybullet / pybullet_data not installed; skipped")
+        if importlib.util.find_spec("pybullet") is None:
+            print("-- urdf: pybullet not installed; skipped")
         else:
-            tallies.append(sweep_urdf(data, rng, not args.no_ik, not args.no_random_urdfs))
+            for name, pattern in URDF_SOURCES:
+                root = package_dir(name, args.site)
+                if root is None:
+                    print(f"-- urdf: {name} not installed; skipped")
+                    continue
+                tallies.append(sweep_urdf(name, root, pattern, rng, not args.no_ik, not args.no_random_urdfs))
     if "mjcf" in sources:
         if importlib.util.find_spec("mujoco") is None:
             print("-- mjcf: mujoco not installed; skipped")
         else:
-            for name, pattern in (("robosuite", "models/assets/**/*.xml"), ("gymnasium_robotics", "envs/assets/**/*.xml"),
-                                  ("dm_control", "**/*.xml"), ("pybullet_data", "mjcf/**/*.xml")):
+            for name, pattern in MJCF_SOURCES:
                 root = package_dir(name, args.site)
                 if root is None:
                     print(f"-- mjcf: {name} not installed; skipped")
