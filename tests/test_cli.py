@@ -701,3 +701,17 @@ def test_track_a_law_the_loop_refuses_leaves_no_folder(capsys, tmp_path):
     code, _, err = run(capsys, "track", "dexter", *LINE, "--controller", "dls", "--limits", "null_space", "--out", out)
     assert_one_line_error(code, err, "null-space term")
     assert not out.exists()  # the loop is built before its folder is made
+
+
+def test_a_start_outside_the_limits_is_refused_before_the_folder_is_made(capsys, tmp_path):
+    out = tmp_path / "o"
+    code, _, err = run(capsys, "track", "ur5", "--line", 0.4, 0.1, 0.4, 0.45, 0.1, 0.4, "--duration", 0.2,
+                       "--q0", 9, 0, 0, 0, 0, 0, "--no-plots", "--out", out)
+    assert_one_line_error(code, err, "--q0 is outside the joint limits at joints ['shoulder_pan_joint']",
+                          "--limits ignore")
+    assert not out.exists()
+    path = tmp_path / "p.csv"
+    path.write_text("t,x,y,z\n0,0.4,0.1,0.4\n1,0.45,0.1,0.4\n")
+    code, _, err = run(capsys, "path", "ur5", "--path", path, "--q0", 0, 0, 9, 0, 0, 0, "--no-plots", "--out", out)
+    assert_one_line_error(code, err, "--q0 is outside the joint limits at joints ['elbow_joint']")
+    assert not out.exists()

@@ -318,6 +318,24 @@ def check_plots(args: argparse.Namespace) -> None:
             raise MissingDependencyError(f"{exc}, or add --no-plots for the data files alone") from None
 
 
+def check_start_limits(subject: Robot | Model, q0: np.ndarray, limits: str | None) -> None:
+    """InputError (before any folder is made) for a start outside the joint limits.
+
+    Args:
+        subject: The robot or model.
+        q0: The start (n,).
+        limits: The ``--limits`` policy (``"ignore"`` lets any start run), or None for a
+            subcommand without one (the start must lie within the limits).
+    """
+    if limits == "ignore":
+        return
+    outside = [name for name, v, lo, hi in zip(subject.joint_names, q0, subject.lower, subject.upper)
+               if not lo <= v <= hi]
+    if outside:
+        hint = "; add --limits ignore to run anyway" if limits is not None else ""
+        raise InputError(f"--q0 is outside the joint limits at joints {outside}{hint}")
+
+
 def start_configuration(robot: Robot, pose: np.ndarray, task: Task, what: str) -> np.ndarray:
     """The start of ``track`` and ``path`` without ``--q0``: a solution at ``pose`` (4, 4).
 

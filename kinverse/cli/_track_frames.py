@@ -221,6 +221,7 @@ def run_frames(args: argparse.Namespace, model: Model, frames: list[str], path: 
     others: Any = model.fk(q0, frames[1:]) if len(frames) > 1 else []
     held = {f: (T if task.has_orientation else T[:3, 3]) for f, T in zip(frames[1:], others)}
     tasks = {f: task for f in frames}
+    common.check_start_limits(model, q0, args.limits)
     # Only now, with every input known good, is the output folder checked: before the run.
     outputs = checked_outputs(args, model, law, tasks, FRAMES_FILES[2:])
     result = track(model, {frames[0]: trajectory, **held}, q0, law, dt=args.dt, task=tasks, limits=args.limits)

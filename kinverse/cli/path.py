@@ -89,6 +89,7 @@ def run(args: argparse.Namespace) -> int:
     step = np.where(robot.prismatic, args.max_step, np.radians(args.max_step)) if args.deg else args.max_step
     q0 = common.joint_values(args.q0, robot, args.deg, "--q0") if args.q0 is not None else \
         common.start_configuration(robot, poses[0], task, "the path's first sample")
+    common.check_start_limits(robot, q0, None)
     outputs = OutputSet(args.out, _files(args), force=args.force)
     target = poses if task.has_orientation else poses[:, :3, 3]
     result = solve_path(robot, target, q0, t=t, task=task, max_step=step,

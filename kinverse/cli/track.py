@@ -164,6 +164,7 @@ def run(args: argparse.Namespace) -> int:
     trajectory = trajectory_of(args, robot.fk(start)[:3, :3], path)
     q0 = q0_given if q0_given is not None else \
         common.start_configuration(robot, trajectory.poses[0], task, "the path's first point")
+    common.check_start_limits(robot, q0, args.limits)
     # Only now, with every input known good, is the output folder checked: before the run.
     outputs = checked_outputs(args, robot, law, task, PLOTS)
     result = track(robot, trajectory, q0, law, dt=args.dt, task=task, limits=args.limits)
