@@ -39,12 +39,13 @@ def _pinocchio_poses(text, frames, q):
     return np.array([pd.oMf[pm.getFrameId(f, pin.BODY)].homogeneous for f in frames])
 
 
-@pytest.mark.parametrize("form", ["text", "bytes", "file"])
+@pytest.mark.parametrize("form", ["text", "bytes", "bom", "file"])
 def test_blank_lines_before_the_declaration_and_a_trailing_nul_are_read(form, tmp_path):
     """Files that start with blank lines before ``<?xml ...?>`` or end in a NUL byte (both in
     pybullet_data) load in urdfdom and pybullet; expat alone refused them as malformed XML."""
     messy = "\n\n\n" + ARM + "\x00"
-    source = {"text": messy, "bytes": messy.encode(), "file": tmp_path / "arm.urdf"}[form]
+    source = {"text": messy, "bytes": messy.encode(), "bom": b"\xef\xbb\xbf" + messy.encode(),
+              "file": tmp_path / "arm.urdf"}[form]
     if form == "file":
         source.write_bytes(messy.encode())
     model = Model.from_urdf(source)

@@ -81,7 +81,8 @@ def tidy_xml(text: str | bytes) -> str | bytes:
         return text.lstrip(" \t\r\n").rstrip("\x00")
     if text.startswith((b"\xff\xfe", b"\xfe\xff", b"\x00\x00\xfe\xff")):
         return text
-    return text.lstrip(b" \t\r\n").rstrip(b"\x00")
+    bom = b"\xef\xbb\xbf" if text.startswith(b"\xef\xbb\xbf") else b""  # UTF-8's mark stays in front
+    return bom + text[len(bom):].lstrip(b" \t\r\n").rstrip(b"\x00")
 
 
 def _parse_xml(text: str | bytes) -> ET.Element:
