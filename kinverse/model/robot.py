@@ -395,7 +395,6 @@ class Robot:
             file_root: The folder included and asset files must lie inside (see ``read_mjcf``).
 
         Raises:
-            MJCFError: for unsafe or invalid MJCF, or a ball or free joint on the chain.
-            MissingDependencyError: without the ``mujoco`` package.
+            MJCFError, MissingDependencyError: unsafe or invalid MJCF, a ball or free joint on the chain; no mujoco.
         """
         return cls.from_description(read_mjcf(mjcf, file_root), base_link, tip_link)
