@@ -78,6 +78,16 @@ def real_array(value: object, name: str, shape: tuple[object, ...] | None = None
     return arr
 
 
+def loose_floats(value: object) -> FloatArray | None:
+    """``value`` as floats for a fast path, or None when only the full checks can word its problem
+    (ragged, text, complex, boolean or object values)."""
+    try:
+        arr = np.asarray(value)
+    except (TypeError, ValueError):
+        return None
+    return arr.astype(float, copy=False) if arr.dtype.kind in "iuf" else None
+
+
 def real_scalar(value: object, name: str, *, error: type[Exception] = InputError,
                 finite: bool = True) -> float:
     """``value`` as a float, or a clear error naming the argument (internal helper).

@@ -106,7 +106,8 @@ def manipulability(J: ArrayLike, rows: Sequence[int] | None = None) -> FloatArra
     """
     Js = _select(J, rows)
     sigma = np.linalg.svd(Js, compute_uv=False)
-    w = np.prod(sigma, axis=-1)
+    with np.errstate(over="ignore"):  # huge entries: inf, as the determinant would be
+        w = np.prod(sigma, axis=-1)
     if Js.shape[-2] > Js.shape[-1]:
         w = np.zeros_like(w)
     return float(w) if np.ndim(w) == 0 else w

@@ -170,3 +170,15 @@ def test_repeated_plain_dict_steps_recheck_a_changed_shape(baxter):
     bad = {HANDS[0]: T[0], HANDS[1]: np.full((4, 4), np.nan)}
     with pytest.raises(InputError, match="NaN"):
         loop.step(q, bad)
+
+
+def test_a_ragged_or_text_target_is_named_on_a_repeated_step(baxter):
+    _, model = baxter
+    loop = ClosedLoop(model, PseudoInverse(1.0), dt=0.01)
+    pose = model.fk(model.home, "left_gripper")
+    loop.step(model.home, {"left_gripper": pose})  # the fast path is set up for a (4, 4) target
+    for bad in ([[0.0], [0.0, 1.0]], [["a"] * 4] * 4, None):
+        with pytest.raises(InputError, match="left_gripper"):
+            loop.step(model.home, {"left_gripper": bad})
+    qdot, _ = loop.step(model.home, {"left_gripper": pose.tolist()})  # a list of the same shape is fine
+    assert np.allclose(qdot, 0.0, atol=1e-9)

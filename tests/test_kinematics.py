@@ -181,3 +181,11 @@ def test_describe_refuses_a_name_list_of_the_wrong_length():
     with pytest.raises(InputError, match=r"one joint name per column \(7\), got 1"):
         report.describe(["a"])
     assert "panda_joint1 ~ panda_joint3" in report.describe(robot.joint_names)
+
+
+def test_huge_jacobians_give_inf_manipulability_without_a_warning():
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert manipulability(np.full((6, 6), 1e300) + np.eye(6) * 1e300) == math.inf

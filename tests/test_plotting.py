@@ -292,3 +292,11 @@ def test_figures_of_a_run_refuse_a_result_of_another_kind():
     with pytest.raises(InputError, match=r"q_independent .* must have shape \(4, 6\), got \(3, 6\)"):
         plotting.path_figures(robot, path, np.zeros((3, 6)))
     assert set(plotting.path_figures(robot, path, path.q)) == {"joints", "error", "comparison"}
+
+
+def test_series_of_objects_or_text_are_named():
+    for bad in (object(), "abc", [[0.0], [0.0, 1.0]], None):
+        with pytest.raises(InputError, match="values"):
+            plotting.plot_series(np.arange(2.0), bad)
+        with pytest.raises(InputError, match=r"t \(times \[s\]\)"):
+            plotting.plot_series(bad, np.zeros(2))

@@ -68,7 +68,7 @@ CALLS = {
 
 
 @pytest.mark.parametrize("name", sorted(CALLS))
-@settings(max_examples=30, deadline=None)
+@settings(max_examples=30, deadline=None, derandomize=True)  # the same hostile cases every run
 @given(value=hostile())
 def test_a_hostile_argument_gets_a_kinverse_error_or_an_answer(name, value):
     try:
@@ -87,3 +87,30 @@ def test_shape_texts_name_free_lengths_apart():
     assert _shape_text((..., -1, 4, 4)) == "(..., n, 4, 4)"
     with pytest.raises(kinverse.InputError, match=r"J must have shape \(m, n\), got \(3,\)"):
         real_array(np.zeros(3), "J", (-1, -1))
+
+
+MODEL_CALLS = {
+    "fk": lambda m, v: m.fk(v, ["left_gripper", "right_gripper"]),
+    "jacobian": lambda m, v: m.jacobian(v, "left_gripper"),
+    "solve target": lambda m, v: kinverse.solve(m, {"left_gripper": v}, max_iterations=20, max_restarts=1),
+    "solve q0": lambda m, v: kinverse.solve(m, {"left_gripper": m.fk(m.home, "left_gripper")}, v,
+                                            max_iterations=20, max_restarts=1),
+    "locked": lambda m, v: kinverse.solve_frames(m, {"left_gripper": m.fk(m.home, "left_gripper")},
+                                                 locked={"left_e1": v}, max_iterations=20, max_restarts=1),
+    "batch": lambda m, v: kinverse.solve_frames_batch(m, {"left_gripper": v}, max_iterations=20, max_restarts=1),
+    "step": lambda m, v: kinverse.ClosedLoop(m, kinverse.PseudoInverse(1.0), dt=0.01).step(m.home,
+                                                                                          {"left_gripper": v}),
+    "converge": lambda m, v: kinverse.converge(m, {"left_gripper": v}, m.home, kinverse.PseudoInverse(1.0),
+                                               max_iterations=3),
+}
+
+
+@pytest.mark.parametrize("name", sorted(MODEL_CALLS))
+@settings(max_examples=30, deadline=None, derandomize=True)  # the same hostile cases every run
+@given(value=hostile())
+def test_a_hostile_argument_to_a_whole_model_gets_a_kinverse_error_or_an_answer(baxter, name, value):
+    _, model = baxter
+    try:
+        MODEL_CALLS[name](model, value)
+    except KinverseError:
+        pass

@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from kinverse._validate import positive_int, positive_scalar
+from kinverse._validate import loose_floats, positive_int, positive_scalar
 from kinverse.clik.frames_result import FramesTrackResult, record
 from kinverse.clik.hierarchy import Plan, as_levels, plan_levels, sample_steps, step_twists
 from kinverse.clik.laws.base import Law, as_law
@@ -56,6 +56,12 @@ FloatArray = NDArray[np.float64]
 #: [rad] or [m] per step: below this, lower levels that are not met count as settled (converge).
 SETTLED = 1e-9
 Stop = Callable[[FloatArray, list[FloatArray], FloatArray], tuple[bool, bool]]
+
+
+
+def _quiet() -> Any:
+    """A finite but absurd target (1e300 m) squares to inf in the norms: diverged, without numpy's warnings."""
+    return np.errstate(over="ignore", invalid="ignore")
 
 
 class FramesLoop:
@@ -223,8 +229,8 @@ class FramesLoop:
             poses = last[2][0].poses[0]
             shapes = plain[1]
             for t, value in enumerate(targets.values()):
-                arr = value if type(value) is np.ndarray else np.asarray(value, dtype=float)
-                if arr.shape != shapes[t]:
+                arr = value if type(value) is np.ndarray else loose_floats(value)
+                if arr is None or arr.shape != shapes[t]:
                     break
                 if shapes[t] == (4, 4):
                     poses[t] = arr
@@ -236,7 +242,7 @@ class FramesLoop:
                 return last[2], last[3], last[4]
         levels = as_levels(targets) if not isinstance(targets, (Trajectory, str, bytes)) else None
         key = None if levels is None else tuple(
-            (tuple(lv.targets), tuple(np.shape(v) if not isinstance(v, Trajectory) else None
+            (tuple(lv.targets), tuple(getattr(loose_floats(v), "shape", None) if not isinstance(v, Trajectory) else None
                                       for v in lv.targets.values()), lv.gain, lv.damping,
              None if lv.tasks is None else tuple((f, id(t)) for f, t in lv.tasks.items())) for lv in levels)
         if key is not None and last is not None and last[0] == key:
@@ -343,9 +349,10 @@ def track(model: Any, targets: object, q0: ArrayLike, controller: Law, dt: float
                          "(converge drives fixed targets)")
     dts, mean_dt = sample_steps(times, dt, "the trajectories")
     bound = positive_scalar(divergence, "divergence bound", error=SolverError)
-    out = loop.run(plans, q0, dts, times.size, bound, None)
-    status = "diverged" if out["status"] == "diverged" else "completed"
-    return loop.result(plans, times, out, status, mean_dt, None)
+    with _quiet():
+        out = loop.run(plans, q0, dts, times.size, bound, None)
+        status = "diverged" if out["status"] == "diverged" else "completed"
+        return loop.result(plans, times, out, status, mean_dt, None)
 
 
 def converge(model: Any, targets: object, q0: ArrayLike, controller: Law, dt: float = 1.0,
@@ -382,9 +389,10 @@ def converge(model: Any, targets: object, q0: ArrayLike, controller: Law, dt: fl
         met = [float(np.sqrt(e @ e)) <= tol for e in errors]
         return met[0] and (all(met) or float(np.abs(loop.dt * qdot).max()) < SETTLED), met[0]
 
-    out = loop.run(plans, q0, np.array([loop.dt]), iterations + 1, lambda e0: ratio * max(e0, tol),
-                   by_norm if stop is None else stop, budget, start_time)
-    status = "max_iterations" if out["status"] == "ran" else out["status"]
-    t = np.arange(out["q"].shape[0], dtype=float) * loop.dt
-    converged = status == "converged" or bool(out["met"])
-    return loop.result(plans, t, out, status, loop.dt, converged)
+    with _quiet():
+        out = loop.run(plans, q0, np.array([loop.dt]), iterations + 1, lambda e0: ratio * max(e0, tol),
+                       by_norm if stop is None else stop, budget, start_time)
+        status = "max_iterations" if out["status"] == "ran" else out["status"]
+        t = np.arange(out["q"].shape[0], dtype=float) * loop.dt
+        converged = status == "converged" or bool(out["met"])
+        return loop.result(plans, t, out, status, loop.dt, converged)

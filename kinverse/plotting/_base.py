@@ -13,7 +13,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from kinverse._io import write_atomic
-from kinverse._validate import positive_int
+from kinverse._validate import positive_int, real_array
 from kinverse.exceptions import InputError, require
 
 __all__ = ["matplotlib", "new_axes", "positions", "require_fields", "save_figure", "series", "shade_outside"]
@@ -36,8 +36,8 @@ def new_axes(ax: Any, projection: str | None = None, figsize: tuple[float, float
 
 
 def series(t: ArrayLike, values: ArrayLike, what: str) -> tuple[np.ndarray, np.ndarray]:
-    t_arr = np.asarray(t, dtype=float)
-    v = np.asarray(values, dtype=float)
+    t_arr = real_array(t, "t (times [s])", finite=False)
+    v = real_array(values, what, finite=False)
     if t_arr.ndim != 1 or t_arr.size == 0:
         raise InputError(f"t must be a non-empty 1-D array of times [s], got shape {t_arr.shape}")
     if v.ndim == 1:
