@@ -140,6 +140,8 @@ def prepare_folder(folder: str | os.PathLike[str], names: Iterable[str], force: 
     path = pathlib.Path(folder)
     try:
         path.mkdir(parents=True, exist_ok=True)
+    except FileExistsError:
+        raise InputError(f"output path {str(path)!r} exists and is not a folder") from None
     except OSError as exc:
         raise InputError(f"cannot create output folder {str(path)!r}: {exc.strerror or exc}") from None
     if not path.is_dir():

@@ -142,6 +142,8 @@ class OutputSet:
         self._staging: pathlib.Path | None = None
         try:
             self.folder.mkdir(parents=True, exist_ok=True)
+        except FileExistsError:
+            raise InputError(f"output path {str(self.folder)!r} exists and is not a folder") from None
         except OSError as exc:
             raise InputError(f"cannot create output folder {str(self.folder)!r}: {exc.strerror or exc}") from None
         if not self.folder.is_dir():

@@ -144,3 +144,13 @@ def test_ctrl_c_is_held_back_until_the_commit_is_done():
             done.append("renamed everything")
     assert done == ["renamed everything"]
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+
+
+def test_an_output_path_that_is_a_file_is_named_as_such(tmp_path):
+    file = tmp_path / "afile"
+    file.write_text("keep")
+    with pytest.raises(InputError, match="output path '.*afile' exists and is not a folder"):
+        prepare_folder(file, ["a.png"], force=False)
+    with pytest.raises(InputError, match="output path '.*afile' exists and is not a folder"):
+        OutputSet(file, ["q.csv"], force=True)
+    assert file.read_text() == "keep"
