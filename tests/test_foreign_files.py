@@ -68,6 +68,7 @@ def test_utf16_text_keeps_its_nul_bytes():
     ('xyz="0.4 0 0"', 'xyz="${length} 0 0"', ["origin xyz of joint 'elbow'", "unexpanded xacro", "run xacro"]),
     ('upper="2"', 'upper="$(arg top)"', ["limit of joint 'shoulder'", "'upper'", "unexpanded xacro"]),
     ('lower="-2" upper="2"', 'lower="1" upper="-1"', ["joint 'shoulder'", "exceeds", "leave out lower and upper"]),
+    ('name="elbow" type="continuous"', 'name="elbow" type="spherical"', ["joint 'elbow'", "'spherical'", "ball joint"]),
 ])
 def test_what_other_parsers_tolerate_gets_a_message_naming_the_element(attribute, value, words):
     """Commas between numbers, a fourth angle, xacro left unexpanded (all seen in pybullet_data,

@@ -146,6 +146,9 @@ def _joint_from_element(element: ET.Element, links: set[str]) -> JointSpec:
     kind = element.get("type")
     if kind is None:
         raise URDFError(f"joint {name!r} has no 'type' attribute")
+    if kind == "spherical":  # pybullet's extension
+        raise URDFError(f"joint {name!r} has unknown type 'spherical' (pybullet's ball joint, not URDF); "
+                        "kinverse models revolute, continuous, prismatic and fixed joints")
     if kind not in _SPEC_TYPES:
         raise URDFError(f"joint {name!r} has unknown type {kind!r}; URDF types are {list(_SPEC_TYPES)}")
     ends = {}
