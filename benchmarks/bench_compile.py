@@ -2,7 +2,7 @@
 
 Run from the repository root:
 
-    python benchmarks/bench_compile.py [--before 43fe765] [--only fk solve ...]
+    python benchmarks/bench_compile.py [--before 43fe765] [--only fk solve ...] [--out compile.md]
 
 Each command runs in a child process with an empty kernel cache (a fresh temporary folder:
 ``KINVERSE_CACHE_DIR`` for this tree, ``NUMBA_CACHE_DIR`` for both, so the earlier tree,
@@ -41,6 +41,8 @@ COMMANDS = {
     "track pinv, pose": _SETUP + ("from kinverse import trajectories as tr; T0 = p.fk(p.home); "
                                   "traj = tr.circle(T0[:3, 3], 0.05, [0, 0, 1], 1.0, 1e-3, orientation=T0[:3, :3]); "
                                   "kv.track(p, traj, p.home, kv.PseudoInverse(5.0), task=kv.Task.pose())"),
+    "solve analytic": ("import numpy as np; import kinverse as kv; from kinverse import robots; "
+                       "r = robots.load('puma560'); kv.solve(r, r.fk(r.home + 0.1), method='analytic')"),
     "paper": None,  # the CLI, below
 }
 
@@ -76,6 +78,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--before", default="43fe765", help="the earlier commit (default: 43fe765)")
     parser.add_argument("--only", nargs="+", choices=list(COMMANDS), help="measure only these commands")
+    parser.add_argument("--out", default="compile.md", help="report file in benchmarks/results (default compile.md)")
     args = parser.parse_args()
     sys.path.insert(0, str(ROOT / "benchmarks"))
     from _machine import machine_lines
@@ -97,7 +100,8 @@ def main() -> None:
             rows.append((label, figures))
     lines = ["# Cold-cache compile time: this commit against an earlier one", "", *machine_lines(),
              f"Command: `python benchmarks/bench_compile.py --before {args.before}"
-             f"{' --only ' + ' '.join(repr(x) for x in labels) if args.only else ''}`; before = {args.before}, "
+             f"{' --only ' + ' '.join(repr(x) for x in labels) if args.only else ''}"
+             f"{' --out ' + args.out if args.out != 'compile.md' else ''}`; before = {args.before}, "
              f"after = {head}. Each command runs in a child process with an empty kernel cache (cold), then again "
              "with the cache it wrote (warm); compile = cold - warm wall time. One run each: on a shared machine "
              "compare the ratios.", "",
@@ -109,7 +113,7 @@ def main() -> None:
         ratio = f"{a_comp / b_comp:.2f}" if b_comp > 0.05 else "-"
         lines.append(f"| {label} | {bc[0]:.1f} | {b_comp:.1f} | {ac[0]:.1f} | {a_comp:.1f} | {ratio} | {ac[1]:.1f} |")
     text = "\n".join(lines) + "\n"
-    (ROOT / "benchmarks" / "results" / "compile.md").write_text(text, encoding="utf-8")
+    (ROOT / "benchmarks" / "results" / args.out).write_text(text, encoding="utf-8")
     print(text)
 
 

@@ -12,6 +12,7 @@ from numba import njit
 
 from kinverse.solve.analytic._plan import (
     INLINE,
+    NO,
     OPTIONS,
     PL_M,
     PL_P,
@@ -22,6 +23,7 @@ from kinverse.solve.analytic._plan import (
     POLISH_POSITION,
     POLISH_STEPS,
     ROTATION_TOLERANCE,
+    YES,
 )
 
 
@@ -181,7 +183,7 @@ def check(plan, T, q, R, t, J, e, A, polish):
     for _ in range(POLISH_STEPS):
         if (ep <= POLISH_POSITION * scale and eo <= POLISH_ORIENTATION) or eo > 0.1 or ep > 0.1 * scale:
             break
-        fk(plan, q, R, t, J, True)
+        fk(plan, q, R, t, J, YES)
         ep, eo = pose_error(T, R, t, e)
         # (J^T J + lambda I) dq = J^T e by Cholesky; lambda keeps a singular J solvable.
         for i in range(6):
@@ -219,7 +221,7 @@ def check(plan, T, q, R, t, J, e, A, polish):
         trial = np.empty(6)
         for i in range(6):
             trial[i] = q[i] + g[i]
-        fk(plan, trial, R, t, J, False)
+        fk(plan, trial, R, t, J, NO)
         tp, to = pose_error(T, R, t, e)
         if tp + to * scale >= ep + eo * scale:
             break

@@ -50,6 +50,7 @@ from kinverse.solve.analytic._plan import (
     ACCEPT_ORIENTATION,
     ACCEPT_POSITION,
     CLASS_TOLERANCE,
+    EVERY,
     INLINE,
     KIND_SPHERICAL,
     M_COUNT,
@@ -58,6 +59,8 @@ from kinverse.solve.analytic._plan import (
     MAX_CANDIDATES,
     MODE_LIMITED,
     MODE_NEAREST,
+    NEAREST,
+    NO,
     OPTIONS,
     PL_KIND,
     PL_LOWER,
@@ -74,6 +77,7 @@ from kinverse.solve.analytic._plan import (
     STATUS_OK,
     STATUS_UNREACHABLE,
     TWO_PI,
+    YES,
 )
 from kinverse.solve.analytic._structures import spherical_wrist
 
@@ -98,22 +102,30 @@ def _nearest_checked(plan, T, qr, q):
     untouched). Candidates are checked in order of distance, so usually once."""
     scale = plan[PL_SCALE]
     cand = np.empty((MAX_CANDIDATES, 6))
-    n, _, _ = _candidates(plan, T, qr, cand, False)
+    n, _, _ = _candidates(plan, T, qr, cand, EVERY)
     R, t, J, e, A = np.empty((3, 3)), np.empty(3), np.empty((6, 6)), np.empty(6), np.empty((6, 6))
     dist = np.empty(MAX_CANDIDATES)
     for j in range(n):
         dist[j] = in_limits(plan, cand[j], qr, q)
-    order = np.argsort(dist[:n], kind="mergesort")
+    # Indices by distance, ties in index order (a stable insertion sort: n <= 16, and
+    # numba's argsort costs its own seconds of compile time).
+    order = np.empty(max(n, 1), dtype=np.int64)
+    for j in range(n):
+        k = j
+        while k > 0 and dist[order[k - 1]] > dist[j]:
+            order[k] = order[k - 1]
+            k -= 1
+        order[k] = j
     # Feasible candidates (dist >= 0) nearest first.
     for idx in range(n):
         j = order[idx]
         if dist[j] < 0.0:
             continue
         in_limits(plan, cand[j], qr, q)
-        check(plan, T, q, R, t, J, e, A, True)
+        check(plan, T, q, R, t, J, e, A, YES)
         for i in range(6):  # polishing may step a rounding error past a limit
             q[i] = min(max(q[i], plan[PL_LOWER + i]), plan[PL_UPPER + i])
-        ep, eo = check(plan, T, q, R, t, J, e, A, False)
+        ep, eo = check(plan, T, q, R, t, J, e, A, NO)
         if _accepted(scale, ep, eo):
             return STATUS_OK, ep, eo
     # None within the limits: the least violating true solution, clipped onto them.
@@ -123,10 +135,10 @@ def _nearest_checked(plan, T, qr, q):
         if dist[j] >= 0.0:
             continue
         row[:] = cand[j]
-        ep, eo = check(plan, T, row, R, t, J, e, A, True)
+        ep, eo = check(plan, T, row, R, t, J, e, A, YES)
         if _accepted(scale, ep, eo):
             in_limits(plan, row, qr, q)
-            ep, eo = check(plan, T, q, R, t, J, e, A, False)
+            ep, eo = check(plan, T, q, R, t, J, e, A, NO)
             return STATUS_JOINT_LIMITS, ep, eo
     return STATUS_UNREACHABLE, 0.0, 0.0
 
@@ -189,7 +201,7 @@ def _forward_nearest(plan, T, q0, q):
         return STATUS_BAD_TARGET, 0.0, 0.0
     if not _inside(plan, q0):
         return STATUS_BAD_REFERENCE, 0.0, 0.0
-    _, _, best = _candidates(plan, T, q0, q.reshape((1, 6)), True)
+    _, _, best = _candidates(plan, T, q0, q.reshape((1, 6)), NEAREST)
     if best < math.inf:
         ep, eo = errors(plan, T, q)
         if ep <= POLISH_POSITION * plan[PL_SCALE] and eo <= POLISH_ORIENTATION:
@@ -234,8 +246,8 @@ def run(plan, targets, qref, mode, out, meta):
     first_bad = -1
     scale = plan[PL_SCALE]
     backwards = plan[PL_REVERSED] != 0.0
-    T = np.empty((4, 4))  # the target as the plan's chain sees it: T^-1 for a reversed plan
-    qr = np.empty(6)
+    inverse = np.empty((4, 4))  # a reversed plan's chain sees T^-1, and the reference reversed
+    back = np.empty(6)
     for k in range(m):
         target = targets[k]
         ref = qref[k if qref.shape[0] > 1 else 0]
@@ -257,19 +269,18 @@ def run(plan, targets, qref, mode, out, meta):
             if first_bad < 0:
                 first_bad = k
             continue
+        T, qr = target, ref
         if backwards:
-            invert_into(target, T)
+            invert_into(target, inverse)
             for i in range(6):
-                qr[i] = ref[5 - i]
-        else:
-            T[:, :] = target
-            qr[:] = ref
-        n, flags, _ = _candidates(plan, T, qr, cand, False)
+                back[i] = ref[5 - i]
+            T, qr = inverse, back
+        n, flags, _ = _candidates(plan, T, qr, cand, EVERY)
         meta[k, M_FLAGS] = flags
         count = 0
         for j in range(n):
             q[:] = cand[j]
-            ep, eo = check(plan, T, q, R, t, J, e, A, True)
+            ep, eo = check(plan, T, q, R, t, J, e, A, YES)
             if not _accepted(scale, ep, eo):
                 continue
             for i in range(6):
@@ -300,7 +311,7 @@ def run(plan, targets, qref, mode, out, meta):
             kept = 0
             for j in range(count):
                 if in_limits(plan, out[k, j], qr, q) >= 0.0:
-                    ep, eo = check(plan, T, q, R, t, J, e, A, False)
+                    ep, eo = check(plan, T, q, R, t, J, e, A, NO)
                     out[k, kept, :6] = q
                     out[k, kept, 6] = ep
                     out[k, kept, 7] = eo

@@ -12,7 +12,14 @@ import math
 
 from numba import njit
 
-from kinverse.solve.analytic._plan import INLINE, LIMIT_TOLERANCE, PL_LOWER, PL_PRISMATIC, PL_UPPER, TWO_PI
+from kinverse.solve.analytic._plan import (
+    INLINE,
+    LIMIT_TOLERANCE,
+    PL_LOWER,
+    PL_PRISMATIC,
+    PL_UPPER,
+    TWO_PI,
+)
 
 _TURNS_PER_RADIAN = 1.0 / TWO_PI
 
@@ -77,30 +84,17 @@ def emit(plan, qr, cand, count, best, nearest, q1, q2, q3, q4, q5, q6):
         cand[count, 0], cand[count, 1], cand[count, 2] = q1, q2, q3
         cand[count, 3], cand[count, 4], cand[count, 5] = q4, q5, q6
         return count + 1, best
-    # Joint by joint, leaving as soon as the candidate is outside the limits or no nearer.
-    v1, off = representative(plan, 0, q1, qr[0])
-    d = (v1 - qr[0]) ** 2
-    if off != 0.0 or d >= best:
-        return count + 1, best
-    v2, off = representative(plan, 1, q2, qr[1])
-    d += (v2 - qr[1]) ** 2
-    if off != 0.0 or d >= best:
-        return count + 1, best
-    v3, off = representative(plan, 2, q3, qr[2])
-    d += (v3 - qr[2]) ** 2
-    if off != 0.0 or d >= best:
-        return count + 1, best
-    v4, off = representative(plan, 3, q4, qr[3])
-    d += (v4 - qr[3]) ** 2
-    if off != 0.0 or d >= best:
-        return count + 1, best
-    v5, off = representative(plan, 4, q5, qr[4])
-    d += (v5 - qr[4]) ** 2
-    if off != 0.0 or d >= best:
-        return count + 1, best
-    v6, off = representative(plan, 5, q6, qr[5])
-    d += (v6 - qr[5]) ** 2
-    if off != 0.0 or d >= best:
-        return count + 1, best
-    cand[0, 0], cand[0, 1], cand[0, 2], cand[0, 3], cand[0, 4], cand[0, 5] = v1, v2, v3, v4, v5, v6
+    # Joint by joint, leaving as soon as the candidate is outside the limits or no nearer;
+    # the values are written (computed again, the same) only for a nearer candidate. Loops
+    # rather than six written-out joints: one inlined copy of representative instead of six,
+    # seconds less to compile, the same speed (LLVM unrolls them).
+    qs = (q1, q2, q3, q4, q5, q6)
+    d = 0.0
+    for i in range(6):
+        value, off = representative(plan, i, qs[i], qr[i])
+        d += (value - qr[i]) ** 2
+        if off != 0.0 or d >= best:
+            return count + 1, best
+    for i in range(6):
+        cand[0, i] = representative(plan, i, qs[i], qr[i])[0]
     return count + 1, d

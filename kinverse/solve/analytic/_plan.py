@@ -87,6 +87,15 @@ LIMIT_TOLERANCE = 1e-9
 ROTATION_TOLERANCE = 1e-6
 TWO_PI = 2.0 * math.pi
 
+# The candidates' mode flags (``nearest``), as numpy booleans: numba types a Python True or
+# False passed to a compiled function as a literal and compiles the callee once per value,
+# which doubled the largest kernels' compile time (about a minute each); these are one type.
+NEAREST = np.bool_(True)
+EVERY = np.bool_(False)
+# The same for ``check``'s ``polish`` and ``fk``'s ``with_jacobian``.
+YES = np.bool_(True)
+NO = np.bool_(False)
+
 
 def new_plan() -> np.ndarray:
     """A zeroed plan array (see the ``PL_*`` slots)."""

@@ -291,16 +291,16 @@ def spherical_wrist(plan, T, qr, cand, nearest):
     e = sub(pd, vec(plan, PL_A1))
     radial = sub(e, scaled(w1, dot(w1, e)))
     on_axis1 = math.sqrt(dot(radial, radial)) <= DEGENERATE * scale
-    if case == CASE_GENERAL:  # one branch per root of the quartic
-        arm0, f0 = _arm(plan, qr, nearest, 0, 0, n3, roots, cosines, sines, pd, on_axis1, cr, sr)
-        arm1, f1 = _arm(plan, qr, nearest, 1, 0, n3, roots, cosines, sines, pd, on_axis1, cr, sr)
-        arm2, f2 = _arm(plan, qr, nearest, 2, 0, n3, roots, cosines, sines, pd, on_axis1, cr, sr)
-        arm3, f3 = _arm(plan, qr, nearest, 3, 0, n3, roots, cosines, sines, pd, on_axis1, cr, sr)
-    else:  # two branches (elbow) per root of joint 3
-        arm0, f0 = _arm(plan, qr, nearest, 0, 0, n3, roots, cosines, sines, pd, on_axis1, cr, sr)
-        arm1, f1 = _arm(plan, qr, nearest, 0, 1, n3, roots, cosines, sines, pd, on_axis1, cr, sr)
-        arm2, f2 = _arm(plan, qr, nearest, 1, 0, n3, roots, cosines, sines, pd, on_axis1, cr, sr)
-        arm3, f3 = _arm(plan, qr, nearest, 1, 1, n3, roots, cosines, sines, pd, on_axis1, cr, sr)
+    # Branch k is (root k, elbow 0) of the general quartic, else (root k // 2, elbow k % 2):
+    # four inlined copies of _arm (eight, one per case, made this kernel take a minute to
+    # compile; called rather than inlined, it cost the PUMA's solve 7 %).
+    general = case == CASE_GENERAL
+    arm0, f0 = _arm(plan, qr, nearest, 0, 0, n3, roots, cosines, sines, pd, on_axis1, cr, sr)
+    arm1, f1 = _arm(plan, qr, nearest, 1 if general else 0, 0 if general else 1, n3, roots, cosines, sines, pd,
+                    on_axis1, cr, sr)
+    arm2, f2 = _arm(plan, qr, nearest, 2 if general else 1, 0, n3, roots, cosines, sines, pd, on_axis1, cr, sr)
+    arm3, f3 = _arm(plan, qr, nearest, 3 if general else 1, 0 if general else 1, n3, roots, cosines, sines, pd,
+                    on_axis1, cr, sr)
     arms = (arm0, arm1, arm2, arm3)
     flags = f0 | f1 | f2 | f3
     order = _order4(arm0[16], arm1[16], arm2[16], arm3[16]) if nearest else (0, 1, 2, 3)
