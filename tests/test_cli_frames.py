@@ -360,7 +360,7 @@ def test_track_frames_checks_its_output_folder_before_the_run(capsys, tmp_path, 
     frames = ["--frame", "left_gripper", *(["--frame", "right_gripper"] if several else [])]
     line = one_line_error(capsys, "track", _baxter(), *frames, "--line", 0.6, 0.3, 0.3, 0.6, 0.4, 0.3,
                           "--q0", *["0"] * 17, "--no-plots", "--out", out)
-    fragment = {"earlier run": "--force", "a file": "cannot create", "under a file": "cannot create"}[case]
+    fragment = {"earlier run": "--force", "a file": "exists and is not a folder", "under a file": "cannot create"}[case]
     assert fragment in line
     if case == "earlier run":
         assert sorted(p.name for p in out.iterdir()) == ["q.csv"]
