@@ -509,3 +509,16 @@ def test_region_and_sure_reach_check_their_arguments():
         sure_reach("ur5")
     with pytest.raises(InputError, match="robot must be a kinverse.Robot, got NoneType"):
         reach_region(None)
+
+
+def test_a_map_and_its_plots_name_arguments_of_the_wrong_kind():
+    rmap = reachability(robots.load("planar2r"), voxel=0.5, mode="position", show_progress=False)
+    with pytest.raises(InputError, match="unknown map quantity"):
+        rmap.quantity(np.zeros(2))
+    for bad in (None, 5, np.zeros(2)):
+        with pytest.raises(InputError, match="store must be the path of a kinverse reachability store"):
+            ReachabilityMap.open(bad)
+    pytest.importorskip("matplotlib")
+    for plot in (plot_points, plot_slice):
+        with pytest.raises(InputError, match=r"result must be a kinverse.ReachabilityMap, got NoneType"):
+            plot(None)

@@ -13,8 +13,11 @@ from typing import Any, Literal
 import numpy as np
 
 from kinverse.exceptions import InputError, require
+from kinverse.plotting._base import require_fields
 
 __all__ = ["plot_points", "plot_slice"]
+
+_MAP_FIELDS = ("quantity", "grid", "reached", "centers", "robot")
 
 Quantity = Literal["reached", "manipulability", "joint_margin"]
 
@@ -33,6 +36,7 @@ def plot_slice(rmap: Any, axis: Literal["x", "y", "z"] = "z", index: int | None 
     Returns:
         The ``AxesImage`` drawn (its ``.axes`` and ``.figure`` are at hand). Never shows.
     """
+    require_fields(rmap, _MAP_FIELDS, "a kinverse.ReachabilityMap")
     if axis not in ("x", "y", "z"):
         raise InputError(f"axis must be one of ['x', 'y', 'z'], got {axis!r}")
     values = rmap.quantity(quantity)
@@ -66,6 +70,7 @@ def plot_points(rmap: Any, ax: Any = None, quantity: Quantity = "reached",
     Returns:
         The ``PathCollection`` drawn on a 3-D axes (new figure when ``ax`` is None). Never shows.
     """
+    require_fields(rmap, _MAP_FIELDS, "a kinverse.ReachabilityMap")
     values = rmap.quantity(quantity)
     if ax is None:
         ax = require("matplotlib.figure", "plot").Figure().add_subplot(projection="3d")  # type: ignore[attr-defined]

@@ -108,7 +108,7 @@ class ReachabilityMap:
 
     def quantity(self, name: Quantity) -> FloatArray:
         """``"reached"``, ``"manipulability"`` or ``"joint_margin"`` per voxel (nx, ny, nz)."""
-        if name not in QUANTITIES:
+        if not isinstance(name, str) or name not in QUANTITIES:
             raise InputError(f"unknown map quantity {name!r}; valid quantities are {list(QUANTITIES)}")
         return np.asarray(self.reached if name == "reached" else getattr(self, name), dtype=float)
 
@@ -125,6 +125,8 @@ class ReachabilityMap:
                 are damaged (run :func:`reachability` again with the same settings to
                 compute or repair them).
         """
+        if not isinstance(store, (str, os.PathLike)):
+            raise InputError(f"store must be the path of a kinverse reachability store, got {type(store).__name__}")
         path = os.fspath(store)
         meta, contents = read_store(path)
         grid = Grid(meta["grid"]["lower"], meta["grid"]["voxel"], tuple(meta["grid"]["shape"]))
