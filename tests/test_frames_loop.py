@@ -358,3 +358,13 @@ def test_repeated_steps_reuse_their_checks_correctly(baxter, rng):
     loops[None].step(model.home, {HANDS[0]: T[0], HANDS[1]: T[1]})
     with pytest.raises(InputError, match="NaN"):  # on the reused checks
         loops[None].step(model.home, {HANDS[0]: bad, HANDS[1]: T[1]})
+
+
+def test_a_misspelt_frame_of_a_run_gets_the_near_matches(baxter):
+    _, model = baxter
+    run = kinverse.track(model, _lines(model, model.home, duration=0.05), model.home, PseudoInverse(10.0))
+    with pytest.raises(InputError, match=r"no frame 'left_grippr' in this run \(did you mean 'left_gripper'"):
+        run["left_grippr"]
+    with pytest.raises(InputError, match=r"no frame 'zzz' in this run; its frames are"):
+        run["zzz"]
+    assert run["left_gripper"].error_norm.shape == run.t.shape

@@ -4,6 +4,7 @@ on a :class:`~kinverse.Model` with a target per frame).
 
 from __future__ import annotations
 
+import difflib
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any
@@ -96,7 +97,9 @@ class FramesTrackResult:
         for i, level in enumerate(self.frames):
             if frame in level:
                 return i, level.index(frame)
-        raise InputError(f"no frame {frame!r} in this run; its frames are {list(self.frame_names)}")
+        close = difflib.get_close_matches(str(frame), self.frame_names, n=3, cutoff=0.5)
+        hint = f" (did you mean {', '.join(map(repr, close))}?)" if close else ""
+        raise InputError(f"no frame {frame!r} in this run{hint}; its frames are {list(self.frame_names)}")
 
     def __getitem__(self, frame: str) -> TrackResult:
         """The record of ``frame`` (the first level it appears in), as a :class:`~kinverse.TrackResult`.
