@@ -300,3 +300,10 @@ def test_series_of_objects_or_text_are_named():
             plotting.plot_series(np.arange(2.0), bad)
         with pytest.raises(InputError, match=r"t \(times \[s\]\)"):
             plotting.plot_series(bad, np.zeros(2))
+
+
+def test_a_tolerance_line_must_be_a_positive_number():
+    for bad in (-1.0, 0.0, np.nan, "a"):
+        with pytest.raises(InputError, match="tolerance"):
+            plotting.plot_tracking_error(np.arange(3.0), np.ones(3), tolerance=bad)
+    assert plotting.plot_tracking_error(np.arange(3.0), np.ones(3), tolerance=1e-3).get_legend() is not None

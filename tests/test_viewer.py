@@ -283,6 +283,13 @@ def test_serve_and_replay_name_arguments_of_the_wrong_kind(tmp_path: pathlib.Pat
         kinverse.viewer.replay(None, block=False)  # type: ignore[arg-type]
 
 
+def test_loop_settings_refuse_a_running_flag_that_is_not_a_bool() -> None:
+    for bad in ("yes", 1, None):
+        with pytest.raises(SolverError, match="running must be True or False"):
+            LoopSettings(running=bad)  # type: ignore[arg-type]
+    assert LoopSettings(running=False).running is False
+
+
 def test_the_viewer_extra_is_named_when_missing(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setitem(__import__("sys").modules, "viser", None)  # import viser now fails
     with pytest.raises(MissingDependencyError, match=r"kinverse\[viewer\]"):

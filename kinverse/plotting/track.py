@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from kinverse._validate import positive_scalar
 from kinverse.exceptions import InputError
 from kinverse.model.robot import Robot
 from kinverse.plotting._base import matplotlib, new_axes, require_fields, series, shade_outside
@@ -85,6 +86,7 @@ def plot_tracking_error(
         The matplotlib Axes drawn into.
     """
     t_arr, e = series(t, error_norm, "error_norm")
+    tolerance = None if tolerance is None else positive_scalar(tolerance, "tolerance")
     ax = new_axes(ax)
     ax.plot(t_arr, e[:, 0], label=label)
     if tolerance is not None:

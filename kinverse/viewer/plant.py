@@ -77,6 +77,8 @@ class LoopSettings:
             raise SolverError(f"unknown task {self.task!r}; use 'position' or 'pose'")
         for name in ("gain", "threshold", "dt"):
             positive_scalar(getattr(self, name), name, error=SolverError)
+        if not isinstance(self.running, (bool, np.bool_)):
+            raise SolverError(f"running must be True or False, got {self.running!r}")
 
 
 def law_for(settings: LoopSettings) -> laws.Law:
