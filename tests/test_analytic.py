@@ -143,6 +143,17 @@ def test_not_a_robot_is_an_input_error():
         analytic.all_solutions("puma560", np.eye(4))
 
 
+def test_a_model_is_told_to_take_a_chain():
+    from kinverse.model.tree import Model
+
+    model = Model.from_urdf(DATA / "puma560.urdf")
+    T = get("puma560-urdf").fk(np.zeros(6))
+    for call in (lambda: analytic.all_solutions(model, T), lambda: kinverse.solve(model, T, method="analytic"),
+                 lambda: analytic.solver(model)):
+        with pytest.raises(InputError, match=r"model\.chain\(tip_frame\)"):
+            call()
+
+
 # ---------------------------------------------------------------------- every solution, and only solutions
 @pytest.mark.parametrize("name", list(ROBOTS))
 def test_every_solution_satisfies_fk_and_the_source_is_among_them(name, rng):

@@ -43,8 +43,9 @@ from typing import Literal, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from kinverse.exceptions import InputError, SolverError
+from kinverse.exceptions import SolverError
 from kinverse.model.robot import Robot
+from kinverse.solve._checks import check_robot
 from kinverse.solve.analytic import _plan as P
 
 FloatArray = NDArray[np.float64]
@@ -357,11 +358,6 @@ def detect(robot: Robot) -> Geometry:
 _GEOMETRIES: weakref.WeakKeyDictionary[Robot, Geometry | SolverError] = weakref.WeakKeyDictionary()
 
 
-def _check_robot(robot: Robot) -> None:
-    if not isinstance(robot, Robot):
-        raise InputError(f"robot must be a kinverse Robot, got {type(robot).__name__}")
-
-
 def geometry(robot: Robot) -> Geometry:
     """The closed-form structure of ``robot`` (detected once per robot, then cached).
 
@@ -370,7 +366,7 @@ def geometry(robot: Robot) -> Geometry:
         SolverError: if the robot has neither structure (the closed forms cannot solve it);
             the message says what was checked and where each check failed.
     """
-    _check_robot(robot)
+    check_robot(robot)
     found = _GEOMETRIES.get(robot)
     if found is None:
         try:
