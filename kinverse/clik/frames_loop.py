@@ -58,7 +58,6 @@ SETTLED = 1e-9
 Stop = Callable[[FloatArray, list[FloatArray], FloatArray], tuple[bool, bool]]
 
 
-
 def _quiet() -> Any:
     """A finite but absurd target (1e300 m) squares to inf in the norms: diverged, without numpy's warnings."""
     return np.errstate(over="ignore", invalid="ignore")
