@@ -19,6 +19,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from kinverse._validate import real_array, real_scalar
 from kinverse.exceptions import InputError
+from kinverse.model.checks import check_robot
 from kinverse.model.robot import Robot
 
 __all__ = [
@@ -204,8 +205,7 @@ def singularity_report(
     Raises:
         InputError: for a bad configuration, rows or tolerance.
     """
-    if not isinstance(robot, Robot):
-        raise InputError(f"robot must be a kinverse Robot, got {type(robot).__name__}")
+    check_robot(robot)
     tolerance = real_scalar(tolerance, "tolerance")
     if not 0 < tolerance < 1:
         raise InputError(f"tolerance must lie in (0, 1), got {tolerance}")

@@ -505,9 +505,9 @@ def test_region_and_sure_reach_check_their_arguments():
     robot = robots.load("ur5")
     with pytest.raises(InputError, match=r"samples \(configurations drawn\) must be an integer >= 1, got 0"):
         reach_region(robot, 0)
-    with pytest.raises(InputError, match="robot must be a kinverse.Robot, got str"):
+    with pytest.raises(InputError, match="robot must be a kinverse Robot, got str"):
         sure_reach("ur5")
-    with pytest.raises(InputError, match="robot must be a kinverse.Robot, got NoneType"):
+    with pytest.raises(InputError, match="robot must be a kinverse Robot, got NoneType"):
         reach_region(None)
 
 

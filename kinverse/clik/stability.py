@@ -28,7 +28,8 @@ from kinverse.clik.laws import _params
 from kinverse.clik.laws.base import Law
 from kinverse.clik.laws.transpose import JacobianTranspose
 from kinverse.clik.tasks import Task
-from kinverse.exceptions import InputError, SolverError
+from kinverse.exceptions import SolverError
+from kinverse.model.checks import check_robot
 from kinverse.model.robot import Robot
 
 __all__ = ["at_fraction", "bounds_along", "gain_bound", "loop_matrix", "trace_bound", "transpose_at_fraction"]
@@ -45,8 +46,7 @@ def _law(law: object) -> Law:
 
 
 def _task_jacobian(robot: Robot, q: ArrayLike, task: Task | None) -> tuple[FloatArray, FloatArray]:
-    if not isinstance(robot, Robot):
-        raise InputError(f"robot must be a kinverse Robot, got {type(robot).__name__}")
+    check_robot(robot)
     task = Task.position() if task is None else task
     if not isinstance(task, Task):
         raise SolverError(f"task must be a kinverse Task or None, got {type(task).__name__}")

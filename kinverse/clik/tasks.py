@@ -30,8 +30,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from kinverse._validate import real_array, real_scalar
-from kinverse.exceptions import InputError, SolverError
+from kinverse.exceptions import SolverError
 from kinverse.model import _kernels
+from kinverse.model.checks import check_robot
 from kinverse.model.robot import Robot
 
 __all__ = ["ROW_NAMES", "Task"]
@@ -251,8 +252,7 @@ class Task:
             InputError: if ``robot`` is not a Robot.
             SolverError: naming the rows the robot cannot move.
         """
-        if not isinstance(robot, Robot):
-            raise InputError(f"robot must be a kinverse Robot, got {type(robot).__name__}")
+        check_robot(robot)
         moving = robot.moving_rows.copy()
         if self.axis is not None:
             # The axis error lives in the angular rows jointly: any moving one serves it.

@@ -29,6 +29,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from kinverse._validate import as_rotation, check_rigid, real_array, real_scalar
 from kinverse.exceptions import InputError
+from kinverse.model.checks import check_robot
 from kinverse.model.robot import Robot
 from kinverse.transforms import so3_exp_batch, so3_log, so3_log_batch
 
@@ -376,8 +377,7 @@ def joint_path(robot: Robot, t: ArrayLike, q: ArrayLike) -> Trajectory:
         t: Times (N,) [s], strictly increasing, N >= 2.
         q: Joint values (N, n); q̇ by finite differences (numpy.gradient).
     """
-    if not isinstance(robot, Robot):
-        raise InputError(f"robot must be a kinverse Robot, got {type(robot).__name__}")
+    check_robot(robot)
     t = np.array(real_array(t, "joint path times t", finite=False))
     if t.ndim != 1 or t.size < 2 or not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):
         raise InputError("joint path times must be finite, strictly increasing, of shape (N,), N >= 2")

@@ -17,6 +17,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from kinverse._validate import positive_int, sample_within_limits
 from kinverse.exceptions import InputError
+from kinverse.model.checks import check_robot
 from kinverse.model.robot import Robot
 
 __all__ = ["Grid", "as_region", "reach_region", "sure_reach"]
@@ -125,11 +126,6 @@ def as_region(region: ArrayLike) -> FloatArray:
     return box
 
 
-def _check_robot(robot: object) -> None:
-    if not isinstance(robot, Robot):
-        raise InputError(f"robot must be a kinverse.Robot, got {type(robot).__name__}")
-
-
 def reach_region(robot: Robot, samples: int = REGION_SAMPLES, seed: int = 0) -> FloatArray:
     """The default map region: a box (2, 3) [m] around everything the tool can reach.
 
@@ -140,7 +136,7 @@ def reach_region(robot: Robot, samples: int = REGION_SAMPLES, seed: int = 0) -> 
     first joint's origin, L the sum of the link offsets, the tool offset and the largest
     prismatic travel (rotations do not change lengths, so |p_tool - p_0| <= L).
     """
-    _check_robot(robot)
+    check_robot(robot)
     count = positive_int(samples, "samples (configurations drawn)")
     q = sample_within_limits(robot.lower, robot.upper, robot.prismatic,
                              np.random.default_rng(positive_int(seed, "seed", minimum=0)), count)
@@ -163,7 +159,7 @@ def sure_reach(robot: Robot) -> tuple[FloatArray, float]:
     prismatic joint). A voxel farther than L + the position tolerance is unreachable, and
     :func:`reachability` answers it without running IK.
     """
-    _check_robot(robot)
+    check_robot(robot)
     origin = (robot.base @ robot.compiled.origins[0])[:3, 3]
     links = robot.compiled.origins[1:, :3, 3]
     travel = np.where(robot.prismatic, np.maximum(np.abs(robot.lower), np.abs(robot.upper)), 0.0)

@@ -16,6 +16,7 @@ import numpy as np
 
 from kinverse._validate import positive_int, positive_scalar, real_array
 from kinverse.exceptions import InputError, SolverError
+from kinverse.model.checks import check_robot
 from kinverse.model.robot import Robot
 from kinverse.reach.engine import Job
 from kinverse.reach.grid import Grid, as_region, reach_region, sure_reach
@@ -160,8 +161,7 @@ def build_job(robot: Robot, settings: ReachSettings) -> Job:
             map above :data:`MAX_PROBLEMS` problems without ``force``.
         SolverError: for a solver setting :func:`kinverse.solve_batch` refuses.
     """
-    if not isinstance(robot, Robot):
-        raise InputError(f"robot must be a kinverse.Robot, got {type(robot).__name__}")
+    check_robot(robot)
     box = reach_region(robot) if settings.region is None else settings.region
     voxel = settings.voxel
     if voxel is None:

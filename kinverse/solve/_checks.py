@@ -16,28 +16,11 @@ from kinverse.clik import laws
 from kinverse.clik.tasks import Task
 from kinverse.exceptions import InputError, SolverError
 from kinverse.model.robot import Robot
-from kinverse.model.tree import Model
 from kinverse.solve._steps import is_rigid
 
 _F64 = np.dtype(np.float64)
 
 FloatArray = NDArray[np.float64]
-
-
-def check_robot(robot: Robot, targets: str | None = None) -> None:
-    """InputError unless ``robot`` is a Robot; for a Model, the message says how to use it.
-
-    Args:
-        robot: What the caller passed.
-        targets: For a call that also takes a Model, how its targets are given to it.
-    """
-    if isinstance(robot, Robot):
-        return
-    if isinstance(robot, Model):
-        how = f"give the targets as a dict {targets}, or " if targets else ""
-        raise InputError(f"robot is a kinverse.Model (a whole tree): {how}take one serial chain of it with "
-                         "model.chain(tip_frame)")
-    raise InputError(f"robot must be a kinverse Robot, got {type(robot).__name__}")
 
 
 def check_method(method: str) -> str:

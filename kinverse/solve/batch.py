@@ -12,6 +12,7 @@ from numpy.typing import ArrayLike, NDArray
 from kinverse._validate import ROTATION_TOLERANCE, as_pose, real_array
 from kinverse.clik.tasks import Task
 from kinverse.exceptions import InputError
+from kinverse.model.checks import check_robot
 from kinverse.model.robot import Robot
 from kinverse.solve import _lm
 from kinverse.solve._checks import (
@@ -19,7 +20,6 @@ from kinverse.solve._checks import (
     check_max_jump,
     check_method,
     check_q0,
-    check_robot,
     task_for,
 )
 from kinverse.solve._clik import solve_clik

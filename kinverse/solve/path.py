@@ -36,9 +36,10 @@ from kinverse.clik.tasks import Task
 from kinverse.clik.trajectories import Trajectory
 from kinverse.exceptions import InputError, SolverError
 from kinverse.kinematics import singular_values
+from kinverse.model.checks import check_robot
 from kinverse.model.robot import Robot
 from kinverse.solve import _lm
-from kinverse.solve._checks import check_max_jump, check_q0, check_robot, task_for
+from kinverse.solve._checks import check_max_jump, check_q0, task_for
 from kinverse.solve._clik import errors as _errors
 from kinverse.solve._follow import follow
 from kinverse.solve.settings import SolverSettings, settings_for

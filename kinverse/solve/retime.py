@@ -19,8 +19,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from kinverse._validate import positive_scalar, real_array
 from kinverse.exceptions import InputError, SolverError, require
+from kinverse.model.checks import check_robot
 from kinverse.model.robot import Robot
-from kinverse.solve._checks import check_robot
 
 __all__ = ["TimedPath", "retime"]
 

@@ -26,9 +26,10 @@ from numpy.typing import ArrayLike, NDArray
 from kinverse._validate import positive_int, positive_scalar
 from kinverse.clik.tasks import Task
 from kinverse.exceptions import SolverError
+from kinverse.model.checks import check_robot
 from kinverse.model.robot import Robot
 from kinverse.solve import _restarts, analytic
-from kinverse.solve._checks import check_q0, check_robot, check_seed, check_target, task_for
+from kinverse.solve._checks import check_q0, check_seed, check_target, task_for
 from kinverse.solve.batch import solve_batch
 
 __all__ = ["solutions"]

@@ -44,8 +44,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from kinverse.exceptions import SolverError
+from kinverse.model.checks import check_robot
 from kinverse.model.robot import Robot
-from kinverse.solve._checks import check_robot
 from kinverse.solve.analytic import _plan as P
 
 FloatArray = NDArray[np.float64]
