@@ -86,8 +86,8 @@ def emit(plan, qr, cand, count, best, nearest, q1, q2, q3, q4, q5, q6):
         return count + 1, best
     # Joint by joint, leaving as soon as the candidate is outside the limits or no nearer;
     # the values are written (computed again, the same) only for a nearer candidate. Loops
-    # rather than six written-out joints: one inlined copy of representative instead of six,
-    # seconds less to compile, the same speed (LLVM unrolls them).
+    # rather than six written-out joints: two inlined copies of representative instead of six,
+    # about 15 s less to compile, for a search a few per cent slower (docs/analytic.md).
     qs = (q1, q2, q3, q4, q5, q6)
     d = 0.0
     for i in range(6):
