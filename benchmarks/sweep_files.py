@@ -371,26 +371,23 @@ def main() -> None:
     sources = args.sources or ["urdf", "mjcf"]
     rng = np.random.default_rng(0)
     tallies = []
-    if "urdf" in sources:
-        if importlib.util.find_spec("pybullet") is None:
-            print("-- urdf: pybullet not installed; skipped")
-        else:
-            for name, pattern in URDF_SOURCES:
-                root = package_dir(name, args.site)
-                if root is None:
-                    print(f"-- urdf: {name} not installed; skipped")
-                    continue
-                tallies.append(sweep_urdf(name, root, pattern, rng, not args.no_ik, not args.no_random_urdfs))
-    if "mjcf" in sources:
-        if importlib.util.find_spec("mujoco") is None:
-            print("-- mjcf: mujoco not installed; skipped")
-        else:
-            for name, pattern in MJCF_SOURCES:
-                root = package_dir(name, args.site)
-                if root is None:
-                    print(f"-- mjcf: {name} not installed; skipped")
-                    continue
-                tallies.append(sweep_mjcf(name, root, pattern, rng, not args.no_ik))
+    kinds = {"urdf": ("pybullet", URDF_SOURCES, lambda name, root, pattern: sweep_urdf(
+                 name, root, pattern, rng, not args.no_ik, not args.no_random_urdfs)),
+             "mjcf": ("mujoco", MJCF_SOURCES,
+                      lambda name, root, pattern: sweep_mjcf(name, root, pattern, rng, not args.no_ik))}
+    for kind in ("urdf", "mjcf"):
+        judge, listed, sweep = kinds[kind]
+        if kind not in sources:
+            continue
+        if importlib.util.find_spec(judge) is None:
+            print(f"-- {kind}: {judge} not installed; skipped")
+            continue
+        for name, pattern in listed:
+            root = package_dir(name, args.site)
+            if root is None:
+                print(f"-- {kind}: {name} not installed; skipped")
+                continue
+            tallies.append(sweep(name, root, pattern))
     for tally in tallies:
         tally.report()
 

@@ -37,7 +37,7 @@ from __future__ import annotations
 
 import math
 import weakref
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Literal, NamedTuple
 
 import numpy as np
@@ -287,11 +287,11 @@ def _pack_common(plan: FloatArray, limits: _Limits, axes: FloatArray, points: Fl
 
 
 def _geometry(kind: GeometryKind, description: str, axes: FloatArray, points: FloatArray, home: FloatArray,
-              centre: FloatArray, case: str, scale: float, plan: FloatArray) -> Geometry:
+              centre: FloatArray, case: str, scale: float, plan: FloatArray, reversed_: bool = False) -> Geometry:
     axes, points, home, centre = (np.array(a, dtype=float) for a in (axes, points, home, centre))
     for a in (axes, points, home, centre):
         a.setflags(write=False)
-    return Geometry(kind, description, axes, points, home, centre, case, scale, plan)
+    return Geometry(kind, description, axes, points, home, centre, case, scale, plan, reversed_)
 
 
 def reversed_lines(axes: FloatArray, points: FloatArray, home: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
@@ -341,8 +341,8 @@ def detect(robot: Robot) -> Geometry:
         centre = home[:3, :3] @ other.centre + home[:3, 3]  # the reversed chain's world is the tool frame at q = 0
         description = ("on the chain read from the tool to the base (joints 6 to 1 numbered 1 to 6), "
                        + other.description.replace(" m (q = 0, world frame)", " m (q = 0, tool frame)"))
-        return replace(_geometry(other.kind, description, axes, points, home, centre, other.position_case,
-                                 other.scale, other.plan), reversed=True)
+        return _geometry(other.kind, description, axes, points, home, centre, other.position_case, other.scale,
+                         other.plan, reversed_=True)
     scale = _scale(points, home)
     raise SolverError(
         f"robot {robot.name!r} ({kinds}) has no closed form kinverse supports, from its joint axes at q = 0: "

@@ -161,20 +161,25 @@ def nearest(plan, T, q0, q):
     return _forward_nearest(plan, T, q0, q)  # inlined: no call on the common path
 
 
+@njit(**INLINE)
+def _reverse_into(src, dst):
+    """dst (6,) = src (6,) in reverse order: joint values between the robot and a reversed plan."""
+    for i in range(6):
+        dst[i] = src[5 - i]
+
+
 @njit(**OPTIONS)
 def _reversed_nearest(plan, T, q0, q):
     if not rigid(T):
         return STATUS_BAD_TARGET, 0.0, 0.0
     inverse, ref, row = np.empty((4, 4)), np.empty(6), np.empty(6)
     invert_into(T, inverse)
-    for i in range(6):
-        ref[i] = q0[5 - i]
+    _reverse_into(q0, ref)
     status, ep, eo = forward_nearest(plan, inverse, ref, row)
     if status == STATUS_BAD_TARGET or status == STATUS_BAD_REFERENCE:
         return status, ep, eo
     ep, eo = tool_errors(plan, T, row)
-    for i in range(6):
-        q[i] = row[5 - i]
+    _reverse_into(row, q)
     return status, ep, eo
 
 
@@ -272,8 +277,7 @@ def run(plan, targets, qref, mode, out, meta):
         T, qr = target, ref
         if backwards:
             invert_into(target, inverse)
-            for i in range(6):
-                back[i] = ref[5 - i]
+            _reverse_into(ref, back)
             T, qr = inverse, back
         n, flags, _ = _candidates(plan, T, qr, cand, EVERY)
         meta[k, M_FLAGS] = flags
@@ -323,6 +327,5 @@ def run(plan, targets, qref, mode, out, meta):
             for j in range(int(meta[k, M_COUNT])):
                 q[:] = out[k, j, :6]
                 out[k, j, 6], out[k, j, 7] = tool_errors(plan, target, q)
-                for i in range(6):
-                    out[k, j, i] = q[5 - i]
+                _reverse_into(q, out[k, j])
     return first_bad
